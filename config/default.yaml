@@ -1,0 +1,45 @@
+# The field case of DESIGN §3: 1000 m of 5" drill pipe (ID 4.276"), 200 m of 6 3/4" x 2.81" collars,
+# an 8 1/2" six-blade PDC bit, 60 rpm and 80 kN on bit. `drill_sim info --params config/default.yaml`
+# prints t* = 0.371 s, psi = 17.9 and the axial instability below 126 rpm.
+/**:
+  ros__parameters:
+    bit:
+      radius: 0.108
+      blades: 6
+      wear_flat_length_per_blade: 1.2e-3
+      geometry_factor: 1.0
+      force_ratio: 0.6
+    rock:
+      intrinsic_specific_energy: 60.0e6
+      contact_stress: 60.0e6
+      friction_coefficient: 0.6
+    string:
+      pipe_outer_diameter: 0.127
+      pipe_inner_diameter: 0.1086
+      pipe_length: 1000.0
+      bha_outer_diameter: 0.17145
+      bha_inner_diameter: 0.0714
+      bha_length: 200.0
+      steel_density: 7850.0
+      shear_modulus: 79.0e9
+      mud_density: 1200.0
+      mass: 0.0
+      inertia: 0.0
+      torsional_stiffness: 0.0
+      submerged_weight: 0.0
+      torsional_damping: 0.0
+      axial_damping: 0.0
+    surface:
+      rpm: 60.0
+      wob: 80000.0
+    sim:
+      time_step: 0.0
+      publish_rate: 100.0
+      real_time_factor: 1.0
+      initial_state: steady
+      perturbation: 1.0e-3
+    limits:
+      max_rpm: 400.0
+      max_hook_load: 0.0
+    record:
+      path: ""

@@ -1,0 +1,323 @@
+"""Write rosbag2 bags: a directory with ``metadata.yaml`` and one MCAP file (DESIGN §4).
+
+The MCAP records are written here rather than through the ``mcap`` package's
+writer because the simulator's bag path must keep up with the model: fixed-size
+messages (every sample topic) are packed a whole batch at a time with numpy,
+about 30 ns a message instead of about 3 µs. The file is standard MCAP, profile
+``ros2``, ``ros2msg`` schemas, ``cdr`` messages, with chunks, message indexes,
+statistics and a summary, and is checked in the tests with ``rosbags``,
+``mcap-ros2-support`` and the ``mcap`` reader.
+
+A chunk is closed and the file flushed at least every ``flush_interval`` wall
+seconds, so a killed writer loses at most that much; ``drill_sim repair``
+rebuilds the summary and ``metadata.yaml`` of such a file.
+"""
+from __future__ import annotations
+
+import struct
+import time
+import zlib
+from pathlib import Path
+from types import TracebackType
+from typing import Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from msg_adapters.definitions import message_definition, type_hash
+
+from .errors import BagError
+from .qos import DEFAULT_QOS, qos_yaml
+
+MAGIC = b"\x89MCAP0\r\n"
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
+OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA = 0x07, 0x08, 0x0B, 0x0C
+OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 0x0D, 0x0E, 0x0F
+MESSAGE_PREFIX = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log time, publish time
+LIBRARY = "drill_sim"
+ROSBAG2_VERSION = 9
+
+
+def _string(text: str) -> bytes:
+    raw = text.encode("utf-8")
+    return struct.pack("<I", len(raw)) + raw
+
+
+def _string_map(mapping: Mapping[str, str]) -> bytes:
+    body = b"".join(_string(key) + _string(value) for key, value in mapping.items())
+    return struct.pack("<I", len(body)) + body
+
+
+def _record(opcode: int, body: bytes) -> bytes:
+    return struct.pack("<BQ", opcode, len(body)) + body
+
+
+class _Channel:
+    def __init__(self, channel_id: int, topic: str, msgtype: str, qos: list[dict]) -> None:
+        self.id, self.topic, self.msgtype, self.qos = channel_id, topic, msgtype, qos
+        self.count = 0
+        self.index_times: list[int] = []
+        self.index_offsets: list[int] = []
+
+
+class BagWriter:
+    """One rosbag2 bag being written; use as a context manager so that it is always finished."""
+
+    def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, compression: str = "zstd",
+                 flush_interval: float = 1.0) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(self.path, "already exists; choose another output or remove it")
+        try:
+            self.path.mkdir(parents=True)
+        except OSError as error:
+            raise BagError(self.path, f"cannot create the bag directory: {error.strerror}") from None
+        self.mcap_path = self.path / f"{self.path.name}_0.mcap"
+        self._file = self.mcap_path.open("wb")
+        self._chunk_size = chunk_size
+        self._compress = _compressor(compression)
+        self._compression = compression if compression != "none" else ""
+        self._flush_interval = flush_interval
+        self._last_flush = time.monotonic()
+        self._schemas: dict[str, int] = {}
+        self._schema_records: list[bytes] = []
+        self._channels: list[_Channel] = []
+        self._channel_records: list[bytes] = []
+        self._chunk = bytearray()
+        self._chunk_start_time = 2 ** 64 - 1
+        self._chunk_end_time = 0
+        self._chunk_indexes: list[bytes] = []
+        self._metadata_indexes: list[bytes] = []
+        self.message_count = 0
+        self.start_time = 2 ** 64 - 1
+        self.end_time = 0
+        self._closed = False
+        self._file.write(MAGIC + _record(OP_HEADER, _string("ros2") + _string(LIBRARY)))
+
+    # --- topics and metadata -------------------------------------------------------------
+    def add_topic(self, topic: str, msgtype: str, qos: list[dict] | None = None,
+                  definition: str | None = None) -> int:
+        """Register a topic and return its channel id; the schema comes from the installed .msg files."""
+        schema_id = self._schemas.get(msgtype)
+        if schema_id is None:
+            schema_id = len(self._schemas) + 1
+            data = (definition if definition is not None else message_definition(msgtype)).encode("utf-8")
+            record = _record(OP_SCHEMA, struct.pack("<H", schema_id) + _string(msgtype) + _string("ros2msg")
+                             + struct.pack("<I", len(data)) + data)
+            self._schemas[msgtype] = schema_id
+            self._schema_records.append(record)
+            self._write_outside_chunk(record)
+        channel = _Channel(len(self._channels), topic, msgtype, list(qos or DEFAULT_QOS))
+        record = _record(OP_CHANNEL, struct.pack("<HH", channel.id, schema_id) + _string(topic) + _string("cdr")
+                         + _string_map({"offered_qos_profiles": qos_yaml(channel.qos)}))
+        self._channels.append(channel)
+        self._channel_records.append(record)
+        self._write_outside_chunk(record)
+        return channel.id
+
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """A named string map in the file (the simulator's parameters live here)."""
+        record = _record(OP_METADATA, _string(name) + _string_map(data))
+        offset = self._write_outside_chunk(record)
+        self._metadata_indexes.append(_record(OP_METADATA_INDEX, struct.pack("<QQ", offset, len(record))
+                                              + _string(name)))
+
+    # --- messages ------------------------------------------------------------------------
+    def write(self, channel_id: int, log_time: int, data: bytes, publish_time: int | None = None) -> None:
+        """One serialized message."""
+        channel = self._channels[channel_id]
+        channel.index_times.append(log_time)
+        channel.index_offsets.append(len(self._chunk))
+        channel.count += 1
+        self._chunk += MESSAGE_PREFIX.pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time,
+                                           log_time if publish_time is None else publish_time)
+        self._chunk += data
+        self._note_times(log_time, log_time, 1)
+
+    def write_fixed(self, log_times: np.ndarray, channel_ids: Sequence[int], payloads: Sequence[np.ndarray]) -> None:
+        """Rows of fixed-size messages: row r holds one message per channel, all at ``log_times[r]``.
+
+        ``payloads[j]`` is a structured array (one element per row) whose packed bytes
+        are the CDR of channel ``channel_ids[j]``.
+        """
+        rows = len(log_times)
+        if rows == 0:
+            return
+        fields: list[tuple[str, object]] = []
+        for j, payload in enumerate(payloads):
+            fields += [(f"op{j}", "u1"), (f"len{j}", "<u8"), (f"ch{j}", "<u2"), (f"seq{j}", "<u4"),
+                       (f"log{j}", "<u8"), (f"pub{j}", "<u8"), (f"data{j}", payload.dtype)]
+        row = np.zeros(rows, dtype=np.dtype(fields))
+        times = np.asarray(log_times, dtype=np.uint64)
+        base = len(self._chunk)
+        for j, (channel_id, payload) in enumerate(zip(channel_ids, payloads)):
+            row[f"op{j}"] = OP_MESSAGE
+            row[f"len{j}"] = 22 + payload.dtype.itemsize
+            row[f"ch{j}"] = channel_id
+            row[f"log{j}"] = times
+            row[f"pub{j}"] = times
+            row[f"data{j}"] = payload
+            channel = self._channels[channel_id]
+            offset = base + row.dtype.fields[f"op{j}"][1]
+            channel.index_times.extend(times.tolist())
+            channel.index_offsets.extend(range(offset, offset + rows * row.dtype.itemsize, row.dtype.itemsize))
+            channel.count += rows
+        self._chunk += row.tobytes()
+        self._note_times(int(times.min()), int(times.max()), rows * len(payloads))
+
+    def _note_times(self, first: int, last: int, count: int) -> None:
+        self.message_count += count
+        self._chunk_start_time = min(self._chunk_start_time, first)
+        self._chunk_end_time = max(self._chunk_end_time, last)
+        if len(self._chunk) >= self._chunk_size or time.monotonic() - self._last_flush >= self._flush_interval:
+            self.flush()
+
+    # --- chunks, flushing and the summary ------------------------------------------------
+    def flush(self) -> None:
+        """Close the open chunk and hand everything to the operating system."""
+        self._finish_chunk()
+        self._file.flush()
+        self._last_flush = time.monotonic()
+
+    def _write_outside_chunk(self, record: bytes) -> int:
+        self._finish_chunk()
+        offset = self._file.tell()
+        self._file.write(record)
+        return offset
+
+    def _finish_chunk(self) -> None:
+        if not self._chunk:
+            return
+        raw = bytes(self._chunk)
+        compressed = self._compress(raw)
+        chunk_start = self._file.tell()
+        self._file.write(_record(OP_CHUNK, struct.pack("<QQQI", self._chunk_start_time, self._chunk_end_time,
+                                                      len(raw), zlib.crc32(raw))
+                                 + _string(self._compression) + struct.pack("<Q", len(compressed)) + compressed))
+        chunk_length = self._file.tell() - chunk_start
+        index_offsets = []
+        index_start = self._file.tell()
+        for channel in self._channels:
+            if not channel.index_times:
+                continue
+            pairs = np.empty((len(channel.index_times), 2), dtype="<u8")
+            pairs[:, 0] = channel.index_times
+            pairs[:, 1] = channel.index_offsets
+            index_offsets.append(struct.pack("<HQ", channel.id, self._file.tell()))
+            body = pairs.tobytes()
+            self._file.write(_record(OP_MESSAGE_INDEX, struct.pack("<HI", channel.id, len(body)) + body))
+            channel.index_times.clear()
+            channel.index_offsets.clear()
+        index_length = self._file.tell() - index_start
+        offsets = b"".join(index_offsets)
+        self._chunk_indexes.append(_record(
+            OP_CHUNK_INDEX,
+            struct.pack("<QQQQ", self._chunk_start_time, self._chunk_end_time, chunk_start, chunk_length)
+            + struct.pack("<I", len(offsets)) + offsets + struct.pack("<Q", index_length)
+            + _string(self._compression) + struct.pack("<QQ", len(compressed), len(raw))))
+        self.start_time = min(self.start_time, self._chunk_start_time)
+        self.end_time = max(self.end_time, self._chunk_end_time)
+        self._chunk = bytearray()
+        self._chunk_start_time, self._chunk_end_time = 2 ** 64 - 1, 0
+
+    def close(self) -> None:
+        """Finish the MCAP summary and footer, then write metadata.yaml."""
+        if self._closed:
+            return
+        self._closed = True
+        self._finish_chunk()
+        self._file.write(_record(OP_DATA_END, struct.pack("<I", 0)))
+        summary_start = self._file.tell()
+        groups: list[tuple[int, list[bytes]]] = [
+            (OP_SCHEMA, self._schema_records), (OP_CHANNEL, self._channel_records),
+            (OP_STATISTICS, [self._statistics_record()]), (OP_CHUNK_INDEX, self._chunk_indexes),
+            (OP_METADATA_INDEX, self._metadata_indexes),
+        ]
+        summary = bytearray()
+        offsets = bytearray()
+        for opcode, records in groups:
+            if records:
+                group = b"".join(records)
+                offsets += _record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", opcode, summary_start + len(summary),
+                                                                  len(group)))
+                summary += group
+        summary_offset_start = summary_start + len(summary)
+        footer_head = struct.pack("<BQQQ", OP_FOOTER, 20, summary_start, summary_offset_start)
+        crc = zlib.crc32(bytes(summary) + bytes(offsets) + footer_head)
+        self._file.write(bytes(summary) + bytes(offsets) + footer_head + struct.pack("<I", crc) + MAGIC)
+        self._file.close()
+        write_metadata_yaml(self.path, self.mcap_path.name, self.topic_counts(), self._start(), self._duration())
+
+    def _start(self) -> int:
+        return self.start_time if self.message_count else 0
+
+    def _duration(self) -> int:
+        return self.end_time - self.start_time if self.message_count else 0
+
+    def topic_counts(self) -> list[tuple[str, str, list[dict], int]]:
+        return [(c.topic, c.msgtype, c.qos, c.count) for c in self._channels]
+
+    def _statistics_record(self) -> bytes:
+        counts = b"".join(struct.pack("<HQ", c.id, c.count) for c in self._channels)
+        return _record(OP_STATISTICS, struct.pack("<QHIIIIQQ", self.message_count, len(self._schemas),
+                                                  len(self._channels), 0, len(self._metadata_indexes),
+                                                  len(self._chunk_indexes), self._start(), self.end_time)
+                       + struct.pack("<I", len(counts)) + counts)
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+
+def _compressor(name: str):
+    if name == "none":
+        return lambda data: data
+    if name == "zstd":
+        import zstandard
+
+        return zstandard.ZstdCompressor(level=1).compress
+    if name == "lz4":
+        import lz4.frame
+
+        return lz4.frame.compress
+    raise ValueError(f"unknown compression {name!r}")
+
+
+class _PlainDumper(yaml.SafeDumper):
+    """No anchors and aliases: every topic spells out its QoS, as rosbag2 writes it."""
+
+    def ignore_aliases(self, data: object) -> bool:
+        return True
+
+
+def write_metadata_yaml(path: Path, mcap_name: str, topics: Sequence[tuple[str, str, list[dict], int]],
+                        start: int, duration: int) -> None:
+    """The rosbag2 metadata.yaml (version 9) that ``ros2 bag`` and ``rosbags`` read first."""
+    count = sum(topic[3] for topic in topics)
+    info = {
+        "version": ROSBAG2_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": count,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": name, "type": msgtype, "serialization_format": "cdr",
+                                "offered_qos_profiles": qos, "type_description_hash": type_hash(msgtype)},
+             "message_count": topic_count}
+            for name, msgtype, qos, topic_count in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [mcap_name],
+        "files": [{"path": mcap_name, "starting_time": {"nanoseconds_since_epoch": start},
+                   "duration": {"nanoseconds": duration}, "message_count": count}],
+        "custom_data": {},
+        "ros_distro": "jazzy",
+    }
+    temporary = path / "metadata.yaml.tmp"
+    text = yaml.dump({"rosbag2_bagfile_information": info}, Dumper=_PlainDumper, sort_keys=False)
+    temporary.write_text(text, encoding="utf-8")
+    temporary.replace(path / "metadata.yaml")

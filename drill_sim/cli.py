@@ -1,0 +1,179 @@
+"""``drill_sim``: the offline tools (DESIGN §5).
+
+Every user error ends in one line on stderr and exit status 2, never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from typing import Callable, Sequence
+
+import numpy as np
+
+from drill_sim.bags.errors import BagError
+from drill_sim.bags.simulation_bag import SimulationBagWriter
+from drill_sim.config import ConfigError, load_params, load_scenario
+from drill_sim.model.lumped import (RPM_TO_RAD_S, axial_critical_speed, characteristic_length, characteristic_time,
+                                    dimensionless_groups, steady_state)
+from drill_sim.model.metrics import summarize
+from drill_sim.model.scenario import Scenario
+from drill_sim.model.simulation import Simulation
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """A bad argument detected after parsing."""
+
+
+def _add_params_arguments(parser: argparse.ArgumentParser, required: bool = False) -> None:
+    parser.add_argument("--params", required=required, metavar="FILE",
+                        help="ROS params YAML (e.g. config/default.yaml); defaults when omitted")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override one parameter, e.g. --set surface.rpm=120 (repeatable)")
+
+
+def cmd_info(args: argparse.Namespace) -> None:
+    params = load_params(args.params, args.set)
+    sim = Simulation(params)
+    stepper = sim.stepper
+    bit, string = stepper.bit, stepper.string
+    t_star, l_star = characteristic_time(string), characteristic_length(string, bit)
+    weight, speed = stepper.applied_weight, stepper.surface_speed
+    groups = dimensionless_groups(bit, string, weight, speed)
+    steady = steady_state(bit, weight, speed)
+    critical = axial_critical_speed(groups, t_star)
+    lines = [
+        "lumped parameters",
+        f"  BHA mass M = {string.bha_mass:.6g} kg",
+        f"  BHA inertia I = {string.bha_inertia:.6g} kg m^2",
+        f"  torsional stiffness C = {string.torsional_stiffness:.6g} N m/rad",
+        f"  submerged weight W_s = {string.submerged_weight:.6g} N",
+        f"  pipe torsional impedance zeta_p = {string.pipe_impedance:.6g} N m s/rad",
+        "scales",
+        f"  t* = {t_star:.4g} s, L* = {l_star:.4g} m, torsional period 2 pi t* = {2 * math.pi * t_star:.4g} s",
+        f"  time step dt = {stepper.dt:.4g} s ({stepper.dt / t_star:.3g} t*), "
+        f"{stepper.cells} surface nodes per blade sector",
+        "dimensionless groups",
+        f"  ψ = {groups.psi:.4g}, β = {groups.beta:.4g}, λ = {groups.lambda_per_blade:.4g} (per blade), "
+        f"𝒲_o = {groups.weight:.4g}, ω_o = {groups.omega_o:.4g}, n = {groups.blades}",
+        f"  δ_o = {groups.steady_depth_of_cut:.4g}, axial stability bound n ω_o^2 / 8 = {groups.critical_psi:.4g}",
+        f"steady state at {speed / RPM_TO_RAD_S:.4g} rpm and W_o = {weight:.6g} N",
+        f"  WOB = {steady.weight / 1e3:.4g} kN, torque = {steady.torque / 1e3:.4g} kN m, "
+        f"ROP = {steady.rate_of_penetration * 3600:.4g} m/h, "
+        f"depth of cut = {steady.depth_of_cut * 1e3:.4g} mm/rev",
+        f"  hook load = {string.submerged_weight - weight:.6g} N",
+        "" if steady.depth_of_cut > 0 else "  no drilling: W_o <= a l sigma, the wear flats carry the weight",
+        f"steady drilling is axially unstable (stick-slip expected) below {critical / RPM_TO_RAD_S:.4g} rpm",
+    ]
+    print("\n".join(line for line in lines if line))
+
+
+def _progress(fraction: float, started: float) -> None:
+    width = 30
+    filled = int(width * fraction)
+    elapsed = time.monotonic() - started
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f}%  {elapsed:6.1f} s")
+    sys.stderr.flush()
+
+
+def _summary_line(label: str, samples: np.ndarray, bit_radius: float) -> str:
+    s = summarize(samples, bit_radius)
+    return (f"{label}: bit {s['mean_bit_rpm']:.1f} rpm, severity {s['severity']:.2f}, "
+            f"stick fraction {s['stick_fraction']:.2f}, ROP {s['mean_rop_m_per_h']:.1f} m/h, "
+            f"WOB {s['mean_wob'] / 1e3:.1f} kN, torque {s['mean_torque'] / 1e3:.2f} kN m")
+
+
+def phase_summaries(samples: np.ndarray, change_times: Sequence[float], bit_radius: float,
+                    window: float = 20.0) -> list[str]:
+    """One line per phase between setpoint changes, over its last ``window`` seconds."""
+    bounds = [0.0] + [t for t in change_times if 0.0 < t < samples["time"][-1]] + [math.inf]
+    lines = []
+    for start, end in zip(bounds[:-1], bounds[1:]):
+        in_phase = (samples["time"] > start) & (samples["time"] <= end)
+        phase = samples[in_phase]
+        if not len(phase):
+            continue
+        last = phase[phase["time"] > phase["time"][-1] - window]
+        label = f"t = {last['time'][0]:.0f}..{last['time'][-1]:.0f} s"
+        lines.append(_summary_line(label, last, bit_radius))
+    return lines
+
+
+def cmd_simulate(args: argparse.Namespace) -> None:
+    params = load_params(args.params, args.set)
+    if not args.duration > 0:
+        raise UsageError(f"--duration: {args.duration:g} is out of range: expected a number > 0")
+    sim = Simulation(params)
+    stepper = sim.stepper
+    scenario = None
+    if args.scenario:
+        entries = load_scenario(args.scenario, params, stepper.string.submerged_weight)
+        scenario = Scenario(entries, float(params["surface.rpm"]), float(params["surface.wob"]),
+                            stepper.string.submerged_weight)
+    total = max(1, round(args.duration * sim.publish_rate))
+    batch = max(1, round(sim.publish_rate))
+    started = time.monotonic()
+    chunks = []
+    last_shown = 0.0
+    with SimulationBagWriter(args.output, params) as bag:
+        done = 0
+        while done < total:
+            count = min(batch, total - done)
+            applied_before = len(sim.applied)
+            rows = sim.run(count, scenario)
+            bag.write(rows, sim.applied[applied_before:])
+            chunks.append(rows)
+            done += count
+            if not args.quiet and (time.monotonic() - last_shown > 0.1 or done == total):
+                _progress(done / total, started)
+                last_shown = time.monotonic()
+    elapsed = time.monotonic() - started
+    if not args.quiet:
+        sys.stderr.write("\n")
+    samples = np.concatenate(chunks)
+    changes = [entry.time for entry in scenario.entries] if scenario else []
+    for line in phase_summaries(samples, changes, stepper.bit.bit_radius):
+        print(line)
+    print(_summary_line("whole run", samples, stepper.bit.bit_radius))
+    print(f"simulated {args.duration:g} s in {elapsed:.2f} s ({args.duration / elapsed:.0f}x real time); "
+          f"bag: {bag.path}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="drill_sim", description="drill_sim offline tools (RGD drilling model)")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    info = sub.add_parser("info", help="lumped parameters, scales, dimensionless groups and the steady state")
+    _add_params_arguments(info)
+    info.set_defaults(func=cmd_info)
+
+    simulate = sub.add_parser("simulate", help="run the model as fast as possible into a bag")
+    _add_params_arguments(simulate)
+    simulate.add_argument("--scenario", metavar="FILE", help="YAML list of timed setpoints")
+    simulate.add_argument("--duration", type=float, required=True, metavar="S", help="simulated seconds")
+    simulate.add_argument("-o", "--output", required=True, metavar="BAG", help="bag directory to create")
+    simulate.add_argument("--quiet", action="store_true", help="no progress bar")
+    simulate.set_defaults(func=cmd_simulate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], None] = args.func
+    try:
+        func(args)
+    except (ConfigError, BagError, UsageError) as error:
+        print(f"drill_sim {args.command}: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"drill_sim {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""Params files, ``--set`` overrides and scenario files, checked against the parameter table.
+
+A params file has the usual ROS form (``/**:`` then ``ros__parameters:`` then
+the nested groups), so the node and the offline tools read the same file.
+Every problem is a ConfigError whose one-line message names the file and key.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from drill_sim.model.parameters import ParameterError, Value, resolve, validate_value
+from drill_sim.model.scenario import SETPOINT_KINDS, ScenarioEntry, SetpointError, check_setpoint, setpoint_limit
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads YAML 1.2 floats such as ``60.0e6`` (ROS's parser does)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)?\.?[0-9_]*[eE][-+]?[0-9]+$|^[-+]?[0-9][0-9_]*\.[0-9_]*$|^[-+]?\.[0-9_]+$"
+               r"|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"),
+    list("-+0123456789."),
+)
+
+
+class ConfigError(ValueError):
+    """A params or scenario file, or an override, that cannot be used."""
+
+
+def _read_yaml(path: str | Path) -> Any:
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read: {error.strerror}") from None
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}:{where} not valid YAML") from None
+
+
+def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(_flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def params_from_file(path: str | Path) -> dict[str, Any]:
+    """The ``ros__parameters`` of a params file, flattened to dotted names (not yet validated)."""
+    tree = _read_yaml(path)
+    if tree is None:
+        return {}
+    if not isinstance(tree, dict):
+        raise ConfigError(f"{path}: expected '/**:' then 'ros__parameters:' at the top")
+    flat: dict[str, Any] = {}
+    for node_name, section in tree.items():
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+            raise ConfigError(f"{path}: {node_name}: expected a 'ros__parameters:' mapping")
+        flat.update(_flatten(section["ros__parameters"]))
+    return flat
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """'name=value' with the value read as YAML (so numbers are numbers)."""
+    name, sep, raw = text.partition("=")
+    if not sep or not name.strip():
+        raise ConfigError(f"--set {text}: expected name=value")
+    try:
+        value = yaml.load(raw, Loader=_Loader) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    return name.strip(), value
+
+
+def load_params(path: str | Path | None, overrides: Sequence[str] = ()) -> dict[str, Value]:
+    """Defaults, then the file, then ``--set`` overrides; every value checked."""
+    values = params_from_file(path) if path else {}
+    source = str(path) if path else "defaults"
+    for text in overrides:
+        name, value = parse_override(text)
+        values[name] = value
+    try:
+        for name, value in values.items():
+            validate_value(name, value)
+        return resolve(values)
+    except ParameterError as error:
+        raise ConfigError(f"{source}: {error}") from None
+
+
+def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weight: float) -> list[ScenarioEntry]:
+    """A YAML list of ``{t, rpm, wob, hook_load, ramp}`` entries, each checked like a live setpoint."""
+    items = _read_yaml(path)
+    if not isinstance(items, list) or not items:
+        raise ConfigError(f"{path}: expected a non-empty list of entries like '- {{t: 0, rpm: 60, wob: 80000}}'")
+    entries = []
+    previous = 0.0
+    for number, item in enumerate(items, start=1):
+        where = f"{path}: entry {number}"
+        if not isinstance(item, dict):
+            raise ConfigError(f"{where}: expected a mapping like {{t: 40, rpm: 180, ramp: 5}}")
+        unknown = set(item) - {"t", "ramp", *SETPOINT_KINDS}
+        if unknown:
+            raise ConfigError(f"{where}: unknown key {sorted(unknown)[0]!r}; allowed: t, ramp, "
+                              + ", ".join(SETPOINT_KINDS))
+        time = _number(item.get("t"), f"{where}: t", 0.0)
+        if time < previous:
+            raise ConfigError(f"{where}: t = {time:g} is earlier than the entry before ({previous:g})")
+        previous = time
+        ramp = _number(item.get("ramp", 0.0), f"{where}: ramp", 0.0)
+        targets = {}
+        for kind in SETPOINT_KINDS:
+            if kind in item:
+                value = _number(item[kind], f"{where}: {kind}", None)
+                try:
+                    targets[kind] = check_setpoint(kind, value, setpoint_limit(kind, params, submerged_weight))
+                except SetpointError as error:
+                    raise ConfigError(f"{where}: {kind}: {error}") from None
+        if "wob" in targets and "hook_load" in targets:
+            raise ConfigError(f"{where}: give wob or hook_load, not both")
+        entries.append(ScenarioEntry(time, targets, ramp))
+    return entries
+
+
+def _number(value: Any, where: str, minimum: float | None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where}: expected a number, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"{where}: {value!r} is out of range: expected a number >= {minimum:g}")
+    return float(value)

@@ -1,0 +1,1 @@
+"""The RGD model core: numpy only, no ROS."""

@@ -1,0 +1,160 @@
+"""The one table of drill_sim parameters (DESIGN §3).
+
+It feeds the ROS parameter declarations of the node, the offline validation of
+params files and the CLI's ``--set`` overrides, so a name, a unit or a range is
+written here and nowhere else.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping, Union
+
+Value = Union[float, int, str]
+
+
+class ParameterError(ValueError):
+    """A parameter value or name that cannot be used; the message names the key."""
+
+    def __init__(self, name: str, reason: str) -> None:
+        super().__init__(f"{name}: {reason}")
+        self.name = name
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One row of the parameter table."""
+
+    name: str
+    default: Value
+    unit: str
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    runtime: bool = False
+    choices: tuple[str, ...] = ()
+
+    @property
+    def kind(self) -> type:
+        return type(self.default)
+
+    def range_text(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        if self.kind is str:
+            return "a string"
+        low = "-inf" if self.minimum is None else f"{self.minimum:g}"
+        high = "inf" if self.maximum is None else f"{self.maximum:g}"
+        return f"{'an integer' if self.kind is int else 'a number'} in [{low}, {high}]"
+
+    def validate(self, value: object) -> Value:
+        """Return ``value`` converted to this parameter's type, or raise ParameterError."""
+        if self.kind is str:
+            if not isinstance(value, str):
+                raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
+            if self.choices and value not in self.choices:
+                raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
+        if self.kind is int:
+            if float(value) != int(value):
+                raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
+            value = int(value)
+        else:
+            value = float(value)
+        if not math.isfinite(value):
+            raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
+        if (self.minimum is not None and value < self.minimum) or (
+            self.maximum is not None and value > self.maximum
+        ):
+            raise ParameterError(self.name, f"{value!r} is out of range: expected {self.range_text()}")
+        return value
+
+
+def _p(name: str, default: Value, unit: str, description: str, minimum: float | None = None,
+       maximum: float | None = None, runtime: bool = False, choices: tuple[str, ...] = ()) -> ParameterSpec:
+    return ParameterSpec(name, default, unit, description, minimum, maximum, runtime, choices)
+
+
+PARAMETERS: tuple[ParameterSpec, ...] = (
+    _p("bit.radius", 0.108, "m", "bit radius a", 0.01, 1.0),
+    _p("bit.blades", 6, "", "number of identical, evenly spaced blades n", 1, 16),
+    _p("bit.wear_flat_length_per_blade", 1.2e-3, "m", "wear-flat (chamfer) length per blade l_n", 0.0, 0.05),
+    _p("bit.geometry_factor", 1.0, "", "bit geometry number gamma (1 to 4/3 for a flat bit)", 1.0, 4.0 / 3.0),
+    _p("bit.force_ratio", 0.6, "", "ratio zeta of vertical to horizontal cutting force", 0.01, 5.0),
+    _p("rock.intrinsic_specific_energy", 60e6, "Pa", "intrinsic specific energy epsilon of the rock",
+       1e6, 1e10, runtime=True),
+    _p("rock.contact_stress", 60e6, "Pa", "contact stress sigma under the wear flats", 0.0, 1e10, runtime=True),
+    _p("rock.friction_coefficient", 0.6, "", "friction coefficient mu on the wear flats", 0.0, 2.0, runtime=True),
+    _p("string.pipe_outer_diameter", 0.127, "m", "drill pipe outer diameter", 0.01, 1.0),
+    _p("string.pipe_inner_diameter", 0.1086, "m", "drill pipe inner diameter", 0.0, 1.0),
+    _p("string.pipe_length", 1000.0, "m", "drill pipe length L_p", 1.0, 20000.0),
+    _p("string.bha_outer_diameter", 0.17145, "m", "BHA (collar) outer diameter", 0.01, 1.0),
+    _p("string.bha_inner_diameter", 0.0714, "m", "BHA (collar) inner diameter", 0.0, 1.0),
+    _p("string.bha_length", 200.0, "m", "BHA length L_b", 1.0, 5000.0),
+    _p("string.steel_density", 7850.0, "kg/m^3", "steel density rho", 1000.0, 20000.0),
+    _p("string.shear_modulus", 79e9, "Pa", "steel shear modulus G", 1e9, 1e12),
+    _p("string.mud_density", 1200.0, "kg/m^3", "drilling mud density (buoyancy of W_s)", 0.0, 5000.0),
+    _p("string.mass", 0.0, "kg", "BHA mass M; 0 = derive from geometry", 0.0, 1e9),
+    _p("string.inertia", 0.0, "kg*m^2", "BHA polar moment of inertia I; 0 = derive from geometry", 0.0, 1e9),
+    _p("string.torsional_stiffness", 0.0, "N*m/rad", "drill-pipe torsional stiffness C; 0 = derive from geometry",
+       0.0, 1e12),
+    _p("string.submerged_weight", 0.0, "N", "submerged weight of the string W_s; 0 = derive from geometry",
+       0.0, 1e9),
+    _p("string.torsional_damping", 0.0, "N*m*s/rad", "viscous torque -c_t*Omega on the BHA; 0 = the paper's model",
+       0.0, 1e9),
+    _p("string.axial_damping", 0.0, "N*s/m", "viscous force -c_a*V on the BHA; 0 = the paper's model", 0.0, 1e9),
+    _p("surface.rpm", 60.0, "rev/min", "surface rotary speed setpoint Omega_o", 0.0, 1000.0, runtime=True),
+    _p("surface.wob", 80000.0, "N", "applied weight W_o (hook load = W_s - W_o)", 0.0, 1e8, runtime=True),
+    _p("sim.time_step", 0.0, "s", "time step upper bound; 0 = 1e-3 * t*; rounded down so that a whole "
+       "number of steps fits in one publish period", 0.0, 1.0),
+    _p("sim.publish_rate", 100.0, "Hz", "output samples per second of simulated time", 0.1, 10000.0),
+    _p("sim.real_time_factor", 1.0, "", "simulated seconds per wall second; 0 = as fast as possible",
+       0.0, 10000.0, runtime=True),
+    _p("sim.initial_state", "steady", "", "steady: drilling at the initial setpoints; rest: on bottom, "
+       "not turning, string relaxed", choices=("steady", "rest")),
+    _p("sim.perturbation", 1e-3, "", "relative perturbation of the initial bit speed (steady start)", -0.5, 0.5),
+    _p("limits.max_rpm", 400.0, "rev/min", "rpm setpoints above this are rejected", 0.0, 1000.0, runtime=True),
+    _p("limits.max_hook_load", 0.0, "N", "hook-load setpoints above this are rejected; 0 = 2 * W_s",
+       0.0, 1e9, runtime=True),
+    _p("record.path", "", "", "bag directory to record into; empty = no recording"),
+)
+
+SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
+
+
+def defaults() -> dict[str, Value]:
+    """Every parameter at its default value."""
+    return {spec.name: spec.default for spec in PARAMETERS}
+
+
+def validate_value(name: str, value: object) -> Value:
+    """Check one value against the table; unknown names are refused."""
+    spec = SPECS.get(name)
+    if spec is None:
+        raise ParameterError(name, "unknown parameter")
+    return spec.validate(value)
+
+
+def resolve(overrides: Mapping[str, object]) -> dict[str, Value]:
+    """Defaults updated with ``overrides``, every value checked, cross-checks included."""
+    params = defaults()
+    for name, value in overrides.items():
+        params[name] = validate_value(name, value)
+    check_consistency(params)
+    return params
+
+
+def check_consistency(params: Mapping[str, Value]) -> None:
+    """Relations between parameters that a single range cannot express."""
+    for part in ("pipe", "bha"):
+        outer, inner = f"string.{part}_outer_diameter", f"string.{part}_inner_diameter"
+        if params[inner] >= params[outer]:
+            raise ParameterError(inner, f"must be smaller than {outer} ({params[outer]:g} m)")
+    if params["string.mud_density"] >= params["string.steel_density"]:
+        raise ParameterError("string.mud_density",
+                             f"must be smaller than string.steel_density ({params['string.steel_density']:g})")
+    if params["surface.rpm"] > params["limits.max_rpm"]:
+        raise ParameterError("surface.rpm", f"must not exceed limits.max_rpm ({params['limits.max_rpm']:g})")

@@ -1,0 +1,88 @@
+"""Timed setpoint schedules (DESIGN §5) and the setpoint limits of DESIGN §6."""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+from .parameters import Value
+
+RPM, WOB, HOOK_LOAD = "rpm", "wob", "hook_load"
+SETPOINT_KINDS = (RPM, WOB, HOOK_LOAD)
+
+
+class SetpointError(ValueError):
+    """A setpoint that must be rejected: NaN, infinite, negative or over its limit."""
+
+
+def setpoint_limit(kind: str, params: Mapping[str, Value], submerged_weight: float) -> float:
+    """Upper bound of a setpoint: limits.max_rpm, limits.max_hook_load (0 = 2 W_s), and W_s for wob."""
+    if kind == RPM:
+        return float(params["limits.max_rpm"])
+    if kind == HOOK_LOAD:
+        return float(params["limits.max_hook_load"]) or 2.0 * submerged_weight
+    return submerged_weight
+
+
+def check_setpoint(kind: str, value: float, limit: float) -> float:
+    if not math.isfinite(value):
+        raise SetpointError(f"{kind} setpoint {value!r} is not a finite number")
+    if value < 0.0:
+        raise SetpointError(f"{kind} setpoint {value:g} is negative")
+    if value > limit:
+        raise SetpointError(f"{kind} setpoint {value:g} is over its limit {limit:g}")
+    return value
+
+
+@dataclass(frozen=True)
+class ScenarioEntry:
+    """From ``time`` on, move the named setpoints to their targets over ``ramp`` seconds."""
+
+    time: float
+    targets: Mapping[str, float]
+    ramp: float = 0.0
+
+
+class _Ramp:
+    """One setpoint as a piecewise-linear function of time, each entry ramping from where it was."""
+
+    def __init__(self, initial: float) -> None:
+        self.times: list[float] = []
+        self.segments: list[tuple[float, float, float, float]] = []  # start, end, from, to
+        self.initial = initial
+
+    def add(self, time: float, ramp: float, target: float) -> None:
+        start_value = self(time)
+        self.times.append(time)
+        self.segments.append((time, time + ramp, start_value, target))
+
+    def __call__(self, time: float) -> float:
+        index = bisect.bisect_right(self.times, time) - 1
+        if index < 0:
+            return self.initial
+        start, end, value_from, value_to = self.segments[index]
+        if time >= end:
+            return value_to
+        return value_from + (value_to - value_from) * (time - start) / (end - start)
+
+
+class Scenario:
+    """Setpoints over time; weight targets given as hook load are turned into W_o through W_s."""
+
+    def __init__(self, entries: Sequence[ScenarioEntry], initial_rpm: float, initial_weight: float,
+                 submerged_weight: float) -> None:
+        self.entries = sorted(entries, key=lambda entry: entry.time)
+        self.rpm = _Ramp(initial_rpm)
+        self.applied_weight = _Ramp(initial_weight)
+        for entry in self.entries:
+            if RPM in entry.targets:
+                self.rpm.add(entry.time, entry.ramp, entry.targets[RPM])
+            if WOB in entry.targets:
+                self.applied_weight.add(entry.time, entry.ramp, entry.targets[WOB])
+            if HOOK_LOAD in entry.targets:
+                self.applied_weight.add(entry.time, entry.ramp, submerged_weight - entry.targets[HOOK_LOAD])
+
+    @property
+    def end_time(self) -> float:
+        return max((entry.time + entry.ramp for entry in self.entries), default=0.0)

@@ -1,0 +1,64 @@
+"""Every topic drill_sim reads or writes: its name, type and unit (DESIGN §3).
+
+Names are relative so that ``-r __ns:=/rig1`` moves a whole rig; bags of the
+offline tools use the root namespace.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+FLOAT64 = "std_msgs/msg/Float64"
+WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+
+BIT_FRAME = "bit"
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    msgtype: str
+    description: str
+
+    def in_namespace(self, namespace: str = "/") -> str:
+        """The resolved name: absolute names stay, relative ones go under ``namespace``."""
+        if self.name.startswith("/"):
+            return self.name
+        return namespace.rstrip("/") + "/" + self.name
+
+
+RPM_SETPOINT = Topic("surface/rpm_setpoint", FLOAT64, "surface rotary speed setpoint, rev/min")
+HOOK_LOAD_SETPOINT = Topic("surface/hook_load_setpoint", FLOAT64, "hook load setpoint, N")
+WOB_SETPOINT = Topic("surface/wob_setpoint", FLOAT64, "applied weight W_o setpoint, N")
+INPUTS = (RPM_SETPOINT, HOOK_LOAD_SETPOINT, WOB_SETPOINT)
+
+BIT_TORQUE = Topic("bit/torque", FLOAT64, "torque on bit T, N*m")
+BIT_WEIGHT = Topic("bit/weight", FLOAT64, "weight on bit W, N")
+BIT_ANGULAR_VELOCITY = Topic("bit/angular_velocity", FLOAT64, "bit speed Omega, rad/s")
+BIT_RPM = Topic("bit/rpm", FLOAT64, "bit speed, rev/min")
+BIT_DEPTH_OF_CUT = Topic("bit/depth_of_cut", FLOAT64, "depth of cut per revolution, all blades, m")
+BIT_ROP = Topic("bit/rate_of_penetration", FLOAT64, "rate of penetration V, m/s")
+BIT_DEPTH = Topic("bit/depth", FLOAT64, "bit depth U, m")
+BIT_WRENCH = Topic("bit/wrench", WRENCH_STAMPED, "force.z = W, torque.z = T, frame bit")
+BIT_TWIST = Topic("bit/twist", TWIST_STAMPED, "angular.z = Omega, linear.z = V, frame bit")
+SURFACE_TORQUE = Topic("surface/torque", FLOAT64, "string torque at the top C*(Phi_top - Phi), N*m")
+SURFACE_RPM = Topic("surface/rpm", FLOAT64, "applied surface speed, rev/min")
+SURFACE_HOOK_LOAD = Topic("surface/hook_load", FLOAT64, "applied hook load, N")
+STICK_SLIP_SEVERITY = Topic("bit/stick_slip_severity", FLOAT64,
+                            "(max - min) / (2 mean) of bit speed over the last 20 s")
+STICK_FRACTION = Topic("metrics/stick_fraction", FLOAT64, "fraction of the last 20 s stuck")
+MSE = Topic("metrics/mse", FLOAT64, "mechanical specific energy at the bit over the last 20 s, Pa")
+CLOCK = Topic("/clock", CLOCK_TYPE, "simulated time, from 0")
+DIAGNOSTICS = Topic("/diagnostics", DIAGNOSTIC_ARRAY, "1 Hz node status")
+
+# Published once per output sample, in this order, in the node and in bags.
+SAMPLE_TOPICS = (
+    BIT_TORQUE, BIT_WEIGHT, BIT_ANGULAR_VELOCITY, BIT_RPM, BIT_DEPTH_OF_CUT, BIT_ROP, BIT_DEPTH,
+    BIT_WRENCH, BIT_TWIST, SURFACE_TORQUE, SURFACE_RPM, SURFACE_HOOK_LOAD,
+    STICK_SLIP_SEVERITY, STICK_FRACTION, MSE, CLOCK,
+)
+
+# Every topic drill_sim bags may hold, in the root namespace.
+BAG_TOPICS = INPUTS + SAMPLE_TOPICS

@@ -1,0 +1,100 @@
+"""CDR (little-endian, XCDR1) encodings of the fixed-size messages drill_sim writes.
+
+Each message type is a packed numpy dtype whose bytes are exactly what rclpy's
+``serialize_message`` produces (a test checks this), so a whole batch of
+samples becomes bag payloads without a per-message Python call.
+"""
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+from drill_sim.model.lumped import RPM_TO_RAD_S
+from drill_sim.topics import (BIT_ANGULAR_VELOCITY, BIT_DEPTH, BIT_DEPTH_OF_CUT, BIT_FRAME, BIT_ROP, BIT_RPM,
+                              BIT_TORQUE, BIT_TWIST, BIT_WEIGHT, BIT_WRENCH, CLOCK, MSE, SAMPLE_TOPICS,
+                              STICK_FRACTION, STICK_SLIP_SEVERITY, SURFACE_HOOK_LOAD, SURFACE_RPM, SURFACE_TORQUE)
+
+ENCAPSULATION = 0x00000100  # bytes 00 01 00 00: CDR little-endian, no options
+FLOAT64 = np.dtype([("cdr", "<u4"), ("data", "<f8")])
+CLOCK_DTYPE = np.dtype([("cdr", "<u4"), ("sec", "<i4"), ("nanosec", "<u4")])
+_FLOAT64_STRUCT = struct.Struct("<Id")
+
+
+def float64_cdr(value: float) -> bytes:
+    """One std_msgs/Float64."""
+    return _FLOAT64_STRUCT.pack(ENCAPSULATION, value)
+
+
+def float64_value(data: bytes) -> float:
+    return _FLOAT64_STRUCT.unpack_from(data)[1]
+
+
+def stamped_vectors_dtype(frame_id: str) -> np.dtype:
+    """Header (stamp, frame_id) then two Vector3: WrenchStamped (force, torque) or TwistStamped (linear, angular)."""
+    length = len(frame_id.encode("utf-8")) + 1
+    padding = (-(12 + length)) % 8
+    fields = [("cdr", "<u4"), ("sec", "<i4"), ("nanosec", "<u4"), ("frame_length", "<u4"),
+              ("frame", f"S{length + padding}")]
+    fields += [(name, "<f8") for name in ("ax", "ay", "az", "bx", "by", "bz")]
+    return np.dtype(fields)
+
+
+def float64_batch(values: np.ndarray) -> np.ndarray:
+    out = np.empty(len(values), dtype=FLOAT64)
+    out["cdr"] = ENCAPSULATION
+    out["data"] = values
+    return out
+
+
+def _stamp(out: np.ndarray, stamps_ns: np.ndarray) -> None:
+    out["cdr"] = ENCAPSULATION
+    out["sec"] = stamps_ns // 1_000_000_000
+    out["nanosec"] = stamps_ns % 1_000_000_000
+
+
+def clock_batch(stamps_ns: np.ndarray) -> np.ndarray:
+    out = np.empty(len(stamps_ns), dtype=CLOCK_DTYPE)
+    _stamp(out, stamps_ns)
+    return out
+
+
+def stamped_z_batch(stamps_ns: np.ndarray, first_z: np.ndarray, second_z: np.ndarray,
+                    frame_id: str = BIT_FRAME) -> np.ndarray:
+    """Stamped pair of vectors with only z set: (force.z, torque.z) or (linear.z, angular.z)."""
+    out = np.zeros(len(stamps_ns), dtype=stamped_vectors_dtype(frame_id))
+    _stamp(out, stamps_ns)
+    out["frame_length"] = len(frame_id.encode("utf-8")) + 1
+    out["frame"] = frame_id.encode("utf-8")
+    out["az"] = first_z
+    out["bz"] = second_z
+    return out
+
+
+def stamps_ns(times: np.ndarray) -> np.ndarray:
+    """Simulated time in s to integer nanoseconds, the bags' log time and the message stamps."""
+    return np.rint(np.asarray(times) * 1e9).astype(np.int64)
+
+
+def sample_payloads(samples: np.ndarray) -> list[np.ndarray]:
+    """CDR payloads of every sample topic, in the order of ``SAMPLE_TOPICS``."""
+    stamps = stamps_ns(samples["time"])
+    by_topic = {
+        BIT_TORQUE: float64_batch(samples["torque"]),
+        BIT_WEIGHT: float64_batch(samples["weight"]),
+        BIT_ANGULAR_VELOCITY: float64_batch(samples["angular_velocity"]),
+        BIT_RPM: float64_batch(samples["angular_velocity"] / RPM_TO_RAD_S),
+        BIT_DEPTH_OF_CUT: float64_batch(samples["depth_of_cut"]),
+        BIT_ROP: float64_batch(samples["rate_of_penetration"]),
+        BIT_DEPTH: float64_batch(samples["depth"]),
+        BIT_WRENCH: stamped_z_batch(stamps, samples["weight"], samples["torque"]),
+        BIT_TWIST: stamped_z_batch(stamps, samples["rate_of_penetration"], samples["angular_velocity"]),
+        SURFACE_TORQUE: float64_batch(samples["surface_torque"]),
+        SURFACE_RPM: float64_batch(samples["surface_speed"] / RPM_TO_RAD_S),
+        SURFACE_HOOK_LOAD: float64_batch(samples["hook_load"]),
+        STICK_SLIP_SEVERITY: float64_batch(samples["severity"]),
+        STICK_FRACTION: float64_batch(samples["stick_fraction"]),
+        MSE: float64_batch(samples["mse"]),
+        CLOCK: clock_batch(stamps),
+    }
+    return [by_topic[topic] for topic in SAMPLE_TOPICS]
