@@ -10,6 +10,9 @@ sector), so the ring has N + 1 slots and the current blade never overwrites
 what it is about to read. Work per step is O(1), memory constant, and stick (no
 sweep) and bouncing (d <= 0, max(old, U)) need no special case.
 
+The bit touches the rock when d >= 0 (at d = 0 the wear flats can carry load
+but nothing is cut) and is off bottom when d < 0.
+
 The set-valued wear-flat contact and the one-sided rotation are resolved at the
 velocity level each step, without smoothing: try full friction (g = 1), then
 none (g = 0), else V = 0 with the balancing g; Omega = max(0, ...).
@@ -142,7 +145,7 @@ class Stepper:
     def mode(self) -> int:
         if self.stuck:
             return STICK
-        if self.last_depth_of_cut <= 0.0:
+        if self.last_depth_of_cut < 0.0:
             return OFF_BOTTOM
         return CONTACT_LOST if self.last_contact_fraction == 0.0 else CUTTING
 
@@ -185,12 +188,14 @@ class Stepper:
             string_torque = stiffness * twist
             if d > 0.0:
                 w_c, t_c, w_f, t_f = cut_w * d, cut_t * d, flat_w, flat_t
+            elif d == 0.0:  # touching: the wear flats can carry load, nothing is cut
+                w_c, t_c, w_f, t_f = 0.0, 0.0, flat_w, flat_t
             else:
                 w_c = t_c = w_f = t_f = 0.0
             if stuck and string_torque <= t_c + t_f:
                 # Stuck: the bit holds the string torque; on bottom U is frozen and W = W_o.
                 t = string_torque
-                if d > 0.0:
+                if d >= 0.0:
                     v, w, g = 0.0, w_o, 1.0
                 else:
                     v += dt_m * (w_o - c_a * v)
@@ -218,7 +223,7 @@ class Stepper:
                 stuck = omega_new <= 0.0
                 if stuck:
                     omega_new = 0.0
-                    if d > 0.0:
+                    if d >= 0.0:
                         v_new = 0.0
             u_new = u + v_new * dt
             phi_new = phi + omega_new * dt
