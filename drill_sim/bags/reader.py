@@ -1,0 +1,143 @@
+"""Read rosbag2 MCAP bags, whole or truncated.
+
+A complete file is read through its summary, in log-time order. A file without
+a usable summary (a writer killed before closing, a truncated copy) is read
+record by record up to the first damaged byte: every whole chunk before it is
+kept, and ``complete`` is False with ``problem`` saying what stopped the read.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import BinaryIO, Iterator
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+from .errors import BagError
+
+READ_ERRORS = (McapError, EOFError, ValueError, KeyError, OSError, MemoryError, UnicodeDecodeError)
+
+
+@dataclass
+class TopicInfo:
+    """One channel of the bag."""
+
+    channel_id: int
+    topic: str
+    msgtype: str
+    definition: str
+    encoding: str
+    metadata: dict[str, str]
+    count: int = 0
+
+
+def mcap_file(path: str | Path) -> Path:
+    """The MCAP file of a bag directory (or the file itself)."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(path, "no such file or directory")
+    if path.is_dir():
+        files = sorted(path.glob("*.mcap"))
+        if not files:
+            raise BagError(path, "not a bag: no .mcap file in the directory")
+        if len(files) > 1:
+            raise BagError(path, f"holds {len(files)} .mcap files; give one of them")
+        return files[0]
+    return path
+
+
+class BagReader:
+    """Messages, topics and metadata of one bag; use as a context manager."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = mcap_file(path)
+        try:
+            self._stream: BinaryIO = self.path.open("rb")
+        except OSError as error:
+            raise BagError(self.path, f"cannot open: {error.strerror}") from None
+        self.topics: dict[int, TopicInfo] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.complete = True
+        self.problem = ""
+        self._summary = None
+        magic = self._stream.read(8)
+        if magic != b"\x89MCAP0\r\n":
+            raise BagError(self.path, "not an MCAP file (bad magic bytes)")
+        try:
+            self._stream.seek(0)
+            self._summary = make_reader(self._stream).get_summary()
+        except READ_ERRORS as error:
+            self._summary = None
+            self.complete = False
+            self.problem = f"no valid summary ({type(error).__name__}); read up to the damage"
+        if self._summary is None:
+            self.complete = False
+            self.problem = self.problem or "no summary; read up to the damage"
+        else:
+            schemas = self._summary.schemas
+            for channel in self._summary.channels.values():
+                self._add_topic(channel, schemas.get(channel.schema_id))
+            stats = self._summary.statistics
+            if stats is not None:
+                for channel_id, count in stats.channel_message_counts.items():
+                    if channel_id in self.topics:
+                        self.topics[channel_id].count = count
+            self._stream.seek(0)
+            try:
+                self.metadata = {m.name: dict(m.metadata) for m in make_reader(self._stream).iter_metadata()}
+            except READ_ERRORS:
+                self.metadata = {}
+
+    def _add_topic(self, channel: Channel, schema: Schema | None) -> None:
+        self.topics[channel.id] = TopicInfo(
+            channel_id=channel.id, topic=channel.topic, msgtype=schema.name if schema else "",
+            definition=schema.data.decode("utf-8", "replace") if schema else "",
+            encoding=schema.encoding if schema else "", metadata=dict(channel.metadata))
+
+    def messages(self) -> Iterator[tuple[TopicInfo, int, bytes]]:
+        """(topic, log time in ns, serialized data), in log-time order when the summary allows."""
+        self._stream.seek(0)
+        if self._summary is not None:
+            try:
+                for _, channel, message in make_reader(self._stream).iter_messages(log_time_order=True):
+                    yield self.topics[channel.id], message.log_time, message.data
+                return
+            except READ_ERRORS as error:
+                self.complete = False
+                self.problem = f"damaged data ({type(error).__name__}); stopped there"
+                return
+        yield from self._scan()
+
+    def _scan(self) -> Iterator[tuple[TopicInfo, int, bytes]]:
+        schemas: dict[int, Schema] = {}
+        counts_from_scan: dict[int, int] = {}
+        try:
+            for record in StreamReader(self._stream, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    if record.id not in self.topics:
+                        self._add_topic(record, schemas.get(record.schema_id))
+                elif isinstance(record, Metadata):
+                    self.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Message) and record.channel_id in self.topics:
+                    info = self.topics[record.channel_id]
+                    counts_from_scan[record.channel_id] = counts_from_scan.get(record.channel_id, 0) + 1
+                    info.count = counts_from_scan[record.channel_id]
+                    yield info, record.log_time, record.data
+        except READ_ERRORS as error:
+            self.problem = f"truncated or damaged after the last whole chunk ({type(error).__name__})"
+
+    def close(self) -> None:
+        self._stream.close()
+
+    def __enter__(self) -> "BagReader":
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()

@@ -1,0 +1,165 @@
+"""Bags from `drill_sim simulate` are standard rosbag2/MCAP and hold exactly the in-memory run."""
+from __future__ import annotations
+
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.reader import read_ros2_messages
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from drill_sim.bags.reader import BagReader
+from drill_sim.bags.simulation_bag import PARAMETERS_METADATA, decode_parameters
+from drill_sim.bags.writer import BagWriter
+from drill_sim.config import load_params, load_scenario
+from drill_sim.model.lumped import RPM_TO_RAD_S
+from drill_sim.model.scenario import Scenario
+from drill_sim.model.simulation import Simulation
+from drill_sim.topics import BAG_TOPICS, FLOAT64, SAMPLE_TOPICS
+from msg_adapters import cdr
+from helpers import cli_env, config
+
+DURATION = 40.0
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    """A `drill_sim simulate` bag of the rpm step, and the same run in memory."""
+    bag = tmp_path_factory.mktemp("bags") / "rpm_step"
+    result = subprocess.run(
+        ["drill_sim", "simulate", "--params", str(config("default.yaml")), "--scenario",
+         str(config("scenarios/rpm_step.yaml")), "--duration", str(DURATION), "-o", str(bag), "--quiet"],
+        capture_output=True, text=True, env=cli_env(), timeout=120)
+    assert result.returncode == 0, result.stderr
+    params = load_params(config("default.yaml"))
+    sim = Simulation(params)
+    ws = sim.stepper.string.submerged_weight
+    scenario = Scenario(load_scenario(config("scenarios/rpm_step.yaml"), params, ws), 60.0, 80000.0, ws)
+    rows = sim.run(round(DURATION * sim.publish_rate), scenario)
+    return bag, rows, sim, result.stdout
+
+
+def test_summary_is_printed(simulated):
+    _, _, _, stdout = simulated
+    assert "whole run: bit" in stdout and "stick fraction" in stdout and "m/h" in stdout
+    assert "bag:" in stdout
+
+
+def test_rosbags_reads_topics_types_counts_times_and_values(simulated):
+    bag, rows, sim, _ = simulated
+    with Reader(bag) as reader:
+        topics = {c.topic: c.msgtype for c in reader.connections}
+        assert topics == {t.in_namespace("/"): t.msgtype for t in BAG_TOPICS}
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        for topic in SAMPLE_TOPICS:
+            assert counts[topic.in_namespace("/")] == len(rows) == 4000
+        torque, times, wrench_z, rpm_setpoints = [], [], [], []
+        for connection, timestamp, raw in reader.messages():
+            msg = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
+            if connection.topic == "/bit/torque":
+                torque.append(msg.data)
+                times.append(timestamp)
+            elif connection.topic == "/bit/wrench":
+                wrench_z.append((msg.wrench.force.z, msg.wrench.torque.z, msg.header.frame_id,
+                                 msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec, timestamp))
+            elif connection.topic == "/surface/rpm_setpoint":
+                rpm_setpoints.append((timestamp, msg.data))
+    assert times == [10_000_000 * (i + 1) for i in range(len(rows))]
+    np.testing.assert_array_equal(torque, rows["torque"])
+    force, moment, frames, stamps, logs = zip(*wrench_z)
+    np.testing.assert_array_equal(force, rows["weight"])
+    np.testing.assert_array_equal(moment, rows["torque"])
+    assert set(frames) == {"bit"} and stamps == logs
+    applied = [(round(s.time * 1e9), s.value) for s in sim.applied if s.kind == "rpm"]
+    assert rpm_setpoints == applied
+    assert rpm_setpoints[0][0] == 30_000_000_000 + 10_000_000 and rpm_setpoints[-1] == (35_000_000_000, 180.0)
+
+
+def test_mcap_ros2_support_decodes_every_message(simulated):
+    bag, rows, _, _ = simulated
+    counts: dict[str, int] = {}
+    rpm = []
+    for message in read_ros2_messages(str(next(bag.glob("*.mcap")))):
+        counts[message.channel.topic] = counts.get(message.channel.topic, 0) + 1
+        if message.channel.topic == "/bit/rpm":
+            rpm.append(message.ros_msg.data)
+        if message.channel.topic == "/clock" and counts["/clock"] == 7:
+            assert message.ros_msg.clock.sec == 0 and message.ros_msg.clock.nanosec == 70_000_000
+    assert counts["/bit/twist"] == counts["/metrics/mse"] == len(rows)
+    np.testing.assert_allclose(rpm, rows["angular_velocity"] / RPM_TO_RAD_S, rtol=1e-15)
+
+
+def test_mcap_summary_qos_and_stored_parameters(simulated):
+    bag, rows, _, _ = simulated
+    with open(next(bag.glob("*.mcap")), "rb") as stream:
+        reader = make_reader(stream)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        assert header.profile == "ros2"
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+        assert all("reliability: reliable" in c.metadata["offered_qos_profiles"] for c in summary.channels.values())
+        assert summary.statistics.message_count == sum(1 for _ in reader.iter_messages())
+        stored = {m.name: m.metadata for m in reader.iter_metadata()}
+    params = decode_parameters(stored[PARAMETERS_METADATA])
+    assert params == load_params(config("default.yaml"))
+
+
+@pytest.mark.parametrize("msgtype", ["std_msgs/msg/Float64", "geometry_msgs/msg/WrenchStamped",
+                                     "geometry_msgs/msg/TwistStamped", "rosgraph_msgs/msg/Clock"])
+def test_cdr_templates_equal_rclpy_serialization(msgtype):
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import TwistStamped, WrenchStamped
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+
+    stamps = np.array([0, 1_234_567_891, 86_400 * 10 ** 9 + 5])
+    a, b = np.array([1.5, -2.25e5, 3e-9]), np.array([-7.0, 0.0, 1e300])
+    for i, stamp in enumerate(stamps):
+        time_msg = Time(sec=int(stamp // 10 ** 9), nanosec=int(stamp % 10 ** 9))
+        if msgtype.endswith("Float64"):
+            ours, theirs = cdr.float64_batch(a)[i].tobytes(), serialize_message(Float64(data=float(a[i])))
+            assert cdr.float64_cdr(float(a[i])) == theirs
+        elif msgtype.endswith("Clock"):
+            ours, theirs = cdr.clock_batch(stamps)[i].tobytes(), serialize_message(Clock(clock=time_msg))
+        elif msgtype.endswith("WrenchStamped"):
+            msg = WrenchStamped()
+            msg.header.stamp, msg.header.frame_id = time_msg, "bit"
+            msg.wrench.force.z, msg.wrench.torque.z = float(a[i]), float(b[i])
+            ours, theirs = cdr.stamped_z_batch(stamps, a, b)[i].tobytes(), serialize_message(msg)
+        else:
+            msg = TwistStamped()
+            msg.header.stamp, msg.header.frame_id = time_msg, "bit"
+            msg.twist.linear.z, msg.twist.angular.z = float(a[i]), float(b[i])
+            ours, theirs = cdr.stamped_z_batch(stamps, a, b)[i].tobytes(), serialize_message(msg)
+        assert ours == theirs
+
+
+def test_writer_flushes_at_least_once_a_second(tmp_path):
+    writer = BagWriter(tmp_path / "flushing", flush_interval=1.0)
+    channel = writer.add_topic("/x", FLOAT64)
+    for i in range(10):
+        writer.write(channel, i, cdr.float64_cdr(float(i)))
+    time.sleep(1.1)
+    writer.write(channel, 10, cdr.float64_cdr(10.0))
+    # Not closed, as if the process had been killed: the disk already holds every message.
+    with BagReader(writer.mcap_path) as reader:
+        values = [cdr.float64_value(data) for _, _, data in reader.messages()]
+        assert not reader.complete
+    assert values == [float(i) for i in range(11)]
+    writer.close()
+    with Reader(tmp_path / "flushing") as reader:
+        assert reader.message_count == 11
+
+
+def test_an_existing_output_is_refused(tmp_path):
+    from drill_sim.bags.errors import BagError
+
+    (tmp_path / "taken").mkdir()
+    with pytest.raises(BagError, match="taken: already exists"):
+        BagWriter(tmp_path / "taken")

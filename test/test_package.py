@@ -1,0 +1,62 @@
+"""The ament package: `colcon build` installs every console script where `ros2 run` looks."""
+from __future__ import annotations
+
+import configparser
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+from helpers import ROOT, cli_env
+
+
+def console_scripts(site_packages) -> list[str]:
+    """The console scripts the built package declares (its installed entry_points.txt)."""
+    (entry_points,) = site_packages.glob("drill_sim-*info/entry_points.txt")
+    parser = configparser.ConfigParser()
+    parser.read(entry_points)
+    return list(parser["console_scripts"])
+
+
+def test_package_xml_declares_the_ros_dependencies():
+    root = ET.parse(ROOT / "package.xml").getroot()
+    assert root.get("format") == "3" and root.findtext("name") == "drill_sim"
+    exec_depends = {e.text for e in root.findall("exec_depend")}
+    assert {"rclpy", "std_msgs", "geometry_msgs", "rosgraph_msgs", "diagnostic_msgs", "std_srvs",
+            "python3-numpy", "python3-yaml"} <= exec_depends
+    assert {e.text for e in root.findall("test_depend")} >= {"python3-pytest"}
+    assert root.find("export/build_type").text == "ament_python"
+    cfg = configparser.ConfigParser()
+    cfg.read(ROOT / "setup.cfg")
+    assert cfg["install"]["install_scripts"] == "$base/lib/drill_sim"
+
+
+def test_colcon_build_puts_each_console_script_into_lib_drill_sim(tmp_path):
+    colcon = os.path.join(os.path.dirname(sys.executable), "colcon")
+    result = subprocess.run(
+        [colcon, "--log-base", str(tmp_path / "log"), "build", "--base-paths", str(ROOT),
+         "--build-base", str(tmp_path / "build"), "--install-base", str(tmp_path / "install"),
+         "--event-handlers", "console_direct-"],
+        cwd=tmp_path, capture_output=True, text=True, env=cli_env(), timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    install = tmp_path / "install" / "drill_sim"
+    site_packages = install / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+    env = cli_env(AMENT_PREFIX_PATH=str(install), PYTHONPATH=str(site_packages))
+    # What `ros2 run drill_sim X` does: find the package prefix in the ament index, run lib/drill_sim/X.
+    found = subprocess.run([sys.executable, "-c", "from ament_index_python.packages import get_package_prefix;"
+                            "print(get_package_prefix('drill_sim'))"],
+                           capture_output=True, text=True, env=env, timeout=60)
+    assert found.returncode == 0, found.stderr
+    prefix = found.stdout.strip()
+    assert os.path.samefile(prefix, install)
+    scripts = console_scripts(site_packages)
+    assert "drill_sim" in scripts
+    for script in scripts:
+        path = os.path.join(prefix, "lib", "drill_sim", script)
+        assert os.access(path, os.X_OK), path
+    config = install / "share" / "drill_sim" / "config" / "default.yaml"
+    info = subprocess.run([os.path.join(prefix, "lib", "drill_sim", "drill_sim"), "info", "--params", str(config)],
+                          capture_output=True, text=True, env=env, timeout=60, cwd=tmp_path)
+    assert info.returncode == 0, info.stderr
+    assert "ψ = 17.86" in info.stdout
+    assert (install / "share" / "drill_sim" / "config" / "scenarios" / "rpm_step.yaml").is_file()
