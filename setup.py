@@ -25,6 +25,7 @@ setup(
     entry_points={
         "console_scripts": [
             "drill_sim = drill_sim.cli:main",
+            "drill_sim_node = drill_sim.node:main",
         ],
     },
 )

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -86,6 +86,18 @@ class Simulation:
         for _ in range(samples):
             if scenario is not None:
                 self.follow(scenario)
+            rows.append(self.step_sample())
+        return np.array(rows, dtype=SAMPLE_DTYPE)
+
+    def replay(self, samples: int, setpoints: Sequence[AppliedSetpoint]) -> np.ndarray:
+        """``samples`` output samples, applying each logged setpoint at the step it applied before."""
+        pending = sorted(setpoints, key=lambda setpoint: setpoint.step)
+        rows = []
+        index = 0
+        for _ in range(samples):
+            while index < len(pending) and pending[index].step <= self.stepper.step_index:
+                self.apply(pending[index].kind, pending[index].value)
+                index += 1
             rows.append(self.step_sample())
         return np.array(rows, dtype=SAMPLE_DTYPE)
 

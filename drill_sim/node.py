@@ -1,0 +1,303 @@
+"""``drill_sim_node``: the RGD model stepped in real time, driven and read through topics.
+
+The node wires parts together and holds no physics: the model is a
+``Simulation``, the pacing a ``Pacer``, the messages come from ``msg_adapters``
+and the bag from ``SimulationBagWriter``. Every output sample is the CDR that
+also goes into the bag, published as serialized bytes.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+from drill_sim.bags.simulation_bag import SimulationBagWriter
+from drill_sim.config import ConfigError
+from drill_sim.model.metrics import METRICS_WINDOW
+from drill_sim.model.parameters import PARAMETERS, SPECS, ParameterError, ParameterSpec, Value, check_consistency
+from drill_sim.model.scenario import HOOK_LOAD, RPM, WOB, SetpointError, check_setpoint, setpoint_limit
+from drill_sim.model.simulation import SAMPLE_DTYPE, Simulation
+from drill_sim.model.stepper import MODE_NAMES
+from drill_sim.pacing import Pacer
+from drill_sim.topics import DIAGNOSTICS, HOOK_LOAD_SETPOINT, RPM_SETPOINT, SAMPLE_TOPICS, WOB_SETPOINT
+from msg_adapters.cdr import sample_payloads
+from msg_adapters.ros import diagnostics, message_class
+
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                 durability=DurabilityPolicy.VOLATILE)
+TICK_BUDGET = 0.05  # s of wall time a timer tick may spend stepping before it lets callbacks run
+WARN_PERIOD = 2.0   # s between repeats of a throttled warning
+ROCK = ("rock.intrinsic_specific_energy", "rock.contact_stress", "rock.friction_coefficient")
+SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
+
+
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """The ROS descriptor of one table row: description with unit, range, read-only flag."""
+    unit = f" [{spec.unit}]" if spec.unit else ""
+    desc = ParameterDescriptor(name=spec.name, description=spec.description + unit, read_only=not spec.runtime,
+                               additional_constraints=spec.range_text())
+    if spec.kind is float:
+        desc.type = ParameterType.PARAMETER_DOUBLE
+        desc.floating_point_range = [FloatingPointRange(from_value=spec.minimum, to_value=spec.maximum, step=0.0)]
+    elif spec.kind is int:
+        desc.type = ParameterType.PARAMETER_INTEGER
+        desc.integer_range = [IntegerRange(from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
+    else:
+        desc.type = ParameterType.PARAMETER_STRING
+    return desc
+
+
+class DrillSimNode(Node):
+    """The simulator node; see DESIGN §3 for its topics, parameters and services."""
+
+    def __init__(self) -> None:
+        super().__init__("drill_sim")
+        for spec in PARAMETERS:
+            try:
+                self.declare_parameter(spec.name, spec.default, descriptor(spec))
+            except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+                raise ConfigError(f"parameter {spec.name}: expected {spec.range_text()} ({error})") from None
+        self.params = self._read_parameters()
+        self.sim = Simulation(self.params)
+        self.rate = float(self.params["sim.publish_rate"])
+        self.sample_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS) for t in SAMPLE_TOPICS]
+        self.diagnostics_publisher = self.create_publisher(message_class(DIAGNOSTICS.msgtype), DIAGNOSTICS.name, QOS)
+        self.rejected = {RPM: 0, HOOK_LOAD: 0, WOB: 0}
+        for kind, topic in ((RPM, RPM_SETPOINT), (HOOK_LOAD, HOOK_LOAD_SETPOINT), (WOB, WOB_SETPOINT)):
+            self.create_subscription(Float64, topic.name, lambda msg, kind=kind: self._on_setpoint(kind, msg.data), QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.bags_written = 0
+        self.recorder: SimulationBagWriter | None = None
+        self.published = 0  # samples published on each output topic since the bag opened
+        self._open_bag()
+        self.pacer = Pacer(float(self.params["sim.real_time_factor"]), time.monotonic())
+        self.overruns = 0
+        self._last_warning: dict[str, float] = {}
+        self._diagnostics_mark = (time.monotonic(), 0.0)
+        self.achieved_factor = 0.0
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = self.create_timer(self._tick_period(), self._tick, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self.get_logger().info(
+            f"simulating at real-time factor {self.pacer.factor:g}, dt = {self.sim.stepper.dt:.4g} s, "
+            f"{self.rate:g} samples per simulated s" + (f", recording to {self.recorder.path}" if self.recorder else ""))
+
+    # --- parameters ----------------------------------------------------------------------
+    def _read_parameters(self) -> dict[str, Value]:
+        values = {}
+        for spec in PARAMETERS:
+            value = self.get_parameter(spec.name).value
+            try:
+                values[spec.name] = spec.validate(value)
+            except ParameterError as error:
+                raise ConfigError(f"parameter {error}") from None
+        try:
+            check_consistency(values)
+        except ParameterError as error:
+            raise ConfigError(f"parameter {error}") from None
+        return values
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        updated = dict(self.params)
+        try:
+            for parameter in parameters:
+                spec = SPECS.get(parameter.name)
+                if spec is None:
+                    raise ParameterError(parameter.name, "unknown parameter")
+                if not spec.runtime:
+                    raise ParameterError(parameter.name, "read-only: set it in the params file and restart")
+                updated[parameter.name] = spec.validate(parameter.value)
+            check_consistency(updated)
+        except ParameterError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        changed = {name for name in updated if updated[name] != self.params[name]}
+        self.params = updated
+        if changed & set(ROCK):
+            self.sim.stepper.set_rock(*(float(updated[name]) for name in ROCK))
+        for name, kind in SETPOINT_PARAMETERS.items():
+            if name in changed:
+                self.sim.apply(kind, float(updated[name]))
+        if "sim.real_time_factor" in changed:
+            self.pacer.rebase(time.monotonic(), self.sim.time, float(updated["sim.real_time_factor"]))
+            self.timer.timer_period_ns = round(self._tick_period() * 1e9)
+        return SetParametersResult(successful=True)
+
+    # --- inputs and services -------------------------------------------------------------
+    def _on_setpoint(self, kind: str, value: float) -> None:
+        limit = setpoint_limit(kind, self.params, self.sim.stepper.string.submerged_weight)
+        try:
+            check_setpoint(kind, value, limit)
+        except SetpointError as error:
+            self.rejected[kind] += 1
+            self._warn(f"rejected_{kind}", f"{error}; keeping the previous value ({self.rejected[kind]} rejected)")
+            return
+        self.sim.apply(kind, value)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._close_bag()
+        self.sim = Simulation(self.params)
+        self.pacer.rebase(time.monotonic(), 0.0)
+        self._diagnostics_mark = (time.monotonic(), 0.0)
+        self._open_bag()
+        response.success = True
+        response.message = "reset to the initial state, simulated time 0" + (
+            f"; recording to {self.recorder.path}" if self.recorder else "")
+        return response
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        now = time.monotonic()
+        if request.data:
+            self.pacer.pause(now, self.sim.time)
+        else:
+            self.pacer.resume(now)
+        response.success = True
+        response.message = f"{'paused' if request.data else 'running'} at simulated time {self.sim.time:.3f} s"
+        return response
+
+    # --- stepping and outputs ------------------------------------------------------------
+    def _tick_period(self) -> float:
+        factor = self.pacer.factor if hasattr(self, "pacer") else float(self.params["sim.real_time_factor"])
+        return 0.001 if factor == 0 else min(0.01, max(0.001, 1.0 / (self.rate * factor)))
+
+    def _tick(self) -> None:
+        started = time.monotonic()
+        due = self.pacer.samples_due(started, self.rate, self.sim.samples_done)
+        if due <= 0:
+            return
+        rows = []
+        for count in range(due):
+            rows.append(self.sim.step_sample())
+            if count % 16 == 15 and time.monotonic() - started > TICK_BUDGET:
+                break
+        if self.pacer.behind(time.monotonic(), self.rate, self.sim.samples_done) > max(1, self.rate * TICK_BUDGET):
+            self.overruns += 1
+            self._warn("overrun", f"cannot keep up with real-time factor {self.pacer.factor:g} "
+                                  f"(achieved {self.achieved_factor:.3g}); simulated time stays exact")
+        self._publish(np.array(rows, dtype=SAMPLE_DTYPE))
+
+    def _publish(self, samples: np.ndarray) -> None:
+        applied = self.sim.applied
+        self.sim.applied = []
+        payloads = [payload.tobytes() for payload in sample_payloads(samples)]
+        sizes = [len(data) // len(samples) for data in payloads]
+        publishers = self.sample_publishers
+        for i in range(len(samples)):
+            for publisher, data, size in zip(publishers, payloads, sizes):
+                publisher.publish(data[i * size:(i + 1) * size])
+        self.published += len(samples)
+        if self.recorder is not None:
+            self.recorder.write(samples, applied)
+
+    def _publish_diagnostics(self) -> None:
+        now = time.monotonic()
+        wall_mark, sim_mark = self._diagnostics_mark
+        if now > wall_mark:
+            self.achieved_factor = (self.sim.time - sim_mark) / (now - wall_mark)
+        self._diagnostics_mark = (now, self.sim.time)
+        stepper = self.sim.stepper
+        mode = MODE_NAMES[stepper.mode]
+        behind = self.pacer.factor > 0 and not self.pacer.paused and self.achieved_factor < 0.9 * self.pacer.factor
+        values: dict[str, Any] = {
+            "mode": mode,
+            "sim_time": self.sim.time,
+            "paused": self.pacer.paused,
+            "target_real_time_factor": self.pacer.factor,
+            "achieved_real_time_factor": self.achieved_factor,
+            "overruns": self.overruns,
+            "rejected_setpoints": sum(self.rejected.values()),
+            "rejected_rpm_setpoints": self.rejected[RPM],
+            "rejected_hook_load_setpoints": self.rejected[HOOK_LOAD],
+            "rejected_wob_setpoints": self.rejected[WOB],
+            "stick_slip_severity": self.sim.metrics.severity,
+            "stick_fraction": self.sim.metrics.stick_fraction,
+            "metrics_window_s": METRICS_WINDOW,
+            "surface_rpm": stepper.surface_speed * 60 / (2 * math.pi),
+            "applied_weight_N": stepper.applied_weight,
+        }
+        message = f"{mode} at t = {self.sim.time:.2f} s" + (", falling behind real time" if behind else "")
+        self.diagnostics_publisher.publish(diagnostics(round(self.sim.time * 1e9), "drill_sim: simulator",
+                                                       1 if behind else 0, message, values))
+
+    def _warn(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warning.get(key, -math.inf) >= WARN_PERIOD:
+            self._last_warning[key] = now
+            self.get_logger().warning(text)
+
+    # --- recording -----------------------------------------------------------------------
+    def _open_bag(self) -> None:
+        path = str(self.params["record.path"])
+        if not path:
+            return
+        if self.bags_written:
+            path = f"{path}_reset{self.bags_written}"
+        self.recorder = SimulationBagWriter(path, self.params, namespace=self.get_namespace())
+        self.published = 0
+
+    def _close_bag(self) -> None:
+        if self.recorder is not None:
+            self.recorder.write(np.zeros(0, dtype=SAMPLE_DTYPE), self.sim.applied)
+            self.sim.applied = []
+            self.recorder.close()
+            self.get_logger().info(f"bag {self.recorder.path} closed: {self.published} samples on each of "
+                                   f"{len(SAMPLE_TOPICS)} output topics")
+            self.recorder = None
+            self.bags_written += 1
+
+    def finish(self) -> None:
+        """Close the bag and say how many samples went out."""
+        self.get_logger().info(f"published {self.published} samples on each of {len(SAMPLE_TOPICS)} output topics, "
+                               f"simulated time {self.sim.time:.3f} s")
+        self._close_bag()
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(args: list[str] | None = None) -> int:
+    # Our own handlers, so that the bag is closed and logged while the context is still valid.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    status = 0
+    try:
+        node = DrillSimNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as error:
+        print(f"drill_sim_node: {error}", file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            node.finish()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,107 @@
+"""Real processes and a real rclpy client for the tests that need ROS."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import rclpy
+from rcl_interfaces.srv import SetParameters
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from helpers import cli_env, config
+
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                 durability=DurabilityPolicy.VOLATILE)
+
+
+class NodeProcess:
+    """`drill_sim_node` as a subprocess with a params file, overrides and optional namespace."""
+
+    def __init__(self, tmp_path: Path, *overrides: str, namespace: str = "", params: str = "default.yaml",
+                 executable: str = "drill_sim_node", extra_args: tuple[str, ...] = ()) -> None:
+        args = [executable, *extra_args, "--ros-args", "--params-file", str(config(params))]
+        for override in overrides:
+            args += ["-p", override]
+        if namespace:
+            args += ["-r", f"__ns:={namespace}"]
+        self.log_path = tmp_path / f"{executable}-{time.monotonic_ns()}.log"
+        self._log = self.log_path.open("w")
+        self.process = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, env=cli_env())
+
+    def stop(self, signum: int = signal.SIGINT, timeout: float = 20.0) -> int:
+        if self.process.poll() is None:
+            self.process.send_signal(signum)
+        try:
+            code = self.process.wait(timeout=timeout)
+        finally:
+            if self.process.poll() is None:
+                self.process.kill()
+            self._log.close()
+        return code
+
+    @property
+    def output(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text()
+
+    def __enter__(self) -> "NodeProcess":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+class Client:
+    """An rclpy node in the test process, spun in a background thread."""
+
+    def __init__(self, name: str = "test_client", namespace: str = "") -> None:
+        if not rclpy.ok():
+            rclpy.init()
+        self.node = rclpy.create_node(f"{name}_{os.getpid()}", namespace=namespace or None)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._thread.start()
+
+    def subscribe(self, topic: str, msg_type: Any) -> list[tuple[float, Any]]:
+        """Messages received on ``topic`` as (monotonic receive time, message)."""
+        received: list[tuple[float, Any]] = []
+        self.node.create_subscription(msg_type, topic, lambda msg: received.append((time.monotonic(), msg)), QOS)
+        return received
+
+    def publisher(self, topic: str, msg_type: Any) -> Any:
+        return self.node.create_publisher(msg_type, topic, QOS)
+
+    def wait_for(self, condition: Callable[[], bool], timeout: float, what: str = "condition") -> None:
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            time.sleep(0.01)
+
+    def wait_for_subscribers(self, publisher: Any, timeout: float = 10.0) -> None:
+        self.wait_for(lambda: publisher.get_subscription_count() > 0, timeout, f"a subscriber of {publisher.topic_name}")
+
+    def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
+        future = client.call_async(request)
+        self.wait_for(future.done, timeout, f"the answer of {name}")
+        return future.result()
+
+    def set_parameter(self, node_name: str, name: str, value: Any) -> Any:
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        response = self.call(SetParameters, f"{node_name}/set_parameters", request)
+        return response.results[0]
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()

@@ -1,0 +1,259 @@
+"""The live node: a real `drill_sim_node` process driven and read over real topics (DESIGN §3, §4, §6)."""
+from __future__ import annotations
+
+import math
+import re
+import signal
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+from drill_sim.bags.reader import BagReader
+from drill_sim.bags.simulation_bag import PARAMETERS_METADATA, SETPOINT_TOPICS, decode_parameters
+from drill_sim.config import load_params
+from drill_sim.model.lumped import RPM_TO_RAD_S, drillstring_from
+from drill_sim.model.simulation import AppliedSetpoint, Simulation
+from drill_sim.topics import SAMPLE_TOPICS
+from helpers import config
+from msg_adapters.cdr import float64_value
+from ros_helpers import Client, NodeProcess
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+SUBMERGED_WEIGHT = drillstring_from(load_params(config("default.yaml"))).submerged_weight
+FACTOR = 10.0
+STEP_TIME = 30.0       # s of simulated time: rpm 60 -> 180
+HOOK_TIME = 62.0       # s: hook-load step
+HOOK_LOAD = SUBMERGED_WEIGHT - 60000.0
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def published_count(output: str) -> int:
+    match = re.search(r"published (\d+) samples on each of 16 output topics", output)
+    assert match, output
+    return int(match.group(1))
+
+
+@pytest.fixture(scope="module")
+def driven(tmp_path_factory):
+    """One node at real-time factor 10, driven through an rpm step, a hook-load step and bad setpoints."""
+    tmp = tmp_path_factory.mktemp("node")
+    bag = tmp / "run"
+    node = NodeProcess(tmp, f"sim.real_time_factor:={FACTOR}", f"record.path:={bag}")
+    client = Client("driver")
+    data = {name: client.subscribe(name, kind) for name, kind in [
+        ("/clock", Clock), ("/bit/wrench", WrenchStamped), ("/bit/twist", TwistStamped),
+        ("/surface/hook_load", Float64), ("/surface/rpm", Float64), ("/diagnostics", DiagnosticArray)]}
+    publishers = {kind: client.publisher(topic.in_namespace("/"), Float64) for kind, topic in SETPOINT_TOPICS.items()}
+    started = time.monotonic()
+    try:
+        client.wait_for(lambda: len(data["/clock"]) > 0, 15.0, "the first /clock")
+        data["graph_seen_after"] = time.monotonic() - started
+        sim_time = lambda: stamp_ns(data["/clock"][-1][1].clock) / 1e9 if data["/clock"] else 0.0  # noqa: E731
+        for publisher in publishers.values():
+            client.wait_for_subscribers(publisher)
+        client.wait_for(lambda: sim_time() >= STEP_TIME, 30.0, "t = 30 s")
+        publishers["rpm"].publish(Float64(data=180.0))
+        client.wait_for(lambda: sim_time() >= HOOK_TIME, 30.0, "t = 62 s")
+        publishers["hook_load"].publish(Float64(data=HOOK_LOAD))
+        data["hook_sent_at"] = sim_time()
+        client.wait_for(lambda: sim_time() >= HOOK_TIME + 12.0, 30.0, "t = 74 s")
+        for kind, publisher in publishers.items():
+            for bad in (math.nan, -5.0, 1e9):
+                publisher.publish(Float64(data=bad))
+        def rejected() -> dict[str, str]:
+            if not data["/diagnostics"]:
+                return {}
+            return {v.key: v.value for v in data["/diagnostics"][-1][1].status[0].values}
+        client.wait_for(lambda: rejected().get("rejected_setpoints") == "9", 10.0, "9 rejected setpoints")
+        data["diagnostics"] = rejected()
+        time.sleep(0.5)
+        data["running_after_bad_input"] = node.process.poll() is None
+    finally:
+        code = node.stop(signal.SIGINT)
+        client.close()
+    data["returncode"], data["output"], data["bag"] = code, node.output, bag
+    return data
+
+
+def test_graph_is_seen_within_seconds_and_exit_is_clean(driven):
+    assert driven["graph_seen_after"] < 10.0
+    assert driven["returncode"] == 0
+    assert "Traceback" not in driven["output"]
+
+
+def test_outputs_arrive_at_the_publish_rate_of_simulated_time(driven):
+    stamps = np.array([stamp_ns(m.clock) for _, m in driven["/clock"]])
+    span = (stamps[-1] - stamps[0]) / 1e9
+    rate = (len(stamps) - 1) / span
+    assert rate == pytest.approx(100.0, rel=0.05)
+    assert np.all(stamps % 10_000_000 == 0)
+
+
+def test_clock_is_monotonic_and_matches_the_stamps(driven):
+    clock = [stamp_ns(m.clock) for _, m in driven["/clock"]]
+    assert np.all(np.diff(clock) > 0)
+    wrench = [stamp_ns(m.header.stamp) for _, m in driven["/bit/wrench"]]
+    assert set(wrench) <= set(clock) and len(set(wrench) & set(clock)) > 5000
+    assert {m.header.frame_id for _, m in driven["/bit/wrench"][:10]} == {"bit"}
+
+
+def test_client_received_every_sample_published_after_it_joined(driven):
+    published = published_count(driven["output"])
+    for topic in ("/clock", "/bit/wrench", "/bit/twist"):
+        if topic == "/clock":
+            stamps = [stamp_ns(m.clock) for _, m in driven[topic]]
+        else:
+            stamps = [stamp_ns(m.header.stamp) for _, m in driven[topic]]
+        first = stamps[0] // 10_000_000
+        assert stamps == [10_000_000 * i for i in range(first, published + 1)], topic
+
+
+def test_rpm_step_ends_sticking(driven):
+    twist = [(stamp_ns(m.header.stamp) / 1e9, m.twist.angular.z) for _, m in driven["/bit/twist"]]
+    times, omega = map(np.array, zip(*twist))
+    before = omega[(times > STEP_TIME - 20) & (times <= STEP_TIME)]
+    assert np.mean(before == 0.0) > 0.1  # stick-slip at 60 rpm, 80 kN
+    after = omega[(times > HOOK_TIME - 20) & (times <= HOOK_TIME)]
+    surface = 180.0 * 2 * math.pi / 60
+    assert np.all(after > 0.3 * surface)  # no stick, an undamped oscillation may remain
+    assert np.mean(after) == pytest.approx(surface, rel=0.05)
+
+
+def test_hook_load_step_shows_next_sample_and_sets_the_mean_wob(driven):
+    hook = [m.data for _, m in driven["/surface/hook_load"]]
+    assert hook[0] == pytest.approx(SUBMERGED_WEIGHT - 80000.0)
+    changed = next(i for i, value in enumerate(hook) if value == HOOK_LOAD)
+    assert all(value == hook[0] for value in hook[:changed])
+    wrench = [(stamp_ns(m.header.stamp) / 1e9, m.wrench.force.z) for _, m in driven["/bit/wrench"]]
+    times, weight = map(np.array, zip(*wrench))
+    # the sample after the setpoint arrived already shows it (one sample = 10 ms of simulated time)
+    first_new = times[np.searchsorted(times, driven["hook_sent_at"])]
+    assert first_new - driven["hook_sent_at"] <= 0.5  # simulated time it took to arrive, at factor 10
+    window = weight[(times > first_new) & (times <= first_new + 10.0)]
+    assert np.mean(window) == pytest.approx(SUBMERGED_WEIGHT - HOOK_LOAD, rel=0.02)
+
+
+def test_bad_setpoints_are_rejected_and_counted(driven):
+    assert driven["running_after_bad_input"]
+    diag = driven["diagnostics"]
+    assert diag["rejected_rpm_setpoints"] == "3"
+    assert diag["rejected_hook_load_setpoints"] == "3"
+    assert diag["rejected_wob_setpoints"] == "3"
+    assert {"mode", "sim_time", "target_real_time_factor", "achieved_real_time_factor", "overruns",
+            "stick_slip_severity"} <= set(diag)
+    assert float(diag["target_real_time_factor"]) == FACTOR
+    # one throttled warning per input names the first bad value
+    for kind in ("rpm", "hook_load", "wob"):
+        assert f"{kind} setpoint nan is not a finite number; keeping the previous value" in driven["output"]
+    assert driven["/surface/rpm"][-1][1].data == pytest.approx(180.0)
+
+
+def test_bag_holds_every_published_sample_and_resimulates_exactly(driven):
+    published = published_count(driven["output"])
+    with Reader(driven["bag"]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    for topic in SAMPLE_TOPICS:
+        assert counts[topic.in_namespace("/")] == published, topic
+    # The same setpoint schedule through the model offline: identical outputs.
+    with BagReader(driven["bag"]) as bag:
+        params = decode_parameters(bag.metadata[PARAMETERS_METADATA])
+        kinds = {topic.in_namespace("/"): kind for kind, topic in SETPOINT_TOPICS.items()}
+        setpoints, torque, rpm = [], [], []
+        for info, log_time, data in bag.messages():
+            if info.topic in kinds:
+                setpoints.append((log_time, kinds[info.topic], float64_value(data)))
+            elif info.topic == "/bit/torque":
+                torque.append(float64_value(data))
+            elif info.topic == "/bit/rpm":
+                rpm.append(float64_value(data))
+    assert [kind for _, kind, _ in setpoints] == ["rpm", "hook_load"]
+    sim = Simulation(params)
+    applied = [AppliedSetpoint(round(t / 1e9 / sim.stepper.dt), t / 1e9, kind, value) for t, kind, value in setpoints]
+    rows = sim.replay(published, applied)
+    np.testing.assert_array_equal(rows["torque"], torque)
+    np.testing.assert_array_equal(rows["angular_velocity"] / RPM_TO_RAD_S, rpm)
+
+
+def test_runtime_parameters_pause_and_reset(tmp_path):
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
+    client = Client("params")
+    clock = client.subscribe("/clock", Clock)
+    torque = client.subscribe("/bit/torque", Float64)
+    try:
+        client.wait_for(lambda: len(clock) > 50, 15.0, "/clock")
+        refused = client.set_parameter("/drill_sim", "rock.friction_coefficient", 5.0)
+        assert not refused.successful and "rock.friction_coefficient" in refused.reason and "2" in refused.reason
+        read_only = client.set_parameter("/drill_sim", "bit.blades", 4)
+        assert not read_only.successful and "read" in read_only.reason.lower()
+        wrong_type = client.set_parameter("/drill_sim", "rock.contact_stress", "hard")
+        assert not wrong_type.successful
+        harder = client.set_parameter("/drill_sim", "rock.intrinsic_specific_energy", 120e6)
+        assert harder.successful
+        client.wait_for(lambda: stamp_ns(clock[-1][1].clock) > 20e9, 20.0, "t = 20 s")
+        paused = client.call(SetBool, "/drill_sim/pause", SetBool.Request(data=True))
+        assert paused.success
+        time.sleep(0.3)
+        count = len(clock)
+        time.sleep(1.0)
+        assert len(clock) == count  # paused: no simulated time passes
+        client.call(SetBool, "/drill_sim/pause", SetBool.Request(data=False))
+        client.wait_for(lambda: len(clock) > count + 20, 5.0, "/clock after resume")
+        assert stamp_ns(clock[count][1].clock) == stamp_ns(clock[count - 1][1].clock) + 10_000_000
+        before_reset = len(clock)
+        reset = client.call(Trigger, "/drill_sim/reset", Trigger.Request())
+        assert reset.success
+        client.wait_for(lambda: stamp_ns(clock[-1][1].clock) < 5e9, 5.0, "/clock back near 0")
+        stamps = [stamp_ns(m.clock) for _, m in clock[before_reset - 1:]]
+        restart = next(i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1])
+        assert stamps[restart] == 10_000_000  # the first sample after the reset
+        assert np.all(np.diff(stamps[restart:]) == 10_000_000)
+        assert node.process.poll() is None
+    finally:
+        code = node.stop(signal.SIGTERM)
+        client.close()
+    assert code == 0 and "Traceback" not in node.output
+    assert torque  # outputs kept flowing through all of it
+
+
+def test_namespaced_node(tmp_path):
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", namespace="/rig1")
+    client = Client("rig1_client")
+    rpm = client.subscribe("/rig1/bit/rpm", Float64)
+    plain = client.subscribe("/bit/rpm", Float64)
+    try:
+        client.wait_for(lambda: len(rpm) > 20, 15.0, "/rig1/bit/rpm")
+        names = {name for name, _ in client.node.get_topic_names_and_types()}
+        for topic in SAMPLE_TOPICS:
+            assert topic.in_namespace("/rig1") in names, topic.name
+        assert "/rig1/surface/rpm_setpoint" in names
+        services = {name for name, _ in client.node.get_service_names_and_types()}
+        assert {"/rig1/drill_sim/reset", "/rig1/drill_sim/pause"} <= services
+        setpoint = client.publisher("/rig1/surface/rpm_setpoint", Float64)
+        client.wait_for_subscribers(setpoint)
+        surface = client.subscribe("/rig1/surface/rpm", Float64)
+        setpoint.publish(Float64(data=120.0))
+        client.wait_for(lambda: surface and surface[-1][1].data == 120.0, 5.0, "surface rpm 120 under /rig1")
+        assert not plain
+    finally:
+        code = node.stop()
+        client.close()
+    assert code == 0
+
+
+def test_bad_params_file_stops_the_node_with_one_line(tmp_path):
+    node = NodeProcess(tmp_path, "bit.radius:=7.0")
+    code = node.process.wait(timeout=20.0)
+    node.stop()
+    assert code == 2
+    assert "bit.radius" in node.output and "Traceback" not in node.output
