@@ -11,7 +11,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export PYTHONUNBUFFERED := 1
 
-.PHONY: install demo test bench clean
+.PHONY: install demo demo-offline run test bench clean
 
 install: $(STAMP)
 
@@ -21,12 +21,35 @@ $(STAMP): requirements.txt requirements-test.txt setup.py setup.cfg package.xml
 	$(PY) -m pip install -q --disable-pip-version-check --no-deps -e .
 	touch $(STAMP)
 
+# The live node at 5x real time for 60 s of simulated time, driven through the rpm-step scenario
+# by a second process over topics, recorded into runs/demo.
 demo: install
 	rm -rf runs/demo
 	mkdir -p runs
+	@$(VENV)/bin/drill_sim_node --ros-args --params-file config/default.yaml \
+		-p sim.real_time_factor:=5.0 -p record.path:=runs/demo & node=$$!; \
+	trap 'kill -INT $$node 2>/dev/null' EXIT; \
+	$(VENV)/bin/drill_sim_scenario config/scenarios/rpm_step.yaml --params config/default.yaml --until 60; \
+	status=$$?; kill -INT $$node; wait $$node; exit $$status
+	@echo "bag: runs/demo  (drill_sim simulate does the same offline: make demo-offline)"
+
+demo-offline: install
+	rm -rf runs/demo-offline
 	$(VENV)/bin/drill_sim simulate --params config/default.yaml --scenario config/scenarios/rpm_step.yaml \
-		--duration 60 -o runs/demo
-	@echo "bag written to runs/demo (open it with rosbags, Foxglove or 'ros2 bag info runs/demo')"
+		--duration 60 -o runs/demo-offline
+
+# The node on the default config, recording into runs/<timestamp>/, until Ctrl-C.
+run: install
+	@mkdir -p runs; bag=runs/$$(date +%Y%m%d-%H%M%S); \
+	echo "recording into $$bag; outputs: bit/torque bit/weight bit/angular_velocity bit/rpm bit/depth_of_cut"; \
+	echo "  bit/rate_of_penetration bit/depth bit/wrench bit/twist surface/torque surface/rpm surface/hook_load"; \
+	echo "  bit/stick_slip_severity metrics/stick_fraction metrics/mse /clock /diagnostics"; \
+	echo "set the rpm from another shell (ROS_DOMAIN_ID=$(ROS_DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST):"; \
+	echo "  ros2 topic pub --once surface/rpm_setpoint std_msgs/msg/Float64 '{data: 120.0}'"; \
+	echo "  or: .venv/bin/python -c \"import rclpy,time; from std_msgs.msg import Float64; rclpy.init(); \
+n=rclpy.create_node('pub'); p=n.create_publisher(Float64,'surface/rpm_setpoint',10); time.sleep(2); \
+p.publish(Float64(data=120.0)); time.sleep(1)\""; \
+	exec $(VENV)/bin/drill_sim_node --ros-args --params-file config/default.yaml -p record.path:=$$bag
 
 test: install
 	$(PY) -m pytest -q test

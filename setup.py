@@ -26,6 +26,7 @@ setup(
         "console_scripts": [
             "drill_sim = drill_sim.cli:main",
             "drill_sim_node = drill_sim.node:main",
+            "drill_sim_scenario = drill_sim.scenario_driver:main",
         ],
     },
 )

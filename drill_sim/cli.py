@@ -17,9 +17,9 @@ from drill_sim.bags.simulation_bag import SimulationBagWriter
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.model.lumped import (RPM_TO_RAD_S, axial_critical_speed, characteristic_length, characteristic_time,
                                     dimensionless_groups, steady_state)
-from drill_sim.model.metrics import summarize
 from drill_sim.model.scenario import Scenario
 from drill_sim.model.simulation import Simulation
+from drill_sim.report import phase_summaries, summary_line
 
 EXIT_USAGE = 2
 
@@ -79,29 +79,6 @@ def _progress(fraction: float, started: float) -> None:
     sys.stderr.flush()
 
 
-def _summary_line(label: str, samples: np.ndarray, bit_radius: float) -> str:
-    s = summarize(samples, bit_radius)
-    return (f"{label}: bit {s['mean_bit_rpm']:.1f} rpm, severity {s['severity']:.2f}, "
-            f"stick fraction {s['stick_fraction']:.2f}, ROP {s['mean_rop_m_per_h']:.1f} m/h, "
-            f"WOB {s['mean_wob'] / 1e3:.1f} kN, torque {s['mean_torque'] / 1e3:.2f} kN m")
-
-
-def phase_summaries(samples: np.ndarray, change_times: Sequence[float], bit_radius: float,
-                    window: float = 20.0) -> list[str]:
-    """One line per phase between setpoint changes, over its last ``window`` seconds."""
-    bounds = [0.0] + [t for t in change_times if 0.0 < t < samples["time"][-1]] + [math.inf]
-    lines = []
-    for start, end in zip(bounds[:-1], bounds[1:]):
-        in_phase = (samples["time"] > start) & (samples["time"] <= end)
-        phase = samples[in_phase]
-        if not len(phase):
-            continue
-        last = phase[phase["time"] > phase["time"][-1] - window]
-        label = f"t = {last['time'][0]:.0f}..{last['time'][-1]:.0f} s"
-        lines.append(_summary_line(label, last, bit_radius))
-    return lines
-
-
 def cmd_simulate(args: argparse.Namespace) -> None:
     params = load_params(args.params, args.set)
     if not args.duration > 0:
@@ -137,7 +114,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     changes = [entry.time for entry in scenario.entries] if scenario else []
     for line in phase_summaries(samples, changes, stepper.bit.bit_radius):
         print(line)
-    print(_summary_line("whole run", samples, stepper.bit.bit_radius))
+    print(summary_line("whole run", samples, stepper.bit.bit_radius))
     print(f"simulated {args.duration:g} s in {elapsed:.2f} s ({args.duration / elapsed:.0f}x real time); "
           f"bag: {bag.path}")
 

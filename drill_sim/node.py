@@ -19,6 +19,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -76,11 +77,17 @@ class DrillSimNode(Node):
         self.params = self._read_parameters()
         self.sim = Simulation(self.params)
         self.rate = float(self.params["sim.publish_rate"])
-        self.sample_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS) for t in SAMPLE_TOPICS]
-        self.diagnostics_publisher = self.create_publisher(message_class(DIAGNOSTICS.msgtype), DIAGNOSTICS.name, QOS)
+        # No QoS-event handlers: each would add a waitable to every executor iteration, and at
+        # 100 ticks a second those iterations are most of the node's CPU.
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        self.sample_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS, event_callbacks=quiet)
+                                  for t in SAMPLE_TOPICS]
+        self.diagnostics_publisher = self.create_publisher(message_class(DIAGNOSTICS.msgtype), DIAGNOSTICS.name, QOS,
+                                                           event_callbacks=quiet)
         self.rejected = {RPM: 0, HOOK_LOAD: 0, WOB: 0}
         for kind, topic in ((RPM, RPM_SETPOINT), (HOOK_LOAD, HOOK_LOAD_SETPOINT), (WOB, WOB_SETPOINT)):
-            self.create_subscription(Float64, topic.name, lambda msg, kind=kind: self._on_setpoint(kind, msg.data), QOS)
+            self.create_subscription(Float64, topic.name, lambda msg, kind=kind: self._on_setpoint(kind, msg.data), QOS,
+                                     event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.add_on_set_parameters_callback(self._on_set_parameters)

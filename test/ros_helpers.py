@@ -104,4 +104,5 @@ class Client:
 
     def close(self) -> None:
         self.executor.shutdown()
+        self._thread.join(timeout=5)
         self.node.destroy_node()

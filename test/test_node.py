@@ -243,7 +243,7 @@ def test_namespaced_node(tmp_path):
         client.wait_for_subscribers(setpoint)
         surface = client.subscribe("/rig1/surface/rpm", Float64)
         setpoint.publish(Float64(data=120.0))
-        client.wait_for(lambda: surface and surface[-1][1].data == 120.0, 5.0, "surface rpm 120 under /rig1")
+        client.wait_for(lambda: surface and abs(surface[-1][1].data - 120.0) < 1e-9, 5.0, "surface rpm 120 under /rig1")
         assert not plain
     finally:
         code = node.stop()

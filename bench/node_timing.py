@@ -1,0 +1,151 @@
+"""Timing of the live node as a client in another process sees it (prints, never asserts).
+
+    .venv/bin/python bench/node_timing.py
+
+1. real_time_factor 1, publish_rate 100: wall interval between consecutive bit/rpm messages.
+2. Setpoint-to-output latency: publish an rpm setpoint, wait for surface/rpm to show it.
+3. CPU of the node process over that run, as % of one core.
+4. The highest real_time_factor the node sustains with every output published.
+"""
+from __future__ import annotations
+
+import os
+import platform
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+from drill_sim.node import QOS  # noqa: E402
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+
+
+def start_node(factor: float) -> subprocess.Popen:
+    executable = Path(sys.executable).parent / "drill_sim_node"
+    return subprocess.Popen([str(executable), "--ros-args", "--params-file", str(ROOT / "config" / "default.yaml"),
+                             "-p", f"sim.real_time_factor:={factor}"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class Probe:
+    """A client node; ``light`` listens to /clock only, so that it keeps up at high factors."""
+
+    def __init__(self, name: str, light: bool = False) -> None:
+        self.node = rclpy.create_node(f"{name}_{os.getpid()}")
+        self.rpm: list[float] = []
+        self.surface: list[tuple[float, float]] = []
+        self.clock: list[tuple[float, int]] = []
+        if not light:
+            self.node.create_subscription(Float64, "bit/rpm", lambda m: self.rpm.append(time.monotonic()), QOS)
+            self.node.create_subscription(Float64, "surface/rpm",
+                                          lambda m: self.surface.append((time.monotonic(), m.data)), QOS)
+        self.node.create_subscription(Clock, "/clock", lambda m: self.clock.append(
+            (time.monotonic(), m.clock.sec * 10 ** 9 + m.clock.nanosec)), QOS)
+        self.setpoint = self.node.create_publisher(Float64, "surface/rpm_setpoint", QOS)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.thread.join(timeout=5)
+        self.node.destroy_node()
+
+    def wait(self, condition, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not condition() and time.monotonic() < deadline:
+            time.sleep(0.001)
+        return condition()
+
+
+def percentiles(values: np.ndarray) -> str:
+    return (f"p50 {np.percentile(values, 50):.2f} ms, p99 {np.percentile(values, 99):.2f} ms, "
+            f"max {np.max(values):.2f} ms")
+
+
+def real_time(probe: Probe) -> None:
+    node = start_node(1.0)
+    try:
+        probe.wait(lambda: len(probe.rpm) > 100, 20.0)
+        probe.wait(lambda: probe.setpoint.get_subscription_count() > 0, 10.0)
+        cpu_start, wall_start, first = cpu_seconds(node.pid), time.monotonic(), len(probe.rpm)
+        latencies = []
+        for trial in range(100):
+            value = 60.0 + 0.01 * (trial + 1)
+            sent = time.monotonic()
+            probe.setpoint.publish(Float64(data=value))
+            if probe.wait(lambda: probe.surface and abs(probe.surface[-1][1] - value) < 1e-9, 1.0):
+                latencies.append((probe.surface[-1][0] - sent) * 1e3)
+            time.sleep(0.1 + 0.0037 * (trial % 7))
+        cpu = (cpu_seconds(node.pid) - cpu_start) / (time.monotonic() - wall_start)
+        intervals = np.diff(np.array(probe.rpm[first:])) * 1e3
+        print(f"real_time_factor 1, 100 Hz: bit/rpm interval {percentiles(intervals)} ({len(intervals)} intervals)")
+        print(f"setpoint -> surface/rpm latency: {percentiles(np.array(latencies))} ({len(latencies)} of 100 seen)")
+        print(f"node CPU at real_time_factor 1: {100 * cpu:.1f} % of one core")
+    finally:
+        node.send_signal(signal.SIGINT)
+        node.wait(timeout=20)
+
+
+def sustained(probe: Probe) -> None:
+    best = 0.0
+    for factor in (10, 25, 50, 100, 150, 200, 300):
+        probe.clock.clear()
+        node = start_node(float(factor))
+        try:
+            probe.wait(lambda: len(probe.clock) > 10, 20.0)
+            time.sleep(1.0)
+            start = probe.clock[-1]
+            time.sleep(4.0)
+            end = probe.clock[-1]
+            achieved = (end[1] - start[1]) / 1e9 / (end[0] - start[0])
+            stamps = [stamp for _, stamp in probe.clock]
+            gaps = int(np.sum(np.diff(stamps) != 10_000_000))
+        finally:
+            node.send_signal(signal.SIGINT)
+            node.wait(timeout=20)
+        # The node never skips a sample; gaps are samples a Python client in another process
+        # missed (reliable, keep-last 10: a writer overwrites what a slow reader has not acknowledged).
+        ok = achieved >= 0.95 * factor
+        print(f"real_time_factor {factor:4d}: achieved {achieved:7.1f} ({'sustained' if ok else 'not sustained'}; "
+              f"a /clock-only Python client missed {gaps} of {len(stamps)} samples)")
+        if ok:
+            best = float(factor)
+        else:
+            break
+    print(f"highest sustained real_time_factor (16 topics at 100 Hz of simulated time): {best:g}")
+
+
+def main() -> None:
+    rclpy.init()
+    probe = Probe("timing_probe")
+    real_time(probe)
+    probe.close()
+    probe = Probe("clock_probe", light=True)
+    sustained(probe)
+    probe.close()
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"{time.strftime('%Y-%m-%d')}")
+    rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,132 @@
+"""``drill_sim_scenario``: drive a live simulator through a scenario file, over its topics only.
+
+It follows the simulator's /clock, publishes each scenario setpoint when simulated
+time reaches it (the weight as a hook load W_s - W_o, as ``simulate`` does), listens
+to the bit, and prints the same per-phase summary as ``drill_sim simulate`` when
+simulated time reaches ``--until``.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from drill_sim.config import ConfigError, load_params, load_scenario
+from drill_sim.model.lumped import drillstring_from
+from drill_sim.model.scenario import Scenario
+from drill_sim.model.simulation import SAMPLE_DTYPE
+from drill_sim.model.stepper import CUTTING, STICK
+from drill_sim.node import QOS
+from drill_sim.report import phase_summaries, summary_line
+from drill_sim.topics import BIT_TWIST, BIT_WRENCH, CLOCK, HOOK_LOAD_SETPOINT, RPM_SETPOINT
+
+
+class ScenarioDriver(Node):
+    """Publishes a scenario's setpoints against the simulator's clock and keeps what the bit did."""
+
+    def __init__(self, scenario: Scenario, submerged_weight: float, until: float) -> None:
+        super().__init__("drill_sim_scenario")
+        self.scenario = scenario
+        self.submerged_weight = submerged_weight
+        self.until = until
+        self.rpm_publisher = self.create_publisher(Float64, RPM_SETPOINT.name, QOS)
+        self.hook_load_publisher = self.create_publisher(Float64, HOOK_LOAD_SETPOINT.name, QOS)
+        self.sent_rpm = scenario.rpm.initial
+        self.sent_weight = scenario.applied_weight.initial
+        self.twist: dict[int, tuple[float, float]] = {}
+        self.wrench: dict[int, tuple[float, float]] = {}
+        self.done = False
+        self.create_subscription(Clock, CLOCK.name, self._on_clock, QOS)
+        self.create_subscription(TwistStamped, BIT_TWIST.name, self._on_twist, QOS)
+        self.create_subscription(WrenchStamped, BIT_WRENCH.name, self._on_wrench, QOS)
+
+    def _on_clock(self, msg: Clock) -> None:
+        now = msg.clock.sec + msg.clock.nanosec * 1e-9
+        rpm = self.scenario.rpm(now)
+        if rpm != self.sent_rpm:
+            self.rpm_publisher.publish(Float64(data=rpm))
+            self.sent_rpm = rpm
+        weight = self.scenario.applied_weight(now)
+        if weight != self.sent_weight:
+            self.hook_load_publisher.publish(Float64(data=self.submerged_weight - weight))
+            self.sent_weight = weight
+        self.done = now >= self.until
+
+    def _on_twist(self, msg: TwistStamped) -> None:
+        self.twist[msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec] = (msg.twist.angular.z,
+                                                                                  msg.twist.linear.z)
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        self.wrench[msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec] = (msg.wrench.force.z,
+                                                                                   msg.wrench.torque.z)
+
+    def samples(self) -> np.ndarray:
+        """What the bit did, as SAMPLE_DTYPE rows (stick where the bit speed is exactly 0)."""
+        stamps = sorted(set(self.twist) & set(self.wrench))
+        rows = np.zeros(len(stamps), dtype=SAMPLE_DTYPE)
+        rows["time"] = np.array(stamps) / 1e9
+        rows["angular_velocity"], rows["rate_of_penetration"] = np.array([self.twist[s] for s in stamps]).T
+        rows["weight"], rows["torque"] = np.array([self.wrench[s] for s in stamps]).T
+        rows["mode"] = np.where(rows["angular_velocity"] == 0.0, STICK, CUTTING)
+        return rows
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ros_args = remove_ros_args(["drill_sim_scenario", *argv])[1:]
+    parser = argparse.ArgumentParser(prog="drill_sim_scenario", description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", help="YAML list of timed setpoints")
+    parser.add_argument("--params", default=None, metavar="FILE", help="params file of the simulator (for W_s)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--until", type=float, default=None, metavar="S",
+                        help="simulated time to stop at (default: 20 s after the last entry)")
+    args = parser.parse_args(ros_args)
+    try:
+        params = load_params(args.params, args.set)
+        submerged_weight = drillstring_from(params).submerged_weight
+        scenario = Scenario(load_scenario(args.scenario, params, submerged_weight), float(params["surface.rpm"]),
+                            float(params["surface.wob"]), submerged_weight)
+    except ConfigError as error:
+        print(f"drill_sim_scenario: {error}", file=sys.stderr)
+        return 2
+    until = args.until if args.until is not None else scenario.end_time + 20.0
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    driver = ScenarioDriver(scenario, submerged_weight, until)
+    try:
+        executor = SingleThreadedExecutor()
+        executor.add_node(driver)
+        while rclpy.ok() and not driver.done:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rows = driver.samples()
+        driver.destroy_node()
+        rclpy.try_shutdown()
+    if len(rows):
+        radius = float(params["bit.radius"])
+        for line in phase_summaries(rows, [entry.time for entry in scenario.entries], radius):
+            print(line)
+        print(summary_line(f"as seen over topics ({len(rows)} samples, surface {driver.sent_rpm:.0f} rpm at the end)",
+                           rows, radius))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
