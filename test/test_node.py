@@ -257,3 +257,14 @@ def test_bad_params_file_stops_the_node_with_one_line(tmp_path):
     node.stop()
     assert code == 2
     assert "bit.radius" in node.output and "Traceback" not in node.output
+
+
+def test_hook_load_setpoint_shows_in_the_very_next_sample(driven):
+    with BagReader(driven["bag"]) as bag:
+        messages = [(info.topic, log_time, float64_value(data)) for info, log_time, data in bag.messages()
+                    if info.topic in ("/surface/hook_load_setpoint", "/surface/hook_load")]
+    (applied_at, value), = [(t, v) for topic, t, v in messages if topic == "/surface/hook_load_setpoint"]
+    assert value == HOOK_LOAD
+    hook = {t: v for topic, t, v in messages if topic == "/surface/hook_load"}
+    assert hook[applied_at] == pytest.approx(SUBMERGED_WEIGHT - 80000.0)  # the sample before it applied
+    assert hook[applied_at + 10_000_000] == pytest.approx(HOOK_LOAD)   # the next sample
