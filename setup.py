@@ -27,6 +27,8 @@ setup(
             "drill_sim = drill_sim.cli:main",
             "drill_sim_node = drill_sim.node:main",
             "drill_sim_scenario = drill_sim.scenario_driver:main",
+            "drill_sim_play = drill_sim.player:main",
+            "drill_sim_record = drill_sim.recorder:main",
         ],
     },
 )

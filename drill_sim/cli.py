@@ -8,24 +8,35 @@ import argparse
 import math
 import sys
 import time
+from dataclasses import replace
 from typing import Callable, Sequence
 
 import numpy as np
 
 from drill_sim.bags.errors import BagError
-from drill_sim.bags.simulation_bag import SimulationBagWriter
+from drill_sim.bags.inspect import summarize_bag
+from drill_sim.bags.reader import BagReader
+from drill_sim.bags.repair import repair
+from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.model.lumped import (RPM_TO_RAD_S, axial_critical_speed, characteristic_length, characteristic_time,
                                     dimensionless_groups, steady_state)
 from drill_sim.model.scenario import Scenario
 from drill_sim.model.simulation import Simulation
 from drill_sim.report import phase_summaries, summary_line
+from drill_sim.topics import FLOAT64, SAMPLE_TOPICS
+from msg_adapters.cdr import float64_value, sample_payloads
+from msg_adapters.definitions import UnknownMessageType
 
 EXIT_USAGE = 2
 
 
 class UsageError(Exception):
     """A bad argument detected after parsing."""
+
+
+class Mismatch(Exception):
+    """A re-run that should have reproduced a bag and did not."""
 
 
 def _add_params_arguments(parser: argparse.ArgumentParser, required: bool = False) -> None:
@@ -119,6 +130,89 @@ def cmd_simulate(args: argparse.Namespace) -> None:
           f"bag: {bag.path}")
 
 
+def cmd_inspect(args: argparse.Namespace) -> None:
+    bag = summarize_bag(args.bag)
+    span = (bag.end - bag.start) * 1e-9
+    print(f"bag: {bag.path} ({bag.size / 1e6:.2f} MB)")
+    print("complete: yes (summary and indexes)" if bag.complete else f"complete: NO - {bag.problem}; "
+          "what could be read is shown ('drill_sim repair' rewrites it whole)")
+    print(f"start: {_log_time(bag.start)}, end: {_log_time(bag.end)}, duration: {span:.3f} s")
+    print(f"messages: {bag.count} on {len(bag.topics)} topics")
+    width = max((len(t.topic) for t in bag.topics), default=5)
+    for topic in bag.topics:
+        print(f"  {topic.topic:<{width}}  {topic.msgtype:<32} {topic.count:>9}  {topic.rate:9.2f} Hz")
+    if bag.parameters:
+        print(f"stored parameters ({len(bag.parameters)}):")
+        for name, value in bag.parameters.items():
+            print(f"  {name} = {value!r}")
+    else:
+        print("stored parameters: none (not a drill_sim simulator bag)")
+
+
+def _log_time(time_ns: int) -> str:
+    """Simulated time as seconds; wall-clock log times (after 2001) as a UTC date."""
+    if time_ns > 1e18:
+        return time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(time_ns * 1e-9)) + f".{time_ns % 10**9 // 10**6:03d} UTC"
+    return f"{time_ns * 1e-9:.3f} s"
+
+
+def cmd_repair(args: argparse.Namespace) -> None:
+    path, count, problem = repair(args.bag)
+    print(f"{problem}; rewrote {path} with {count} messages (the original is kept as {path.name}.damaged)")
+
+
+def cmd_resimulate(args: argparse.Namespace) -> None:
+    run = read_run(args.bag)
+    params = load_params(None, args.set, base=run.params)
+    sim = Simulation(params)
+    setpoints = [replace(s, step=round(s.time / sim.stepper.dt)) for s in run.setpoints]
+    rows = sim.replay(run.samples, setpoints)
+    with SimulationBagWriter(args.output, params, namespace=run.namespace) as bag:
+        bag.write(rows, sim.applied)
+    report = compare_outputs(args.bag, rows, run.namespace)
+    identical = all(same == total for _, same, total, _ in report)
+    changed = {name: value for name, value in params.items() if run.params.get(name) != value}
+    if changed:
+        print("what-if: " + ", ".join(f"{name} = {value!r} (was {run.params.get(name)!r})"
+                                      for name, value in changed.items()))
+    if identical:
+        print(f"{args.output} reproduces {args.bag} bit for bit: {len(report)} output topics x {run.samples} samples")
+    else:
+        print(f"outputs differ from {args.bag}:")
+        for topic, same, total, largest in report:
+            if same != total:
+                extra = f", largest difference {largest:.6g}" if largest is not None else ""
+                print(f"  {topic}: {total - same} of {total} samples differ{extra}")
+    radius = float(params["bit.radius"])
+    print(summary_line("resimulated", rows, radius))
+    if not identical and not changed:
+        raise Mismatch("the re-run does not reproduce the recorded outputs")
+
+
+def compare_outputs(path: str, rows: np.ndarray, namespace: str) -> list[tuple[str, int, int, float | None]]:
+    """Per sample topic: (topic, samples equal byte for byte, samples, largest Float64 difference)."""
+    recorded: dict[str, list[bytes]] = {t.in_namespace(namespace): [] for t in SAMPLE_TOPICS}
+    with BagReader(path) as reader:
+        for info, _, data in reader.messages():
+            if info.topic in recorded:
+                recorded[info.topic].append(data)
+    report = []
+    for topic, payload in zip(SAMPLE_TOPICS, sample_payloads(rows)):
+        name = topic.in_namespace(namespace)
+        ours = [item.tobytes() for item in payload]
+        theirs = recorded[name]
+        same = sum(a == b for a, b in zip(ours, theirs))
+        largest = None
+        if topic.msgtype == FLOAT64 and theirs:
+            count = min(len(ours), len(theirs))
+            a = np.array([float64_value(d) for d in ours[:count]])
+            b = np.array([float64_value(d) for d in theirs[:count]])
+            finite = np.isfinite(a) & np.isfinite(b)
+            largest = float(np.max(np.abs(a[finite] - b[finite]), initial=0.0))
+        report.append((name, same, max(len(ours), len(theirs)), largest))
+    return report
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drill_sim", description="drill_sim offline tools (RGD drilling model)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -134,6 +228,21 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("-o", "--output", required=True, metavar="BAG", help="bag directory to create")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.set_defaults(func=cmd_simulate)
+
+    resimulate = sub.add_parser("resimulate", help="re-run a recorded simulator bag exactly (or a what-if)")
+    resimulate.add_argument("bag", help="bag recorded by the node or by simulate")
+    resimulate.add_argument("-o", "--output", required=True, metavar="BAG2", help="bag directory to create")
+    resimulate.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                            help="what-if: change a parameter; the differences are reported")
+    resimulate.set_defaults(func=cmd_resimulate)
+
+    inspect = sub.add_parser("inspect", help="topics, counts, rates, time span, parameters, completeness")
+    inspect.add_argument("bag", help="bag directory or .mcap file")
+    inspect.set_defaults(func=cmd_inspect)
+
+    repair_parser = sub.add_parser("repair", help="rewrite a bag whose writer was killed, with all it holds")
+    repair_parser.add_argument("bag", help="bag directory or .mcap file")
+    repair_parser.set_defaults(func=cmd_repair)
     return parser
 
 
@@ -143,9 +252,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Callable[[argparse.Namespace], None] = args.func
     try:
         func(args)
-    except (ConfigError, BagError, UsageError) as error:
+    except (ConfigError, BagError, UsageError, UnknownMessageType) as error:
         print(f"drill_sim {args.command}: {error}", file=sys.stderr)
         return EXIT_USAGE
+    except Mismatch as error:
+        print(f"drill_sim {args.command}: {error}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"drill_sim {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -85,10 +85,12 @@ def parse_override(text: str) -> tuple[str, Any]:
     return name.strip(), value
 
 
-def load_params(path: str | Path | None, overrides: Sequence[str] = ()) -> dict[str, Value]:
-    """Defaults, then the file, then ``--set`` overrides; every value checked."""
-    values = params_from_file(path) if path else {}
-    source = str(path) if path else "defaults"
+def load_params(path: str | Path | None, overrides: Sequence[str] = (),
+                base: Mapping[str, Value] | None = None) -> dict[str, Value]:
+    """``base`` (or the defaults), then the file, then ``--set`` overrides; every value checked."""
+    values: dict[str, Any] = dict(base or {})
+    values.update(params_from_file(path) if path else {})
+    source = str(path) if path else "--set"
     for text in overrides:
         name, value = parse_override(text)
         values[name] = value

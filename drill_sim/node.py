@@ -24,7 +24,6 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
@@ -33,18 +32,15 @@ from drill_sim.config import ConfigError
 from drill_sim.model.metrics import METRICS_WINDOW
 from drill_sim.model.parameters import PARAMETERS, SPECS, ParameterError, ParameterSpec, Value, check_consistency
 from drill_sim.model.scenario import HOOK_LOAD, RPM, WOB, SetpointError, check_setpoint, setpoint_limit
-from drill_sim.model.simulation import SAMPLE_DTYPE, Simulation
+from drill_sim.model.simulation import ROCK_PROPERTIES, SAMPLE_DTYPE, Simulation
 from drill_sim.model.stepper import MODE_NAMES
 from drill_sim.pacing import Pacer
 from drill_sim.topics import DIAGNOSTICS, HOOK_LOAD_SETPOINT, RPM_SETPOINT, SAMPLE_TOPICS, WOB_SETPOINT
 from msg_adapters.cdr import sample_payloads
-from msg_adapters.ros import diagnostics, message_class
+from msg_adapters.ros import QOS, diagnostics, message_class
 
-QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                 durability=DurabilityPolicy.VOLATILE)
 TICK_BUDGET = 0.05  # s of wall time a timer tick may spend stepping before it lets callbacks run
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
-ROCK = ("rock.intrinsic_specific_energy", "rock.contact_stress", "rock.friction_coefficient")
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
 
 
@@ -138,8 +134,8 @@ class DrillSimNode(Node):
             return SetParametersResult(successful=False, reason=str(error))
         changed = {name for name in updated if updated[name] != self.params[name]}
         self.params = updated
-        if changed & set(ROCK):
-            self.sim.stepper.set_rock(*(float(updated[name]) for name in ROCK))
+        for name in sorted(changed & set(ROCK_PROPERTIES)):
+            self.sim.apply(name, float(updated[name]))
         for name, kind in SETPOINT_PARAMETERS.items():
             if name in changed:
                 self.sim.apply(kind, float(updated[name]))

@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 FLOAT64 = "std_msgs/msg/Float64"
+STRING = "std_msgs/msg/String"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
@@ -53,6 +54,9 @@ MSE = Topic("metrics/mse", FLOAT64, "mechanical specific energy at the bit over 
 CLOCK = Topic("/clock", CLOCK_TYPE, "simulated time, from 0")
 DIAGNOSTICS = Topic("/diagnostics", DIAGNOSTIC_ARRAY, "1 Hz node status")
 
+# Bag only: runtime rock-parameter changes as "name=value", at the simulated time they took effect.
+PARAMETER_CHANGES = Topic("drill_sim/parameter_changes", STRING, "runtime parameter change, name=value")
+
 # Published once per output sample, in this order, in the node and in bags.
 SAMPLE_TOPICS = (
     BIT_TORQUE, BIT_WEIGHT, BIT_ANGULAR_VELOCITY, BIT_RPM, BIT_DEPTH_OF_CUT, BIT_ROP, BIT_DEPTH,
@@ -61,4 +65,4 @@ SAMPLE_TOPICS = (
 )
 
 # Every topic drill_sim bags may hold, in the root namespace.
-BAG_TOPICS = INPUTS + SAMPLE_TOPICS
+BAG_TOPICS = INPUTS + (PARAMETER_CHANGES,) + SAMPLE_TOPICS

@@ -30,6 +30,17 @@ def float64_value(data: bytes) -> float:
     return _FLOAT64_STRUCT.unpack_from(data)[1]
 
 
+def string_cdr(text: str) -> bytes:
+    """One std_msgs/String."""
+    raw = text.encode("utf-8") + b"\0"
+    return struct.pack("<II", ENCAPSULATION, len(raw)) + raw
+
+
+def string_value(data: bytes) -> str:
+    (length,) = struct.unpack_from("<I", data, 4)
+    return data[8:8 + length - 1].decode("utf-8")
+
+
 def stamped_vectors_dtype(frame_id: str) -> np.dtype:
     """Header (stamp, frame_id) then two Vector3: WrenchStamped (force, torque) or TwistStamped (linear, angular)."""
     length = len(frame_id.encode("utf-8")) + 1

@@ -7,6 +7,7 @@ which it applied.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
 
@@ -14,10 +15,13 @@ import numpy as np
 
 from drill_sim.model.parameters import Value
 from drill_sim.model.scenario import HOOK_LOAD, RPM, WOB
-from drill_sim.model.simulation import AppliedSetpoint
-from drill_sim.topics import HOOK_LOAD_SETPOINT, RPM_SETPOINT, SAMPLE_TOPICS, WOB_SETPOINT
-from msg_adapters.cdr import float64_cdr, sample_payloads, stamps_ns
+from drill_sim.model.simulation import ROCK_PROPERTIES, AppliedSetpoint, Simulation
+from drill_sim.topics import (BIT_TORQUE, HOOK_LOAD_SETPOINT, PARAMETER_CHANGES, RPM_SETPOINT, SAMPLE_TOPICS,
+                              WOB_SETPOINT)
+from msg_adapters.cdr import float64_cdr, float64_value, sample_payloads, stamps_ns, string_cdr, string_value
 
+from .errors import BagError
+from .reader import BagReader
 from .writer import BagWriter
 
 PARAMETERS_METADATA = "drill_sim.parameters"
@@ -41,6 +45,7 @@ class SimulationBagWriter:
         self.sample_channels = [self.bag.add_topic(t.in_namespace(namespace), t.msgtype) for t in SAMPLE_TOPICS]
         self.setpoint_channels = {kind: self.bag.add_topic(t.in_namespace(namespace), t.msgtype)
                                   for kind, t in SETPOINT_TOPICS.items()}
+        self.parameter_channel = self.bag.add_topic(PARAMETER_CHANGES.in_namespace(namespace), PARAMETER_CHANGES.msgtype)
         self.bag.add_metadata(PARAMETERS_METADATA, encode_parameters(params))
 
     @property
@@ -55,8 +60,11 @@ class SimulationBagWriter:
             upto = int(np.searchsorted(times, setpoint.time, side="right"))
             self._write_samples(samples[done:upto])
             done = max(done, upto)
-            self.bag.write(self.setpoint_channels[setpoint.kind], int(stamps_ns(setpoint.time)),
-                           float64_cdr(setpoint.value))
+            log_time = int(stamps_ns(setpoint.time))
+            if setpoint.kind in ROCK_PROPERTIES:
+                self.bag.write(self.parameter_channel, log_time, string_cdr(f"{setpoint.kind}={setpoint.value!r}"))
+            else:
+                self.bag.write(self.setpoint_channels[setpoint.kind], log_time, float64_cdr(setpoint.value))
         self._write_samples(samples[done:])
 
     def _write_samples(self, samples: np.ndarray) -> None:
@@ -71,3 +79,41 @@ class SimulationBagWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+@dataclass
+class RecordedRun:
+    """What a simulator bag says about its run: enough to run it again."""
+
+    params: dict[str, Value]
+    setpoints: list[AppliedSetpoint]
+    samples: int
+    namespace: str
+
+
+def read_run(path: str | Path) -> RecordedRun:
+    """Parameters, applied setpoints (with their steps) and the sample count of a simulator bag."""
+    with BagReader(path) as reader:
+        if PARAMETERS_METADATA not in reader.metadata:
+            raise BagError(reader.path, "not a drill_sim simulator bag: no stored parameters")
+        params = decode_parameters(reader.metadata[PARAMETERS_METADATA])
+        torque_topics = [t.topic for t in reader.topics.values() if t.topic.endswith("/" + BIT_TORQUE.name)]
+        if not torque_topics:
+            raise BagError(reader.path, f"not a drill_sim simulator bag: no {BIT_TORQUE.name} topic")
+        namespace = torque_topics[0][: -len(BIT_TORQUE.name) - 1] or "/"
+        kinds = {t.in_namespace(namespace): kind for kind, t in SETPOINT_TOPICS.items()}
+        changes_topic = PARAMETER_CHANGES.in_namespace(namespace)
+        dt = Simulation(params).stepper.dt
+        setpoints, samples = [], 0
+        for info, log_time, data in reader.messages():
+            if info.topic == torque_topics[0]:
+                samples += 1
+            elif info.topic in kinds:
+                setpoints.append(AppliedSetpoint(round(log_time * 1e-9 / dt), log_time * 1e-9, kinds[info.topic],
+                                                 float64_value(data)))
+            elif info.topic == changes_topic:
+                name, _, value = string_value(data).partition("=")
+                setpoints.append(AppliedSetpoint(round(log_time * 1e-9 / dt), log_time * 1e-9, name, float(value)))
+        if not reader.complete:
+            raise BagError(reader.path, f"incomplete ({reader.problem}); run 'drill_sim repair' on it first")
+    return RecordedRun(params, setpoints, samples, namespace)

@@ -246,12 +246,14 @@ class BagWriter:
         crc = zlib.crc32(bytes(summary) + bytes(offsets) + footer_head)
         self._file.write(bytes(summary) + bytes(offsets) + footer_head + struct.pack("<I", crc) + MAGIC)
         self._file.close()
-        write_metadata_yaml(self.path, self.mcap_path.name, self.topic_counts(), self._start(), self._duration())
+        write_metadata_yaml(self.path, self.mcap_path.name, self.topic_counts(), self.first_log_time, self.duration)
 
-    def _start(self) -> int:
+    @property
+    def first_log_time(self) -> int:
         return self.start_time if self.message_count else 0
 
-    def _duration(self) -> int:
+    @property
+    def duration(self) -> int:
         return self.end_time - self.start_time if self.message_count else 0
 
     def topic_counts(self) -> list[tuple[str, str, list[dict], int]]:
@@ -261,7 +263,7 @@ class BagWriter:
         counts = b"".join(struct.pack("<HQ", c.id, c.count) for c in self._channels)
         return _record(OP_STATISTICS, struct.pack("<QHIIIIQQ", self.message_count, len(self._schemas),
                                                   len(self._channels), 0, len(self._metadata_indexes),
-                                                  len(self._chunk_indexes), self._start(), self.end_time)
+                                                  len(self._chunk_indexes), self.first_log_time, self.end_time)
                        + struct.pack("<I", len(counts)) + counts)
 
     def __enter__(self) -> "BagWriter":

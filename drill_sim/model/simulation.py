@@ -24,9 +24,18 @@ SAMPLE_DTYPE = np.dtype([
 ])
 
 
+# Runtime-changeable rock parameters and the BitRock field each sets: changed while running,
+# they are logged and replayed like setpoints.
+ROCK_PROPERTIES = {
+    "rock.intrinsic_specific_energy": "intrinsic_specific_energy",
+    "rock.contact_stress": "contact_stress",
+    "rock.friction_coefficient": "friction_coefficient",
+}
+
+
 @dataclass(frozen=True)
 class AppliedSetpoint:
-    """A setpoint as it took effect: from step ``step`` (time ``time``) on."""
+    """A setpoint (or rock parameter) as it took effect: from step ``step`` (time ``time``) on."""
 
     step: int
     time: float
@@ -54,7 +63,7 @@ class Simulation:
         self.samples_done = 0
 
     def apply(self, kind: str, value: float) -> None:
-        """Apply a checked setpoint from the next step on, and log it."""
+        """Apply a checked setpoint (rpm, wob, hook_load) or rock parameter from the next step on, and log it."""
         stepper = self.stepper
         if kind == RPM:
             stepper.set_surface_rpm(value)
@@ -62,6 +71,8 @@ class Simulation:
             stepper.set_applied_weight(value)
         elif kind == HOOK_LOAD:
             stepper.set_hook_load(value)
+        elif kind in ROCK_PROPERTIES:
+            stepper.set_rock(**{ROCK_PROPERTIES[kind]: value})
         else:
             raise ValueError(f"unknown setpoint kind {kind!r}")
         self.applied.append(AppliedSetpoint(stepper.step_index, stepper.time, kind, value))

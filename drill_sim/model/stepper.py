@@ -101,11 +101,9 @@ class Stepper:
     def hook_load(self) -> float:
         return self.string.submerged_weight - self.applied_weight
 
-    def set_rock(self, intrinsic_specific_energy: float, contact_stress: float,
-                 friction_coefficient: float) -> None:
-        """A new formation from the next step on."""
-        self.bit = replace(self.bit, intrinsic_specific_energy=intrinsic_specific_energy,
-                           contact_stress=contact_stress, friction_coefficient=friction_coefficient)
+    def set_rock(self, **properties: float) -> None:
+        """A new formation from the next step on, e.g. ``set_rock(intrinsic_specific_energy=120e6)``."""
+        self.bit = replace(self.bit, **properties)
 
     # --- state ---------------------------------------------------------------------------
     def reset(self) -> None:

@@ -1,0 +1,164 @@
+"""``drill_sim_play BAG``: publish a recorded bag on its topics with the recorded timing.
+
+Messages go out as the serialized CDR stored in the bag (no decode, no re-encode),
+with the QoS the bag recorded where it has one, spaced as their log times divided
+by ``--rate``. Flags follow ``ros2 bag play``.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from typing import Any, Sequence
+
+import rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+import yaml
+
+from drill_sim.bags.errors import BagError
+from drill_sim.bags.reader import BagReader, TopicInfo
+from drill_sim.topics import CLOCK
+from msg_adapters.definitions import UnknownMessageType
+from msg_adapters.ros import QOS, message_class, qos_for_profiles, stamp
+
+SPIN_BEFORE = 0.0015  # s: sleep until this close to a message's time, then wait actively
+
+
+class Player(Node):
+    """Publishers for the selected topics of one bag, and the timed loop over its messages."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        super().__init__("drill_sim_play")
+        self.args = args
+        self.remap = dict(parse_remap(item) for item in args.remap)
+        self.publishers_by_channel: dict[int, Any] = {}
+        self.clock_publisher = self.create_publisher(Clock, CLOCK.name, QOS) if args.clock else None
+        self.published = 0
+
+    def publisher_for(self, info: TopicInfo) -> Any | None:
+        """The publisher of a bag channel, made on first use; None if the topic is not selected."""
+        if info.channel_id in self.publishers_by_channel:
+            return self.publishers_by_channel[info.channel_id]
+        selected = not self.args.topics or info.topic in self.args.topics
+        if self.clock_publisher is not None and info.topic == CLOCK.name:
+            selected = False  # --clock publishes /clock from the log times instead
+        publisher = None
+        if selected:
+            try:
+                profiles = yaml.safe_load(info.metadata.get("offered_qos_profiles", "") or "[]")
+            except yaml.YAMLError:
+                profiles = None
+            qos = qos_for_profiles(profiles if isinstance(profiles, list) else None, QOS)
+            publisher = self.create_publisher(message_class(info.msgtype), self.remap.get(info.topic, info.topic), qos)
+        self.publishers_by_channel[info.channel_id] = publisher
+        return publisher
+
+    def prepare(self, reader: BagReader) -> None:
+        """Publishers for every topic the summary lists, so that subscribers can match before playing."""
+        for info in reader.topics.values():
+            self.publisher_for(info)
+
+    def play_once(self, reader: BagReader) -> None:
+        rate, clock_period = self.args.rate, 1.0 / self.args.clock if self.args.clock else None
+        origin = None
+        start_wall = time.monotonic()
+        next_clock = start_wall
+        for info, log_time, data in reader.messages():
+            publisher = self.publisher_for(info)
+            if origin is None:
+                origin = log_time + round(self.args.start_offset * 1e9)
+            if log_time < origin or publisher is None:
+                continue
+            target = start_wall + (log_time - origin) * 1e-9 / rate
+            while clock_period is not None and next_clock <= target:
+                self._wait_until(next_clock)
+                self._publish_clock(origin + round((next_clock - start_wall) * rate * 1e9))
+                next_clock += clock_period
+            self._wait_until(target)
+            publisher.publish(data)
+            self.published += 1
+
+    def _publish_clock(self, time_ns: int) -> None:
+        self.clock_publisher.publish(Clock(clock=stamp(time_ns)))
+
+    @staticmethod
+    def _wait_until(target: float) -> None:
+        remaining = target - time.monotonic()
+        if remaining > SPIN_BEFORE:
+            time.sleep(remaining - SPIN_BEFORE)
+        while time.monotonic() < target:
+            pass
+
+
+def parse_remap(text: str) -> tuple[str, str]:
+    old, sep, new = text.partition(":=")
+    if not sep or not old or not new:
+        raise BagError(text, "a remap is old:=new, e.g. /bit/rpm:=/replay/rpm")
+    return old, new
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="drill_sim_play", description=__doc__.splitlines()[0])
+    parser.add_argument("bag", help="bag directory or .mcap file")
+    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    parser.add_argument("--loop", action="store_true", help="play again from the start until Ctrl-C")
+    parser.add_argument("--clock", type=float, nargs="?", const=100.0, default=None, metavar="HZ",
+                        help="publish /clock from the log times at HZ wall rate (default 100)")
+    parser.add_argument("--topics", nargs="+", default=[], metavar="TOPIC", help="play only these topics")
+    parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                        help="start S seconds into the bag")
+    parser.add_argument("--remap", action="append", default=[], metavar="OLD:=NEW", help="rename a topic")
+    parser.add_argument("--delay", type=float, default=0.0, metavar="S",
+                        help="wait S wall seconds before playing, so that subscribers can match")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(remove_ros_args(["drill_sim_play", *argv])[1:])
+    if not args.rate > 0 or args.start_offset < 0 or (args.clock is not None and not args.clock > 0):
+        print("drill_sim_play: --rate and --clock must be > 0 and --start-offset >= 0", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    player = None
+    status = 0
+    try:
+        for remap in args.remap:
+            parse_remap(remap)
+        player = Player(args)
+        while True:
+            with BagReader(args.bag) as reader:
+                player.prepare(reader)
+                if args.delay > 0:
+                    time.sleep(args.delay)
+                player.play_once(reader)
+                if not reader.complete:
+                    print(f"drill_sim_play: {reader.path}: incomplete ({reader.problem}); played what could be read",
+                          file=sys.stderr)
+            if not args.loop:
+                break
+    except (BagError, UnknownMessageType) as error:
+        print(f"drill_sim_play: {error}", file=sys.stderr)
+        status = 2
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if player is not None:
+            print(f"drill_sim_play: published {player.published} messages", file=sys.stderr)
+            player.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

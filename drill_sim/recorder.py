@@ -1,0 +1,130 @@
+"""``drill_sim_record -o BAG [--topics ... | --all] [--duration S]``: record live topics of any type.
+
+Subscriptions are raw (the CDR goes into the bag as it arrived), message definitions
+come from the installed ``.msg`` files, and each channel stores the QoS its
+publishers offered. Topics are discovered as they appear in the graph.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from typing import Any, Sequence
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+from drill_sim.bags.errors import BagError
+from drill_sim.bags.writer import BagWriter
+from msg_adapters.definitions import UnknownMessageType
+from msg_adapters.ros import QOS, message_class, qos_for_profiles, qos_to_dict
+
+DISCOVERY_PERIOD = 0.5  # s between looks at the graph for new topics
+RECORD_DEPTH = 1000     # subscriber history: room for bursts while the writer works
+
+
+class Recorder(Node):
+    """Subscribes to the selected topics as they appear and writes every message into one bag."""
+
+    def __init__(self, writer: BagWriter, topics: Sequence[str], record_all: bool) -> None:
+        super().__init__("drill_sim_record")
+        self.writer = writer
+        self.wanted = set(topics)
+        self.record_all = record_all
+        self.subscriptions_by_topic: dict[str, Any] = {}
+        self.skipped: set[str] = set()
+        self.create_timer(DISCOVERY_PERIOD, self.discover)
+        self.create_timer(1.0, self.writer.flush)
+        self.discover()
+
+    def discover(self) -> None:
+        own = {"/rosout", "/parameter_events"} if self.record_all else set()
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscriptions_by_topic or topic in self.skipped or topic in own:
+                continue
+            if not (self.record_all or topic in self.wanted):
+                continue
+            msgtype = types[0]
+            try:
+                msg_class = message_class(msgtype)
+                offered = [qos_to_dict(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
+                channel = self.writer.add_topic(topic, msgtype, offered or None)
+            except UnknownMessageType as error:
+                self.skipped.add(topic)
+                self.get_logger().warning(f"not recording {topic}: {error}")
+                continue
+            qos = qos_for_profiles(offered, QOS)
+            qos.depth = RECORD_DEPTH
+            subscription = self.create_subscription(msg_class, topic, lambda data: None, qos, raw=True)
+            subscription.callback = self._drainer(subscription, channel)
+            self.subscriptions_by_topic[topic] = subscription
+            self.get_logger().info(f"recording {topic} ({msgtype})")
+
+    def _drainer(self, subscription: Any, channel: int):
+        """A callback that writes its message and then every other one already waiting."""
+        write, handle, msg_type = self.writer.write, subscription.handle, subscription.msg_type
+
+        def callback(data: bytes) -> None:
+            write(channel, time.time_ns(), data)
+            with handle:
+                while (taken := handle.take_message(msg_type, True)) is not None:
+                    write(channel, time.time_ns(), taken[0])
+
+        return callback
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="drill_sim_record", description=__doc__.splitlines()[0])
+    parser.add_argument("-o", "--output", required=True, metavar="BAG", help="bag directory to create")
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--topics", nargs="+", metavar="TOPIC", help="record these topics")
+    which.add_argument("--all", action="store_true", help="record every topic in the graph")
+    parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S wall seconds")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(remove_ros_args(["drill_sim_record", *argv])[1:])
+    if args.duration is not None and not args.duration > 0:
+        print("drill_sim_record: --duration must be > 0", file=sys.stderr)
+        return 2
+    try:
+        writer = BagWriter(args.output)
+    except BagError as error:
+        print(f"drill_sim_record: {error}", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    recorder = None
+    try:
+        recorder = Recorder(writer, args.topics or [], args.all)
+        executor = SingleThreadedExecutor()
+        executor.add_node(recorder)
+        deadline = time.monotonic() + args.duration if args.duration else None
+        while deadline is None or time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        writer.close()
+        counts = ", ".join(f"{topic} {count}" for topic, _, _, count in writer.topic_counts())
+        print(f"drill_sim_record: {writer.path}: {writer.message_count} messages ({counts or 'no topics'})",
+              file=sys.stderr)
+        if recorder is not None:
+            recorder.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
