@@ -8,7 +8,6 @@ also goes into the bag, published as serialized bytes.
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import time
 from typing import Any
@@ -23,12 +22,12 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
 from drill_sim.bags.simulation_bag import SimulationBagWriter
 from drill_sim.config import ConfigError
+from drill_sim.lifecycle import StopRequest
 from drill_sim.model.metrics import METRICS_WINDOW
 from drill_sim.model.parameters import PARAMETERS, SPECS, ParameterError, ParameterSpec, Value, check_consistency
 from drill_sim.model.scenario import HOOK_LOAD, RPM, WOB, SetpointError, check_setpoint, setpoint_limit
@@ -273,22 +272,16 @@ class DrillSimNode(Node):
         self._close_bag()
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> int:
-    # Our own handlers, so that the bag is closed and logged while the context is still valid.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    # Our own signal handling, so that the bag is closed and logged while the context is valid.
+    stop = StopRequest(args)
     node = None
     status = 0
     try:
         node = DrillSimNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        stop.spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as error:

@@ -7,33 +7,36 @@ by ``--rate``. Flags follow ``ros2 bag play``.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
-from typing import Any, Sequence
+from queue import Queue
+from threading import Thread
+from typing import Any, Iterator, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 import yaml
 
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.reader import BagReader, TopicInfo
+from drill_sim.lifecycle import StopRequest, split_ros_args
 from drill_sim.topics import CLOCK
 from msg_adapters.definitions import UnknownMessageType
 from msg_adapters.ros import QOS, message_class, qos_for_profiles, stamp
 
 SPIN_BEFORE = 0.0015  # s: sleep until this close to a message's time, then wait actively
+PREFETCH = 100_000    # messages decoded ahead of the timing loop
 
 
 class Player(Node):
     """Publishers for the selected topics of one bag, and the timed loop over its messages."""
 
-    def __init__(self, args: argparse.Namespace) -> None:
+    def __init__(self, args: argparse.Namespace, stop: StopRequest) -> None:
         super().__init__("drill_sim_play")
         self.args = args
+        self.stop = stop
         self.remap = dict(parse_remap(item) for item in args.remap)
         self.publishers_by_channel: dict[int, Any] = {}
         self.clock_publisher = self.create_publisher(Clock, CLOCK.name, QOS) if args.clock else None
@@ -62,12 +65,14 @@ class Player(Node):
         for info in reader.topics.values():
             self.publisher_for(info)
 
-    def play_once(self, reader: BagReader) -> None:
+    def play_once(self, messages: Prefetcher) -> None:
         rate, clock_period = self.args.rate, 1.0 / self.args.clock if self.args.clock else None
         origin = None
         start_wall = time.monotonic()
         next_clock = start_wall
-        for info, log_time, data in reader.messages():
+        for info, log_time, data in messages:
+            if self.stop.requested:
+                return
             publisher = self.publisher_for(info)
             if origin is None:
                 origin = log_time + round(self.args.start_offset * 1e9)
@@ -75,23 +80,59 @@ class Player(Node):
                 continue
             target = start_wall + (log_time - origin) * 1e-9 / rate
             while clock_period is not None and next_clock <= target:
-                self._wait_until(next_clock)
+                self.wait_until(next_clock)
                 self._publish_clock(origin + round((next_clock - start_wall) * rate * 1e9))
                 next_clock += clock_period
-            self._wait_until(target)
+            self.wait_until(target)
             publisher.publish(data)
             self.published += 1
+
+    def wait_for_delivery(self, timeout: float = 2.0) -> None:
+        """Give reliable subscribers the last messages before the publishers go away."""
+        deadline = Duration(seconds=timeout)
+        for publisher in [*self.publishers_by_channel.values(), self.clock_publisher]:
+            if publisher is not None:
+                publisher.wait_for_all_acked(deadline)
 
     def _publish_clock(self, time_ns: int) -> None:
         self.clock_publisher.publish(Clock(clock=stamp(time_ns)))
 
-    @staticmethod
-    def _wait_until(target: float) -> None:
-        remaining = target - time.monotonic()
-        if remaining > SPIN_BEFORE:
-            time.sleep(remaining - SPIN_BEFORE)
-        while time.monotonic() < target:
+    def wait_until(self, target: float) -> None:
+        while (remaining := target - time.monotonic()) > SPIN_BEFORE and not self.stop.requested:
+            time.sleep(min(remaining - SPIN_BEFORE, 0.1))
+        while time.monotonic() < target and not self.stop.requested:
             pass
+
+
+class Prefetcher:
+    """The reader's messages, decoded by a thread ahead of the timing loop.
+
+    Decoding a chunk takes tens of milliseconds; in the timing loop it would hold back
+    every message due meanwhile. The thread starts at once (so that ``--delay`` fills
+    it) and the GIL switch interval is shortened so that its Python work delays a due
+    message by well under a millisecond.
+    """
+
+    def __init__(self, reader: BagReader) -> None:
+        sys.setswitchinterval(0.0002)
+        self.queue: Queue = Queue(maxsize=PREFETCH)
+        self.failure: list[BaseException] = []
+        Thread(target=self._fill, args=(reader,), daemon=True).start()
+
+    def _fill(self, reader: BagReader) -> None:
+        try:
+            for item in reader.messages():
+                self.queue.put(item)
+        except BaseException as error:  # handed to the consumer, raised there
+            self.failure.append(error)
+        finally:
+            self.queue.put(None)
+
+    def __iter__(self) -> Iterator[tuple[TopicInfo, int, bytes]]:
+        while (item := self.queue.get()) is not None:
+            yield item
+        if self.failure:
+            raise self.failure[0]
 
 
 def parse_remap(text: str) -> tuple[str, str]:
@@ -99,10 +140,6 @@ def parse_remap(text: str) -> tuple[str, str]:
     if not sep or not old or not new:
         raise BagError(text, "a remap is old:=new, e.g. /bit/rpm:=/replay/rpm")
     return old, new
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -123,25 +160,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(remove_ros_args(["drill_sim_play", *argv])[1:])
+    own, ros = split_ros_args(argv)
+    args = build_parser().parse_args(own)
     if not args.rate > 0 or args.start_offset < 0 or (args.clock is not None and not args.clock > 0):
         print("drill_sim_play: --rate and --clock must be > 0 and --start-offset >= 0", file=sys.stderr)
         return 2
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop = StopRequest(["drill_sim_play", *ros])
     player = None
     status = 0
     try:
         for remap in args.remap:
             parse_remap(remap)
-        player = Player(args)
-        while True:
+        player = Player(args, stop)
+        while not stop.requested:
             with BagReader(args.bag) as reader:
                 player.prepare(reader)
-                if args.delay > 0:
-                    time.sleep(args.delay)
-                player.play_once(reader)
+                messages = Prefetcher(reader)
+                player.wait_until(time.monotonic() + args.delay)
+                player.play_once(messages)
                 if not reader.complete:
                     print(f"drill_sim_play: {reader.path}: incomplete ({reader.problem}); played what could be read",
                           file=sys.stderr)
@@ -150,10 +186,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (BagError, UnknownMessageType) as error:
         print(f"drill_sim_play: {error}", file=sys.stderr)
         status = 2
-    except KeyboardInterrupt:
-        pass
     finally:
         if player is not None:
+            player.wait_for_delivery()
             print(f"drill_sim_play: published {player.published} messages", file=sys.stderr)
             player.destroy_node()
         rclpy.try_shutdown()

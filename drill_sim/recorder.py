@@ -7,7 +7,6 @@ publishers offered. Topics are discovered as they appear in the graph.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from typing import Any, Sequence
@@ -15,11 +14,10 @@ from typing import Any, Sequence
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.writer import BagWriter
+from drill_sim.lifecycle import StopRequest, split_ros_args
 from msg_adapters.definitions import UnknownMessageType
 from msg_adapters.ros import QOS, message_class, qos_for_profiles, qos_to_dict
 
@@ -42,9 +40,9 @@ class Recorder(Node):
         self.discover()
 
     def discover(self) -> None:
-        own = {"/rosout", "/parameter_events"} if self.record_all else set()
+        infrastructure = {"/rosout", "/parameter_events"} if self.record_all else set()
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.subscriptions_by_topic or topic in self.skipped or topic in own:
+            if topic in self.subscriptions_by_topic or topic in self.skipped or topic in infrastructure:
                 continue
             if not (self.record_all or topic in self.wanted):
                 continue
@@ -77,10 +75,6 @@ class Recorder(Node):
         return callback
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drill_sim_record", description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", required=True, metavar="BAG", help="bag directory to create")
@@ -93,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(remove_ros_args(["drill_sim_record", *argv])[1:])
+    own, ros = split_ros_args(argv)
+    args = build_parser().parse_args(own)
     if args.duration is not None and not args.duration > 0:
         print("drill_sim_record: --duration must be > 0", file=sys.stderr)
         return 2
@@ -102,19 +97,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BagError as error:
         print(f"drill_sim_record: {error}", file=sys.stderr)
         return 2
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop = StopRequest(["drill_sim_record", *ros])
     recorder = None
     try:
         recorder = Recorder(writer, args.topics or [], args.all)
         executor = SingleThreadedExecutor()
         executor.add_node(recorder)
-        deadline = time.monotonic() + args.duration if args.duration else None
-        while deadline is None or time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-    except KeyboardInterrupt:
-        pass
+        stop.spin(executor, until=time.monotonic() + args.duration if args.duration else None)
     finally:
         writer.close()
         counts = ", ".join(f"{topic} {count}" for topic, _, _, count in writer.topic_counts())

@@ -8,7 +8,6 @@ simulated time reaches ``--until``.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
 import numpy as np
@@ -16,12 +15,11 @@ import rclpy
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 from drill_sim.config import ConfigError, load_params, load_scenario
+from drill_sim.lifecycle import StopRequest, split_ros_args
 from drill_sim.model.lumped import drillstring_from
 from drill_sim.model.scenario import Scenario
 from drill_sim.model.simulation import SAMPLE_DTYPE
@@ -81,13 +79,10 @@ class ScenarioDriver(Node):
         return rows
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    ros_args = remove_ros_args(["drill_sim_scenario", *argv])[1:]
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros = split_ros_args(argv)
+    ros_args = own
     parser = argparse.ArgumentParser(prog="drill_sim_scenario", description=__doc__.splitlines()[0])
     parser.add_argument("scenario", help="YAML list of timed setpoints")
     parser.add_argument("--params", default=None, metavar="FILE", help="params file of the simulator (for W_s)")
@@ -104,16 +99,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"drill_sim_scenario: {error}", file=sys.stderr)
         return 2
     until = args.until if args.until is not None else scenario.end_time + 20.0
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop = StopRequest(["drill_sim_scenario", *ros])
     driver = ScenarioDriver(scenario, submerged_weight, until)
     try:
         executor = SingleThreadedExecutor()
         executor.add_node(driver)
-        while rclpy.ok() and not driver.done:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        stop.spin(executor, done=lambda: driver.done)
+    except ExternalShutdownException:
         pass
     finally:
         rows = driver.samples()

@@ -7,6 +7,7 @@ kept, and ``complete`` is False with ``problem`` saying what stopped the read.
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -19,7 +20,8 @@ from mcap.stream_reader import StreamReader
 
 from .errors import BagError
 
-READ_ERRORS = (McapError, EOFError, ValueError, KeyError, OSError, MemoryError, UnicodeDecodeError)
+# What the mcap reader raises on damaged bytes, wherever in a record the damage falls.
+READ_ERRORS = (McapError, EOFError, ValueError, KeyError, IndexError, OSError, MemoryError, struct.error)
 
 
 @dataclass
@@ -131,6 +133,8 @@ class BagReader:
                     yield info, record.log_time, record.data
         except READ_ERRORS as error:
             self.problem = f"truncated or damaged after the last whole chunk ({type(error).__name__})"
+        if not self.topics:
+            raise BagError(self.path, "truncated before its first topic: nothing could be read")
 
     def close(self) -> None:
         self._stream.close()

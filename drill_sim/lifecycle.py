@@ -1,0 +1,41 @@
+"""Ctrl-C and SIGTERM for the ROS executables: a flag, checked between executor iterations.
+
+Raising from a signal handler could land inside one of rclpy's C++ calls (taking a
+message, converting it) and come out as an unrelated RuntimeError; a flag cannot.
+"""
+from __future__ import annotations
+
+import signal
+import time
+
+import rclpy
+from rclpy.executors import Executor
+from rclpy.signals import SignalHandlerOptions
+
+SPIN_TIMEOUT = 0.05  # s: the longest a stop request waits for the executor to notice it
+
+
+class StopRequest:
+    """Set by SIGINT or SIGTERM once rclpy is initialised with our handlers instead of its own."""
+
+    def __init__(self, args: list[str] | None = None) -> None:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        self.requested = False
+        signal.signal(signal.SIGINT, self._request)
+        signal.signal(signal.SIGTERM, self._request)
+
+    def _request(self, signum: int, frame: object) -> None:
+        self.requested = True
+
+    def spin(self, executor: Executor, until: float | None = None, done=lambda: False) -> None:
+        """Spin until a stop request, ``done()``, or the monotonic time ``until``."""
+        while not self.requested and not done() and (until is None or time.monotonic() < until):
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+
+
+def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    """(our own arguments, the ``--ros-args ...`` part); rclpy would take ``old:=new`` for a remap rule."""
+    if "--ros-args" in argv:
+        index = argv.index("--ros-args")
+        return argv[:index], argv[index:]
+    return argv, []

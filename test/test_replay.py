@@ -1,0 +1,357 @@
+"""Replay and recording tools with real processes and real topics (DESIGN §3, §4, §6)."""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from mcap_ros2.reader import read_ros2_messages
+from rclpy.parameter import Parameter
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float64
+
+from drill_sim.bags.reader import BagReader
+from drill_sim.topics import SAMPLE_TOPICS
+from helpers import cli_env, config
+from msg_adapters.cdr import float64_value
+from ros_helpers import Client, NodeProcess
+
+HERE = Path(__file__).resolve().parent
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def tool(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(list(args), capture_output=True, text=True, env=cli_env(), timeout=timeout)
+
+
+def start(*args: str) -> subprocess.Popen:
+    return subprocess.Popen(list(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=cli_env())
+
+
+def finish(process: subprocess.Popen, signum: int | None = signal.SIGINT, timeout: float = 30) -> tuple[int, str]:
+    if signum is not None and process.poll() is None:
+        process.send_signal(signum)
+    out, err = process.communicate(timeout=timeout)
+    return process.returncode, out + err
+
+
+def bag_messages(path) -> dict[str, list[tuple[int, bytes]]]:
+    topics: dict[str, list[tuple[int, bytes]]] = {}
+    with BagReader(path) as reader:
+        for info, log_time, data in reader.messages():
+            topics.setdefault(info.topic, []).append((log_time, data))
+    return topics
+
+
+@pytest.fixture(scope="module")
+def node_bag(tmp_path_factory):
+    """A bag recorded by the live node at factor 10 while setpoints and a formation change arrived."""
+    tmp = tmp_path_factory.mktemp("node_bag")
+    bag = tmp / "live"
+    node = NodeProcess(tmp, "sim.real_time_factor:=10.0", f"record.path:={bag}")
+    client = Client("replay_setup")
+    clock = client.subscribe("/clock", Clock)
+    rpm = client.publisher("/surface/rpm_setpoint", Float64)
+    try:
+        client.wait_for(lambda: len(clock) > 100, 15.0, "/clock")
+        client.wait_for_subscribers(rpm)
+        rpm.publish(Float64(data=90.0))
+        time.sleep(0.4)
+        assert client.set_parameter("/drill_sim", "rock.intrinsic_specific_energy", 80e6).successful
+        time.sleep(0.4)
+        rpm.publish(Float64(data=150.0))
+        sent = stamp_ns(clock[-1][1].clock)
+        client.wait_for(lambda: stamp_ns(clock[-1][1].clock) > sent + 3e9, 15.0, "3 s after the last setpoint")
+    finally:
+        assert node.stop() == 0
+        client.close()
+    return bag
+
+
+@pytest.fixture(scope="module")
+def short_bag(tmp_path_factory):
+    bag = tmp_path_factory.mktemp("short") / "short"
+    result = tool("drill_sim", "simulate", "--params", str(config("default.yaml")), "--duration", "2", "-o", str(bag),
+                  "--quiet")
+    assert result.returncode == 0, result.stderr
+    return bag
+
+
+# --- play --------------------------------------------------------------------------------
+@pytest.mark.parametrize("rate", [1.0, 2.0])
+def test_play_delivers_every_message_in_order_with_the_recorded_spacing(node_bag, rate):
+    recorded = bag_messages(node_bag)
+    client = Client(f"play_rate_{int(rate)}")
+    clock = client.subscribe("/clock", Clock)
+    wrench = client.subscribe("/bit/wrench", WrenchStamped)
+    torque = client.subscribe("/bit/torque", Float64)
+    rpm_setpoints = client.subscribe("/surface/rpm_setpoint", Float64)
+    player = start("drill_sim_play", str(node_bag), "--rate", str(rate), "--delay", "1.5")
+    try:
+        total = len(recorded["/clock"])
+        client.wait_for(lambda: len(clock) == total, 30.0 / rate + 10, "every /clock message")
+        client.wait_for(lambda: len(torque) == len(recorded["/bit/torque"]), 5.0, "every /bit/torque message")
+        code, output = finish(player, None)
+    finally:
+        if player.poll() is None:
+            player.kill()
+        client.close()
+    assert code == 0, output
+    assert [stamp_ns(m.clock) for _, m in clock] == [t for t, _ in recorded["/clock"]]
+    assert [stamp_ns(m.header.stamp) for _, m in wrench] == [t for t, _ in recorded["/bit/wrench"]]
+    assert [m.data for _, m in torque] == [float64_value(d) for _, d in recorded["/bit/torque"]]
+    assert [m.data for _, m in rpm_setpoints] == [90.0, 150.0]
+    received = np.array([t for t, _ in clock])
+    logged = np.array([t for t, _ in recorded["/clock"]]) * 1e-9
+    error = np.abs(np.diff(received) - np.diff(logged) / rate)
+    if rate == 1.0:
+        assert np.percentile(error, 99) < 0.002
+    assert received[-1] - received[0] == pytest.approx((logged[-1] - logged[0]) / rate, rel=0.02)
+
+
+def test_play_loop_repeats(short_bag):
+    count = len(bag_messages(short_bag)["/clock"])
+    client = Client("play_loop")
+    clock = client.subscribe("/clock", Clock)
+    player = start("drill_sim_play", str(short_bag), "--loop", "--rate", "4", "--topics", "/clock", "--delay", "1")
+    try:
+        client.wait_for(lambda: len(clock) > 2 * count, 30.0, "a second loop")
+    finally:
+        code, output = finish(player)
+        client.close()
+    assert code == 0 and "Traceback" not in output
+    stamps = [stamp_ns(m.clock) for _, m in clock]
+    assert stamps[:count] == stamps[count:2 * count]
+
+
+def test_play_topics_and_remap_select_and_rename(short_bag):
+    recorded = bag_messages(short_bag)
+    client = Client("play_remap")
+    replayed = client.subscribe("/replay/rpm", Float64)
+    original = client.subscribe("/bit/rpm", Float64)
+    clock = client.subscribe("/clock", Clock)
+    result = tool("drill_sim_play", str(short_bag), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm",
+                  "--rate", "2", "--delay", "1.5")
+    time.sleep(0.3)
+    client.close()
+    assert result.returncode == 0, result.stderr
+    assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/rpm"]]
+    assert not original and not clock
+
+
+def test_play_clock_drives_a_use_sim_time_client(short_bag):
+    client = Client("sim_time_client")
+    client.node.set_parameters([Parameter("use_sim_time", value=True)])
+    seen: list[int] = []
+    client.node.create_timer(0.05, lambda: seen.append(client.node.get_clock().now().nanoseconds))
+    player = start("drill_sim_play", str(short_bag), "--clock", "200", "--topics", "/bit/rpm", "--delay", "1")
+    try:
+        code, output = finish(player, None)
+    finally:
+        client.close()
+    assert code == 0, output
+    # Timers on a sim-time clock only fire as /clock moves, and the clock stays inside the bag's time.
+    assert len(seen) > 10
+    assert all(0 < t <= 2_000_000_000 for t in seen)
+    assert seen == sorted(seen) and seen[-1] - seen[0] > 1_000_000_000
+
+
+def test_play_a_bag_written_by_another_tool(tmp_path):
+    bag = tmp_path / "imu"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=TYPESTORE)
+        Imu_ = TYPESTORE.types["sensor_msgs/msg/Imu"]
+        Header = TYPESTORE.types["std_msgs/msg/Header"]
+        Time = TYPESTORE.types["builtin_interfaces/msg/Time"]
+        Quaternion = TYPESTORE.types["geometry_msgs/msg/Quaternion"]
+        Vector3 = TYPESTORE.types["geometry_msgs/msg/Vector3"]
+        for i in range(50):
+            msg = Imu_(header=Header(stamp=Time(sec=0, nanosec=i * 20_000_000), frame_id="imu"),
+                       orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0), orientation_covariance=np.zeros(9),
+                       angular_velocity=Vector3(x=0.0, y=0.0, z=float(i)), angular_velocity_covariance=np.zeros(9),
+                       linear_acceleration=Vector3(x=0.0, y=0.0, z=9.81), linear_acceleration_covariance=np.zeros(9))
+            writer.write(connection, i * 20_000_000, TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
+    client = Client("imu_client")
+    imu = client.subscribe("/imu", Imu)
+    result = tool("drill_sim_play", str(bag), "--delay", "1.5")
+    time.sleep(0.3)
+    client.close()
+    assert result.returncode == 0, result.stderr
+    assert [m.angular_velocity.z for _, m in imu] == [float(i) for i in range(50)]
+    assert imu[-1][1].header.frame_id == "imu"
+
+
+# --- record ------------------------------------------------------------------------------
+def test_record_five_topics_at_1khz_for_10_s_loses_nothing(tmp_path):
+    bag = tmp_path / "load"
+    recorder = start("drill_sim_record", "-o", str(bag), "--topics", *[f"/load/topic_{j}" for j in range(5)])
+    time.sleep(1.0)
+    publisher = subprocess.run([sys.executable, str(HERE / "publisher_process.py"), "5", "1000", "10000"],
+                               capture_output=True, text=True, env=cli_env(), timeout=120)
+    assert publisher.returncode == 0, publisher.stderr
+    code, output = finish(recorder)
+    assert code == 0, output
+    with Reader(bag) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        assert counts == {f"/load/topic_{j}": 10000 for j in range(5)}
+        values = [TYPESTORE.deserialize_cdr(raw, c.msgtype).data for c, _, raw in reader.messages()
+                  if c.topic == "/load/topic_3"]
+    assert values == [float(i) for i in range(10000)]
+    decoded = sum(1 for _ in read_ros2_messages(str(next(bag.glob("*.mcap")))))
+    assert decoded == 50000
+    with BagReader(bag) as reader:
+        qos = {info.topic: info.metadata["offered_qos_profiles"] for info in reader.topics.values()}
+        definitions = {info.msgtype: info.definition for info in reader.topics.values()}
+    assert all("reliability: reliable" in text and "durability: volatile" in text for text in qos.values())
+    assert definitions["std_msgs/msg/Float64"].strip().endswith("float64 data")
+
+
+# --- resimulate ----------------------------------------------------------------------------
+def test_resimulate_reproduces_a_live_node_bag_bit_for_bit(node_bag, tmp_path):
+    out = tmp_path / "again"
+    result = tool("drill_sim", "resimulate", str(node_bag), "-o", str(out))
+    assert result.returncode == 0, result.stderr
+    assert "bit for bit" in result.stdout
+    original, again = bag_messages(node_bag), bag_messages(out)
+    kinds = {"/surface/rpm_setpoint", "/drill_sim/parameter_changes"}
+    assert [len(original[k]) for k in sorted(kinds)] == [1, 2]  # the formation change and two rpm setpoints
+    for topic in SAMPLE_TOPICS:
+        name = topic.in_namespace("/")
+        assert again[name] == original[name], name
+    for name in kinds:
+        assert again[name] == original[name]
+
+
+def test_resimulate_what_if_reports_the_differences(node_bag, tmp_path):
+    result = tool("drill_sim", "resimulate", str(node_bag), "-o", str(tmp_path / "harder"),
+                  "--set", "rock.contact_stress=90e6")
+    assert result.returncode == 0, result.stderr
+    assert "what-if: rock.contact_stress = 90000000.0 (was 60000000.0)" in result.stdout
+    assert "/bit/torque:" in result.stdout and "samples differ" in result.stdout
+
+
+# --- SIGKILL and repair --------------------------------------------------------------------
+@pytest.mark.parametrize("writer", ["node", "recorder"])
+def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer):
+    bag = tmp_path / "killed"
+    client = Client(f"kill_{writer}")
+    clock = client.subscribe("/clock", Clock)
+    if writer == "node":
+        process = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}").process
+        source = None
+    else:
+        source = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
+        process = start("drill_sim_record", "-o", str(bag), "--topics", "/clock", "/bit/rpm")
+    try:
+        client.wait_for(lambda: len(clock) > 500, 20.0, "/clock")
+        time.sleep(3.0)
+        process.kill()
+        killed_at = time.monotonic()
+        process.wait(timeout=10)
+    finally:
+        if source is not None:
+            source.stop()
+        client.close()
+    before = BagReader(bag)
+    assert not before.complete
+    before.close()
+    result = tool("drill_sim", "repair", str(bag))
+    assert result.returncode == 0, result.stderr
+    with Reader(bag) as reader:
+        stored = {TYPESTORE.deserialize_cdr(raw, c.msgtype).clock.sec * 10 ** 9
+                  + TYPESTORE.deserialize_cdr(raw, c.msgtype).clock.nanosec
+                  for c, _, raw in reader.messages() if c.topic == "/clock"}
+    # Everything the writer had logged more than 1 s before the kill (the recorder only logs from
+    # when it joined the topic) is in the repaired bag.
+    old = {stamp_ns(m.clock) for received, m in clock if received < killed_at - 1.0 and stamp_ns(m.clock) >= min(stored)}
+    assert len(old) > 500 and old <= stored
+    inspected = tool("drill_sim", "inspect", str(bag))
+    assert "complete: yes" in inspected.stdout
+    assert (bag / "killed_0.mcap.damaged").exists()
+
+
+# --- bad input ------------------------------------------------------------------------------
+def truncated_copy(bag: Path, tmp_path: Path, fraction: float) -> Path:
+    copy = tmp_path / f"cut_{int(fraction * 100)}"
+    shutil.copytree(bag, copy)
+    mcap = next(copy.glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: int(len(data) * fraction)])
+    return copy
+
+
+def unknown_type_bag(tmp_path: Path) -> Path:
+    bag = tmp_path / "unknown"
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg("float64 depth\nstring formation\n", "rig_msgs/msg/Formation"))
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection("/formation", "rig_msgs/msg/Formation", typestore=store)
+        Formation = store.types["rig_msgs/msg/Formation"]
+        writer.write(connection, 1, store.serialize_cdr(Formation(depth=1.0, formation="shale"),
+                                                        "rig_msgs/msg/Formation"))
+    return bag
+
+
+@pytest.mark.parametrize("case", ["missing", "empty_dir", "random_bytes", "header_only", "truncated",
+                                  "unknown_type"])
+def test_bad_bags_give_one_line_and_exit_2(case, short_bag, tmp_path):
+    if case == "missing":
+        path, words = tmp_path / "nowhere", "no such file or directory"
+    elif case == "empty_dir":
+        path, words = tmp_path / "empty", "not a bag: no .mcap file"
+        path.mkdir()
+    elif case == "random_bytes":
+        path, words = tmp_path / "noise.mcap", "not an MCAP file"
+        path.write_bytes(os.urandom(5000))
+    elif case == "header_only":
+        path, words = truncated_copy(short_bag, tmp_path, 0.0005), "truncated before its first topic"
+    elif case == "truncated":
+        path, words = truncated_copy(short_bag, tmp_path, 0.6), "incomplete"
+    else:
+        path, words = unknown_type_bag(tmp_path), "rig_msgs/msg/Formation is not installed here"
+    commands = [["drill_sim_play", str(path)], ["drill_sim", "resimulate", str(path), "-o", str(tmp_path / "o")],
+                ["drill_sim", "inspect", str(path)]]
+    for command in commands:
+        result = tool(*command)
+        lines = [line for line in result.stderr.splitlines() if line.strip() and "published" not in line]
+        usable = case == "truncated" and command[-2:] != ["-o", str(tmp_path / "o")] or (
+            case == "unknown_type" and "inspect" in command)
+        assert "Traceback" not in result.stderr, command
+        if usable:
+            assert result.returncode == 0, (command, result.stderr)
+        else:
+            assert result.returncode == 2, (command, result.stdout, result.stderr)
+            assert len(lines) == 1 and (words in lines[0] or "not a drill_sim simulator bag" in lines[0]), \
+                (command, lines)
+
+
+def test_play_and_inspect_use_what_a_truncated_bag_holds(node_bag, tmp_path):
+    full = bag_messages(node_bag)
+    cut = truncated_copy(node_bag, tmp_path, 0.5)  # through the data: some chunks whole, one cut
+    inspected = tool("drill_sim", "inspect", str(cut))
+    assert inspected.returncode == 0
+    assert "complete: NO" in inspected.stdout
+    count = int(next(line for line in inspected.stdout.splitlines() if line.startswith("messages:")).split()[1])
+    assert 0 < count < sum(len(messages) for messages in full.values())
+    client = Client("truncated_client")
+    rpm = client.subscribe("/bit/rpm", Float64)
+    result = tool("drill_sim_play", str(cut), "--rate", "8", "--delay", "3")
+    time.sleep(0.3)
+    client.close()
+    assert result.returncode == 0 and "incomplete" in result.stderr
+    assert 0 < len(rpm) < len(full["/bit/rpm"])
+    assert [m.data for _, m in rpm] == [float64_value(d) for _, d in full["/bit/rpm"][:len(rpm)]]
