@@ -167,6 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     stop = StopRequest(["drill_sim_play", *ros])
     player = None
+    started = time.monotonic()
     status = 0
     try:
         for remap in args.remap:
@@ -189,7 +190,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if player is not None:
             player.wait_for_delivery()
-            print(f"drill_sim_play: published {player.published} messages", file=sys.stderr)
+            elapsed = time.monotonic() - started
+            print(f"drill_sim_play: published {player.published} messages in {elapsed:.2f} s", file=sys.stderr)
             player.destroy_node()
         rclpy.try_shutdown()
     return status

@@ -4,7 +4,7 @@
 
 It waits until every publisher has a subscriber, publishes message i = 0..COUNT-1 on
 each topic (data = i), waits until the subscribers can have taken them, and prints
-the number published per topic.
+the number published per topic and the seconds publishing took.
 """
 from __future__ import annotations
 
@@ -36,8 +36,9 @@ def main() -> None:
             time.sleep(delay)
         for publisher in publishers:
             publisher.publish(Float64(data=float(i)))
+    elapsed = time.monotonic() - start
     time.sleep(1.0)
-    print(count, flush=True)
+    print(count, f"{elapsed:.3f}", flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
