@@ -144,7 +144,8 @@ def test_play_topics_and_remap_select_and_rename(short_bag):
     replayed = client.subscribe("/replay/rpm", Float64)
     original = client.subscribe("/bit/rpm", Float64)
     clock = client.subscribe("/clock", Clock)
-    result = tool("drill_sim_play", str(short_bag), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm",
+    mcap = next(short_bag.glob("*.mcap"))  # a single .mcap file plays as well as the bag directory
+    result = tool("drill_sim_play", str(mcap), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm",
                   "--rate", "2", "--delay", "1.5")
     time.sleep(0.3)
     client.close()
