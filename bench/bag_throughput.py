@@ -3,8 +3,8 @@
     .venv/bin/python bench/bag_throughput.py
 
 record: a separate process publishes 5 Float64 topics reliably at rising rates for 5 s each;
-the recorder must store every message. play: a 300 s simulator bag (16 topics at 100 Hz,
-480 000 messages) played at --rate 1000, which is more than the player can do, so its own
+the recorder must store every message. play: a 300 s simulator bag (every output topic at 100 Hz,
+about half a million messages) played at --rate 1000, which is more than the player can do, so its own
 speed is the limit. Prints, never asserts.
 """
 from __future__ import annotations

@@ -26,6 +26,7 @@ from std_msgs.msg import Float64
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+from drill_sim.topics import SAMPLE_TOPICS  # noqa: E402
 from msg_adapters.ros import QOS  # noqa: E402
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -131,7 +132,7 @@ def sustained(probe: Probe) -> None:
             best = float(factor)
         else:
             break
-    print(f"highest sustained real_time_factor (16 topics at 100 Hz of simulated time): {best:g}")
+    print(f"highest sustained real_time_factor ({len(SAMPLE_TOPICS)} topics at 100 Hz of simulated time): {best:g}")
 
 
 def main() -> None:

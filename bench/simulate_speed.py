@@ -20,6 +20,7 @@ sys.path.insert(0, str(ROOT))
 
 from drill_sim.config import load_params  # noqa: E402
 from drill_sim.model.stepper import Stepper  # noqa: E402
+from drill_sim.topics import SAMPLE_TOPICS  # noqa: E402
 
 
 def main() -> None:
@@ -44,8 +45,8 @@ def main() -> None:
         subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
         elapsed = time.perf_counter() - started
         size = sum(f.stat().st_size for f in bag.iterdir())
-    messages = round(args.duration * 100) * 16
-    print(f"simulate end to end (process start, 16 topics at 100 Hz into the bag): "
+    messages = round(args.duration * 100) * len(SAMPLE_TOPICS)
+    print(f"simulate end to end (process start, {len(SAMPLE_TOPICS)} topics at 100 Hz into the bag): "
           f"{args.duration / elapsed:8.0f} simulated s per wall s, {messages / elapsed:9.0f} messages per wall s, "
           f"bag {size / 1e6:.1f} MB")
     print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, Python {platform.python_version()}, "

@@ -43,3 +43,10 @@
       max_hook_load: 0.0
     record:
       path: ""
+    top_drive:
+      model: ideal
+      inertia: 2900.0
+      kp: 0.0
+      ki: 0.0
+      max_torque: 60000.0
+      min_torque: -60000.0

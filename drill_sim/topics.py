@@ -45,7 +45,10 @@ BIT_DEPTH = Topic("bit/depth", FLOAT64, "bit depth U, m")
 BIT_WRENCH = Topic("bit/wrench", WRENCH_STAMPED, "force.z = W, torque.z = T, frame bit")
 BIT_TWIST = Topic("bit/twist", TWIST_STAMPED, "angular.z = Omega, linear.z = V, frame bit")
 SURFACE_TORQUE = Topic("surface/torque", FLOAT64, "string torque at the top C*(Phi_top - Phi), N*m")
-SURFACE_RPM = Topic("surface/rpm", FLOAT64, "applied surface speed, rev/min")
+SURFACE_RPM = Topic("surface/rpm", FLOAT64, "surface speed, rev/min: the setpoint (ideal top drive) or the "
+                    "top-drive speed (pi)")
+SURFACE_MOTOR_TORQUE = Topic("surface/motor_torque", FLOAT64, "top-drive motor torque, N*m (ideal: the string "
+                             "torque it holds)")
 SURFACE_HOOK_LOAD = Topic("surface/hook_load", FLOAT64, "applied hook load, N")
 STICK_SLIP_SEVERITY = Topic("bit/stick_slip_severity", FLOAT64,
                             "(max - min) / (2 mean) of bit speed over the last 20 s")
@@ -61,7 +64,7 @@ PARAMETER_CHANGES = Topic("drill_sim/parameter_changes", STRING, "runtime parame
 SAMPLE_TOPICS = (
     BIT_TORQUE, BIT_WEIGHT, BIT_ANGULAR_VELOCITY, BIT_RPM, BIT_DEPTH_OF_CUT, BIT_ROP, BIT_DEPTH,
     BIT_WRENCH, BIT_TWIST, SURFACE_TORQUE, SURFACE_RPM, SURFACE_HOOK_LOAD,
-    STICK_SLIP_SEVERITY, STICK_FRACTION, MSE, CLOCK,
+    STICK_SLIP_SEVERITY, STICK_FRACTION, MSE, SURFACE_MOTOR_TORQUE, CLOCK,
 )
 
 # Every topic drill_sim bags may hold, in the root namespace.

@@ -13,7 +13,8 @@ import numpy as np
 from drill_sim.model.lumped import RPM_TO_RAD_S
 from drill_sim.topics import (BIT_ANGULAR_VELOCITY, BIT_DEPTH, BIT_DEPTH_OF_CUT, BIT_FRAME, BIT_ROP, BIT_RPM,
                               BIT_TORQUE, BIT_TWIST, BIT_WEIGHT, BIT_WRENCH, CLOCK, MSE, SAMPLE_TOPICS,
-                              STICK_FRACTION, STICK_SLIP_SEVERITY, SURFACE_HOOK_LOAD, SURFACE_RPM, SURFACE_TORQUE)
+                              STICK_FRACTION, STICK_SLIP_SEVERITY, SURFACE_HOOK_LOAD, SURFACE_MOTOR_TORQUE, SURFACE_RPM,
+                              SURFACE_TORQUE)
 
 ENCAPSULATION = 0x00000100  # bytes 00 01 00 00: CDR little-endian, no options
 FLOAT64 = np.dtype([("cdr", "<u4"), ("data", "<f8")])
@@ -106,6 +107,7 @@ def sample_payloads(samples: np.ndarray) -> list[np.ndarray]:
         STICK_SLIP_SEVERITY: float64_batch(samples["severity"]),
         STICK_FRACTION: float64_batch(samples["stick_fraction"]),
         MSE: float64_batch(samples["mse"]),
+        SURFACE_MOTOR_TORQUE: float64_batch(samples["motor_torque"]),
         CLOCK: clock_batch(stamps),
     }
     return [by_topic[topic] for topic in SAMPLE_TOPICS]

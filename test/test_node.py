@@ -39,7 +39,7 @@ def stamp_ns(stamp) -> int:
 
 
 def published_count(output: str) -> int:
-    match = re.search(r"published (\d+) samples on each of 16 output topics", output)
+    match = re.search(rf"published (\d+) samples on each of {len(SAMPLE_TOPICS)} output topics", output)
     assert match, output
     return int(match.group(1))
 

@@ -120,6 +120,13 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("limits.max_hook_load", 0.0, "N", "hook-load setpoints above this are rejected; 0 = 2 * W_s",
        0.0, 1e9, runtime=True),
     _p("record.path", "", "", "bag directory to record into; empty = no recording"),
+    _p("top_drive.model", "ideal", "", "ideal: the surface turns at the setpoint (the paper); pi: a PI speed "
+       "loop on the top-drive inertia", choices=("ideal", "pi")),
+    _p("top_drive.inertia", 2900.0, "kg*m^2", "top-drive rotating inertia I_TD", 1.0, 1e6),
+    _p("top_drive.kp", 0.0, "N*m*s/rad", "PI proportional gain; 0 = 50 * zeta_p (stiff)", 0.0, 1e9),
+    _p("top_drive.ki", 0.0, "N*m/rad", "PI integral gain; 0 = 5 * I_TD", 0.0, 1e10),
+    _p("top_drive.max_torque", 60e3, "N*m", "motor torque upper limit", 0.0, 1e7),
+    _p("top_drive.min_torque", -60e3, "N*m", "motor torque lower limit", -1e7, 0.0),
 )
 
 SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
@@ -156,5 +163,7 @@ def check_consistency(params: Mapping[str, Value]) -> None:
     if params["string.mud_density"] >= params["string.steel_density"]:
         raise ParameterError("string.mud_density",
                              f"must be smaller than string.steel_density ({params['string.steel_density']:g})")
+    if params["top_drive.min_torque"] >= params["top_drive.max_torque"]:
+        raise ParameterError("top_drive.min_torque", "must be smaller than top_drive.max_torque")
     if params["surface.rpm"] > params["limits.max_rpm"]:
         raise ParameterError("surface.rpm", f"must not exceed limits.max_rpm ({params['limits.max_rpm']:g})")

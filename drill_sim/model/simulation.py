@@ -21,6 +21,7 @@ SAMPLE_DTYPE = np.dtype([
     ("time", "f8"), ("torque", "f8"), ("weight", "f8"), ("angular_velocity", "f8"), ("depth_of_cut", "f8"),
     ("rate_of_penetration", "f8"), ("depth", "f8"), ("surface_torque", "f8"), ("surface_speed", "f8"),
     ("hook_load", "f8"), ("mode", "i1"), ("severity", "f8"), ("stick_fraction", "f8"), ("mse", "f8"),
+    ("motor_torque", "f8"),
 ])
 
 
@@ -88,8 +89,8 @@ class Simulation:
         metrics = self.metrics
         metrics.push(omega, mode == STICK, weight * rate + torque * omega, rate)
         return (stepper.time, torque, weight, omega, stepper.last_depth_of_cut, rate, stepper.depth,
-                stepper.string.torsional_stiffness * stepper.twist, stepper.surface_speed, stepper.hook_load,
-                mode, metrics.severity, metrics.stick_fraction, metrics.mse)
+                stepper.string.torsional_stiffness * stepper.twist, stepper.top_speed, stepper.hook_load,
+                mode, metrics.severity, metrics.stick_fraction, metrics.mse, stepper.motor_torque)
 
     def run(self, samples: int, scenario: Scenario | None = None) -> np.ndarray:
         """``samples`` output samples; a scenario's setpoints take effect at the sample boundaries."""

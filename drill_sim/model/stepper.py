@@ -38,6 +38,28 @@ MAX_CELLS_PER_SECTOR = 16384
 MIN_GRID_SPEED = 30.0 * RPM_TO_RAD_S  # rad/s, so that a slow start still gets a fine grid
 
 
+@dataclass(frozen=True)
+class TopDrive:
+    """A PI speed loop on an inertia: I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)."""
+
+    inertia: float      # I_TD, kg m^2
+    kp: float           # N m s/rad
+    ki: float           # N m/rad
+    max_torque: float   # N m
+    min_torque: float   # N m
+
+
+def top_drive_from(params: Mapping[str, Value], string: Drillstring) -> TopDrive | None:
+    """None for the ideal drive (surface speed = setpoint); defaults Kp = 50 zeta_p, Ki = 5 I_TD."""
+    if params["top_drive.model"] != "pi":
+        return None
+    inertia = float(params["top_drive.inertia"])
+    return TopDrive(inertia=inertia, kp=float(params["top_drive.kp"]) or 50.0 * string.pipe_impedance,
+                    ki=float(params["top_drive.ki"]) or 5.0 * inertia,
+                    max_torque=float(params["top_drive.max_torque"]),
+                    min_torque=float(params["top_drive.min_torque"]))
+
+
 def time_step(params: Mapping[str, Value], string: Drillstring) -> float:
     """The fixed step: sim.time_step (or 1e-3 t*), rounded down to divide one publish period."""
     requested = float(params["sim.time_step"]) or 1e-3 * characteristic_time(string)
@@ -50,23 +72,6 @@ def cells_per_sector(blades: int, surface_speed: float, dt: float) -> int:
     sector = 2.0 * math.pi / blades
     cells = math.ceil(sector / (max(surface_speed, MIN_GRID_SPEED) * dt))
     return min(MAX_CELLS_PER_SECTOR, max(MIN_CELLS_PER_SECTOR, cells))
-
-
-@dataclass
-class Sample:
-    """The outputs of the last step, in SI units (rpm where named)."""
-
-    time: float
-    torque: float
-    weight: float
-    angular_velocity: float
-    depth_of_cut: float
-    rate_of_penetration: float
-    depth: float
-    surface_torque: float
-    surface_speed: float
-    hook_load: float
-    mode: int
 
 
 class Stepper:
@@ -85,6 +90,7 @@ class Stepper:
         self.steps_per_sample = round(1.0 / (float(params["sim.publish_rate"]) * self.dt))
         self.cells = cells_per_sector(self.bit.blades, float(params["surface.rpm"]) * RPM_TO_RAD_S, self.dt)
         self.delta = 2.0 * math.pi / (self.bit.blades * self.cells)
+        self.top_drive = top_drive_from(params, self.string)
         self.reset()
 
     # --- setpoints and runtime parameters -------------------------------------------------
@@ -96,6 +102,13 @@ class Stepper:
 
     def set_hook_load(self, hook_load: float) -> None:
         self.applied_weight = self.string.submerged_weight - hook_load
+
+    @property
+    def motor_torque(self) -> float:
+        """Top-drive motor torque: the PI output, or for the ideal drive the string torque it holds."""
+        if self.top_drive is None:
+            return self.string.torsional_stiffness * self.twist
+        return self.last_motor_torque
 
     @property
     def hook_load(self) -> float:
@@ -116,9 +129,12 @@ class Stepper:
         self.bit_angle = 0.0
         self.last_torque = self.last_weight = self.last_depth_of_cut = 0.0
         self.last_contact_fraction = 0.0
+        self.speed_error_integral = 0.0
+        self.last_motor_torque = 0.0
         if self.params["sim.initial_state"] == "rest":
             self.rate_of_penetration = 0.0
             self.angular_velocity = 0.0
+            self.top_speed = 0.0 if self.top_drive is not None else self.surface_speed
             self.twist = 0.0
             self.stuck = True
         else:
@@ -129,6 +145,10 @@ class Stepper:
             self.rate_of_penetration = steady.rate_of_penetration
             self.angular_velocity = self.surface_speed * (1.0 + float(self.params["sim.perturbation"]))
             self.twist = steady.torque / self.string.torsional_stiffness
+            self.top_speed = self.surface_speed
+            if self.top_drive is not None:  # the integrator already holds the steady torque
+                self.speed_error_integral = steady.torque / self.top_drive.ki
+                self.last_motor_torque = steady.torque
             self.stuck = self.surface_speed <= 0.0
             self.last_torque, self.last_weight = steady.torque, steady.weight
             self.last_depth_of_cut = steady.depth_of_cut
@@ -147,21 +167,6 @@ class Stepper:
             return OFF_BOTTOM
         return CONTACT_LOST if self.last_contact_fraction == 0.0 else CUTTING
 
-    def sample(self) -> Sample:
-        return Sample(
-            time=self.time,
-            torque=self.last_torque,
-            weight=self.last_weight,
-            angular_velocity=self.angular_velocity,
-            depth_of_cut=self.last_depth_of_cut,
-            rate_of_penetration=self.rate_of_penetration,
-            depth=self.depth,
-            surface_torque=self.string.torsional_stiffness * self.twist,
-            surface_speed=self.surface_speed,
-            hook_load=self.hook_load,
-            mode=self.mode,
-        )
-
     # --- integration ---------------------------------------------------------------------
     def advance(self, steps: int) -> None:
         """Advance ``steps`` fixed steps at the current setpoints."""
@@ -177,8 +182,30 @@ class Stepper:
         slots, inv_delta = cells + 1, 1.0 / delta
         u, v, phi, omega, twist, stuck = (self.depth, self.rate_of_penetration, self.bit_angle,
                                           self.angular_velocity, self.twist, self.stuck)
+        drive = self.top_drive
+        omega_top, integral, tau_m = self.top_speed, self.speed_error_integral, self.last_motor_torque
+        if drive is None:
+            omega_top = omega_o
+        else:
+            kp, ki, tau_max, tau_min = drive.kp, drive.ki, drive.max_torque, drive.min_torque
+            dt_td = dt / drive.inertia
         w = t = d = g = 0.0
         for _ in range(steps):
+            if drive is not None:
+                # PI speed loop with conditional integration (no wind-up while the torque is clipped)
+                error = omega_o - omega_top
+                tau_m = kp * error + ki * integral
+                if tau_m > tau_max:
+                    tau_m = tau_max
+                    if error < 0.0:
+                        integral += error * dt
+                elif tau_m < tau_min:
+                    tau_m = tau_min
+                    if error > 0.0:
+                        integral += error * dt
+                else:
+                    integral += error * dt
+                omega_top += dt_td * (tau_m - stiffness * twist)
             x = phi * inv_delta
             k0 = int(x)
             z0 = ring[(k0 - cells) % slots]
@@ -199,7 +226,7 @@ class Stepper:
                     v += dt_m * (w_o - c_a * v)
                     u += v * dt
                     w = g = 0.0
-                twist += omega_o * dt
+                twist += omega_top * dt
                 continue
             v_free = v + dt_m * (w_o - w_c - c_a * v)
             if w_f > 0.0:
@@ -225,7 +252,7 @@ class Stepper:
                         v_new = 0.0
             u_new = u + v_new * dt
             phi_new = phi + omega_new * dt
-            twist += (omega_o - omega_new) * dt
+            twist += (omega_top - omega_new) * dt
             k1 = int(phi_new * inv_delta)
             if k1 > k0:
                 slope = (u_new - u) / (phi_new - phi)
@@ -238,4 +265,5 @@ class Stepper:
             self.last_torque, self.last_weight, self.last_depth_of_cut, self.last_contact_fraction = t, w, d, g
         self.depth, self.rate_of_penetration, self.bit_angle = u, v, phi
         self.angular_velocity, self.twist, self.stuck = omega, twist, stuck
+        self.top_speed, self.speed_error_integral, self.last_motor_torque = omega_top, integral, tau_m
         self.step_index += steps

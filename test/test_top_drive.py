@@ -1,0 +1,86 @@
+"""The top-drive model and the damping options (model level; the closed loop is in test_controller.py)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drill_sim.config import load_params
+from drill_sim.model.lumped import characteristic_time, drillstring_from
+from drill_sim.model.metrics import stick_fraction, stick_slip_severity
+from drill_sim.model.scenario import Scenario, ScenarioEntry
+from drill_sim.model.simulation import Simulation
+from drill_sim.model.stepper import STICK
+from helpers import config, last, simulate
+
+
+def window(rows, start, end):
+    return rows[(rows["time"] > start) & (rows["time"] <= end)]
+
+
+def test_stiff_pi_top_drive_matches_the_ideal_one_in_stick_slip():
+    _, ideal = simulate("default.yaml", duration=300.0)
+    _, pi = simulate("default.yaml", "top_drive.model=pi", duration=300.0)
+    a, b = window(ideal, 30, 300), window(pi, 30, 300)
+    assert stick_fraction(a["mode"] == STICK) > 0.1
+    assert stick_fraction(b["mode"] == STICK) == pytest.approx(stick_fraction(a["mode"] == STICK), abs=0.02)
+    severity = stick_slip_severity(a["angular_velocity"])
+    assert stick_slip_severity(b["angular_velocity"]) == pytest.approx(severity, rel=0.05)
+    assert np.std(b["surface_speed"]) > 0  # the pi drive does move, a little
+
+
+def test_stiff_pi_top_drive_matches_the_ideal_one_without_stick():
+    _, ideal = simulate("default.yaml", "surface.rpm=200", duration=60.0)
+    _, pi = simulate("default.yaml", "surface.rpm=200", "top_drive.model=pi", duration=60.0)
+    difference = window(pi, 10, 60)["angular_velocity"] - window(ideal, 10, 60)["angular_velocity"]
+    mean = np.mean(window(ideal, 10, 60)["angular_velocity"])
+    assert np.sqrt(np.mean(difference ** 2)) / mean < 0.01
+
+
+def test_soft_loop_lets_the_surface_speed_move_with_the_string_torque():
+    params = load_params(config("top_drive_soft.yaml"))
+    string = drillstring_from(params)
+    assert params["top_drive.kp"] == pytest.approx(4 * string.pipe_impedance, rel=1e-5)
+    assert params["top_drive.ki"] == pytest.approx(2900.0 / characteristic_time(string) ** 2, rel=1e-5)
+    sim = Simulation(params)
+    tail = last(sim.run(9000), 40.0)
+    speed, torque = tail["surface_speed"], tail["surface_torque"]
+    assert np.std(speed) / np.mean(speed) > 0.05          # visibly moving
+    assert np.corrcoef(speed, torque)[0, 1] < -0.3       # slower when the string winds up
+
+
+def test_motor_torque_stays_within_its_limits():
+    sim, rows = simulate("default.yaml", "top_drive.model=pi", "top_drive.max_torque=6000",
+                         "top_drive.min_torque=0", "sim.initial_state=rest", duration=60.0)
+    assert rows["motor_torque"].max() <= 6000.0 and rows["motor_torque"].min() >= 0.0
+    assert np.isclose(rows["motor_torque"].max(), 6000.0)  # the limit is reached, and held
+    _, ideal = simulate("default.yaml", duration=5.0)
+    np.testing.assert_allclose(ideal["motor_torque"], ideal["surface_torque"])  # ideal: holds the string
+
+
+def rpm_step(*overrides: str) -> np.ndarray:
+    params = load_params(config("default.yaml"), overrides)
+    sim = Simulation(params)
+    ws = sim.stepper.string.submerged_weight
+    scenario = Scenario([ScenarioEntry(30.0, {"rpm": 180.0})], 60.0, 80000.0, ws)
+    return sim.run(9000, scenario)
+
+
+def test_torsional_damping_removes_the_oscillation_left_after_the_rpm_step():
+    undamped, damped = rpm_step(), rpm_step("string.torsional_damping=60")
+    for rows in (undamped, damped):
+        assert stick_fraction(window(rows, 40, 90)["mode"] == STICK) == 0.0
+    early = stick_slip_severity(window(damped, 30, 40)["angular_velocity"])
+    late = stick_slip_severity(window(damped, 80, 90)["angular_velocity"])
+    assert late < 0.5 * early
+    # without damping the oscillation stays
+    assert stick_slip_severity(window(undamped, 80, 90)["angular_velocity"]) > 0.5 * stick_slip_severity(
+        window(undamped, 30, 40)["angular_velocity"])
+
+
+def test_zero_damping_is_the_paper_model_exactly():
+    plain = rpm_step()
+    zero = rpm_step("string.torsional_damping=0", "string.axial_damping=0")
+    for name in plain.dtype.names:
+        np.testing.assert_array_equal(plain[name], zero[name])
+    axial = rpm_step("string.axial_damping=5e5")
+    assert not np.array_equal(axial["rate_of_penetration"], plain["rate_of_penetration"])
