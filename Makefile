@@ -11,7 +11,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export PYTHONUNBUFFERED := 1
 
-.PHONY: install demo demo-offline run test bench clean
+.PHONY: install demo demo-offline controller-demo run test bench clean
 
 install: $(STAMP)
 
@@ -37,6 +37,21 @@ demo-offline: install
 	rm -rf runs/demo-offline
 	$(VENV)/bin/drill_sim simulate --params config/default.yaml --scenario config/scenarios/rpm_step.yaml \
 		--duration 60 -o runs/demo-offline
+
+# The node (5x real time) at 60 rpm / 80 kN and drill_sim_controller --mode torque_feedback,
+# switched on at 30 s of simulated time; runs/controller-demo holds the simulator's bag (sim)
+# and a recording of every topic (all). Prints severity and stick fraction before and after.
+controller-demo: install
+	rm -rf runs/controller-demo
+	mkdir -p runs/controller-demo
+	@$(VENV)/bin/drill_sim_record -o runs/controller-demo/all --all & rec=$$!; \
+	$(VENV)/bin/drill_sim_node --ros-args --params-file config/default.yaml -p sim.real_time_factor:=5.0 \
+		-p record.path:=runs/controller-demo/sim & node=$$!; \
+	$(VENV)/bin/drill_sim_controller --mode torque_feedback --params config/default.yaml \
+		--ros-args -p enable_at_time:=30.0 & ctl=$$!; \
+	trap 'kill -INT $$ctl $$node $$rec 2>/dev/null' EXIT; \
+	sleep 20; kill -INT $$ctl $$node; wait $$ctl $$node; kill -INT $$rec; wait $$rec
+	$(VENV)/bin/drill_sim summary runs/controller-demo/sim --at 30 --until 90
 
 # The node on the default config, recording into runs/<timestamp>/, until Ctrl-C.
 run: install

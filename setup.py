@@ -29,6 +29,7 @@ setup(
             "drill_sim_scenario = drill_sim.scenario_driver:main",
             "drill_sim_play = drill_sim.player:main",
             "drill_sim_record = drill_sim.recorder:main",
+            "drill_sim_controller = drill_sim.controller:main",
         ],
     },
 )

@@ -17,10 +17,16 @@ from drill_sim.bags.errors import BagError
 from drill_sim.bags.inspect import summarize_bag
 from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
-from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run
+from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples
 from drill_sim.config import ConfigError, load_params, load_scenario
-from drill_sim.model.lumped import (RPM_TO_RAD_S, axial_critical_speed, characteristic_length, characteristic_time,
-                                    dimensionless_groups, steady_state)
+from drill_sim.model.lumped import (
+    RPM_TO_RAD_S,
+    axial_critical_speed,
+    characteristic_length,
+    characteristic_time,
+    dimensionless_groups,
+    steady_state,
+)
 from drill_sim.model.scenario import Scenario
 from drill_sim.model.simulation import Simulation
 from drill_sim.report import phase_summaries, summary_line
@@ -213,6 +219,18 @@ def compare_outputs(path: str, rows: np.ndarray, namespace: str) -> list[tuple[s
     return report
 
 
+def cmd_summary(args: argparse.Namespace) -> None:
+    rows, params = read_samples(args.bag)
+    if args.until is not None:
+        rows = rows[rows["time"] <= args.until]
+    if not len(rows):
+        raise UsageError(f"{args.bag}: no output samples" + (f" before t = {args.until:g} s" if args.until else ""))
+    radius = float(params["bit.radius"])
+    for line in phase_summaries(rows, sorted(args.at), radius, window=args.window):
+        print(line)
+    print(summary_line("whole bag", rows, radius))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="drill_sim", description="drill_sim offline tools (RGD drilling model)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -243,6 +261,15 @@ def build_parser() -> argparse.ArgumentParser:
     repair_parser = sub.add_parser("repair", help="rewrite a bag whose writer was killed, with all it holds")
     repair_parser.add_argument("bag", help="bag directory or .mcap file")
     repair_parser.set_defaults(func=cmd_repair)
+
+    summary = sub.add_parser("summary", help="stick-slip and drilling summary of a simulator bag, per phase")
+    summary.add_argument("bag", help="bag recorded by the node or by simulate")
+    summary.add_argument("--at", type=float, action="append", default=[], metavar="T",
+                         help="phase boundary in simulated seconds (repeatable), e.g. when a controller came on")
+    summary.add_argument("--until", type=float, default=None, metavar="T", help="ignore samples after T")
+    summary.add_argument("--window", type=float, default=20.0, metavar="S",
+                         help="summarise the last S seconds of each phase (default 20)")
+    summary.set_defaults(func=cmd_summary)
     return parser
 
 

@@ -13,7 +13,13 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from drill_sim.model.parameters import ParameterError, Value, resolve, validate_value
-from drill_sim.model.scenario import SETPOINT_KINDS, ScenarioEntry, SetpointError, check_setpoint, setpoint_limit
+from drill_sim.model.scenario import (
+    SETPOINT_KINDS,
+    ScenarioEntry,
+    SetpointError,
+    check_setpoint,
+    setpoint_limit,
+)
 
 
 class _Loader(yaml.SafeLoader):

@@ -14,11 +14,19 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -29,12 +37,32 @@ from drill_sim.bags.simulation_bag import SimulationBagWriter
 from drill_sim.config import ConfigError
 from drill_sim.lifecycle import StopRequest
 from drill_sim.model.metrics import METRICS_WINDOW
-from drill_sim.model.parameters import PARAMETERS, SPECS, ParameterError, ParameterSpec, Value, check_consistency
-from drill_sim.model.scenario import HOOK_LOAD, RPM, WOB, SetpointError, check_setpoint, setpoint_limit
+from drill_sim.model.parameters import (
+    PARAMETERS,
+    SPECS,
+    ParameterError,
+    ParameterSpec,
+    Value,
+    check_consistency,
+)
+from drill_sim.model.scenario import (
+    HOOK_LOAD,
+    RPM,
+    WOB,
+    SetpointError,
+    check_setpoint,
+    setpoint_limit,
+)
 from drill_sim.model.simulation import ROCK_PROPERTIES, SAMPLE_DTYPE, Simulation
 from drill_sim.model.stepper import MODE_NAMES
 from drill_sim.pacing import Pacer
-from drill_sim.topics import DIAGNOSTICS, HOOK_LOAD_SETPOINT, RPM_SETPOINT, SAMPLE_TOPICS, WOB_SETPOINT
+from drill_sim.topics import (
+    DIAGNOSTICS,
+    HOOK_LOAD_SETPOINT,
+    RPM_SETPOINT,
+    SAMPLE_TOPICS,
+    WOB_SETPOINT,
+)
 from msg_adapters.cdr import sample_payloads
 from msg_adapters.ros import QOS, diagnostics, message_class
 

@@ -14,10 +14,10 @@ from threading import Thread
 from typing import Any, Iterator, Sequence
 
 import rclpy
+import yaml
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-import yaml
 
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.reader import BagReader, TopicInfo

@@ -25,7 +25,13 @@ from drill_sim.model.scenario import Scenario
 from drill_sim.model.simulation import SAMPLE_DTYPE
 from drill_sim.model.stepper import CUTTING, STICK
 from drill_sim.report import phase_summaries, summary_line
-from drill_sim.topics import BIT_TWIST, BIT_WRENCH, CLOCK, HOOK_LOAD_SETPOINT, RPM_SETPOINT
+from drill_sim.topics import (
+    BIT_TWIST,
+    BIT_WRENCH,
+    CLOCK,
+    HOOK_LOAD_SETPOINT,
+    RPM_SETPOINT,
+)
 from msg_adapters.ros import QOS
 
 

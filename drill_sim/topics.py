@@ -57,6 +57,9 @@ MSE = Topic("metrics/mse", FLOAT64, "mechanical specific energy at the bit over 
 CLOCK = Topic("/clock", CLOCK_TYPE, "simulated time, from 0")
 DIAGNOSTICS = Topic("/diagnostics", DIAGNOSTIC_ARRAY, "1 Hz node status")
 
+# Read by the reference controllers (drill_sim_controller), not by the simulator.
+RPM_REFERENCE = Topic("controller/rpm_reference", FLOAT64, "reference surface speed of a controller, rev/min")
+
 # Bag only: runtime rock-parameter changes as "name=value", at the simulated time they took effect.
 PARAMETER_CHANGES = Topic("drill_sim/parameter_changes", STRING, "runtime parameter change, name=value")
 

@@ -11,10 +11,27 @@ import struct
 import numpy as np
 
 from drill_sim.model.lumped import RPM_TO_RAD_S
-from drill_sim.topics import (BIT_ANGULAR_VELOCITY, BIT_DEPTH, BIT_DEPTH_OF_CUT, BIT_FRAME, BIT_ROP, BIT_RPM,
-                              BIT_TORQUE, BIT_TWIST, BIT_WEIGHT, BIT_WRENCH, CLOCK, MSE, SAMPLE_TOPICS,
-                              STICK_FRACTION, STICK_SLIP_SEVERITY, SURFACE_HOOK_LOAD, SURFACE_MOTOR_TORQUE, SURFACE_RPM,
-                              SURFACE_TORQUE)
+from drill_sim.topics import (
+    BIT_ANGULAR_VELOCITY,
+    BIT_DEPTH,
+    BIT_DEPTH_OF_CUT,
+    BIT_FRAME,
+    BIT_ROP,
+    BIT_RPM,
+    BIT_TORQUE,
+    BIT_TWIST,
+    BIT_WEIGHT,
+    BIT_WRENCH,
+    CLOCK,
+    MSE,
+    SAMPLE_TOPICS,
+    STICK_FRACTION,
+    STICK_SLIP_SEVERITY,
+    SURFACE_HOOK_LOAD,
+    SURFACE_MOTOR_TORQUE,
+    SURFACE_RPM,
+    SURFACE_TORQUE,
+)
 
 ENCAPSULATION = 0x00000100  # bytes 00 01 00 00: CDR little-endian, no options
 FLOAT64 = np.dtype([("cdr", "<u4"), ("data", "<f8")])
@@ -88,26 +105,30 @@ def stamps_ns(times: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(times) * 1e9).astype(np.int64)
 
 
+# Float64 sample topics: the SAMPLE_DTYPE field each carries, and what to divide it by for the topic's unit.
+FLOAT64_FIELDS = {
+    BIT_TORQUE: ("torque", 1.0),
+    BIT_WEIGHT: ("weight", 1.0),
+    BIT_ANGULAR_VELOCITY: ("angular_velocity", 1.0),
+    BIT_RPM: ("angular_velocity", RPM_TO_RAD_S),
+    BIT_DEPTH_OF_CUT: ("depth_of_cut", 1.0),
+    BIT_ROP: ("rate_of_penetration", 1.0),
+    BIT_DEPTH: ("depth", 1.0),
+    SURFACE_TORQUE: ("surface_torque", 1.0),
+    SURFACE_RPM: ("surface_speed", RPM_TO_RAD_S),
+    SURFACE_HOOK_LOAD: ("hook_load", 1.0),
+    STICK_SLIP_SEVERITY: ("severity", 1.0),
+    STICK_FRACTION: ("stick_fraction", 1.0),
+    MSE: ("mse", 1.0),
+    SURFACE_MOTOR_TORQUE: ("motor_torque", 1.0),
+}
+
+
 def sample_payloads(samples: np.ndarray) -> list[np.ndarray]:
     """CDR payloads of every sample topic, in the order of ``SAMPLE_TOPICS``."""
     stamps = stamps_ns(samples["time"])
-    by_topic = {
-        BIT_TORQUE: float64_batch(samples["torque"]),
-        BIT_WEIGHT: float64_batch(samples["weight"]),
-        BIT_ANGULAR_VELOCITY: float64_batch(samples["angular_velocity"]),
-        BIT_RPM: float64_batch(samples["angular_velocity"] / RPM_TO_RAD_S),
-        BIT_DEPTH_OF_CUT: float64_batch(samples["depth_of_cut"]),
-        BIT_ROP: float64_batch(samples["rate_of_penetration"]),
-        BIT_DEPTH: float64_batch(samples["depth"]),
-        BIT_WRENCH: stamped_z_batch(stamps, samples["weight"], samples["torque"]),
-        BIT_TWIST: stamped_z_batch(stamps, samples["rate_of_penetration"], samples["angular_velocity"]),
-        SURFACE_TORQUE: float64_batch(samples["surface_torque"]),
-        SURFACE_RPM: float64_batch(samples["surface_speed"] / RPM_TO_RAD_S),
-        SURFACE_HOOK_LOAD: float64_batch(samples["hook_load"]),
-        STICK_SLIP_SEVERITY: float64_batch(samples["severity"]),
-        STICK_FRACTION: float64_batch(samples["stick_fraction"]),
-        MSE: float64_batch(samples["mse"]),
-        SURFACE_MOTOR_TORQUE: float64_batch(samples["motor_torque"]),
-        CLOCK: clock_batch(stamps),
-    }
+    by_topic = {topic: float64_batch(samples[field] / divisor) for topic, (field, divisor) in FLOAT64_FIELDS.items()}
+    by_topic[BIT_WRENCH] = stamped_z_batch(stamps, samples["weight"], samples["torque"])
+    by_topic[BIT_TWIST] = stamped_z_batch(stamps, samples["rate_of_penetration"], samples["angular_velocity"])
+    by_topic[CLOCK] = clock_batch(stamps)
     return [by_topic[topic] for topic in SAMPLE_TOPICS]

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers import cli_env, config
 from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.rosbag2 import Reader
@@ -20,7 +21,6 @@ from drill_sim.model.scenario import Scenario
 from drill_sim.model.simulation import Simulation
 from drill_sim.topics import BAG_TOPICS, FLOAT64, SAMPLE_TOPICS
 from msg_adapters import cdr
-from helpers import cli_env, config
 
 DURATION = 40.0
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import last, simulate
 
 from drill_sim.model.metrics import dominant_period, stick_fraction
 from drill_sim.model.stepper import STICK
-from helpers import last, simulate
 
 
 def statistics(*overrides: str) -> tuple[float, dict[str, float]]:

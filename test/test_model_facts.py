@@ -5,11 +5,16 @@ import math
 
 import numpy as np
 import pytest
+from helpers import PAPER_TO_M, last, rpm_for, simulate
 
-from drill_sim.model.lumped import characteristic_length, characteristic_time, dimensionless_groups, steady_state
+from drill_sim.model.lumped import (
+    characteristic_length,
+    characteristic_time,
+    dimensionless_groups,
+    steady_state,
+)
 from drill_sim.model.metrics import dominant_period, stick_fraction
 from drill_sim.model.stepper import CONTACT_LOST, OFF_BOTTOM, STICK
-from helpers import PAPER_TO_M, last, rpm_for, simulate
 
 
 def groups_of(sim):

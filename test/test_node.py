@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+from helpers import config
+from ros_helpers import Client, NodeProcess
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
@@ -17,14 +19,16 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
 from drill_sim.bags.reader import BagReader
-from drill_sim.bags.simulation_bag import PARAMETERS_METADATA, SETPOINT_TOPICS, decode_parameters
+from drill_sim.bags.simulation_bag import (
+    PARAMETERS_METADATA,
+    SETPOINT_TOPICS,
+    decode_parameters,
+)
 from drill_sim.config import load_params
 from drill_sim.model.lumped import RPM_TO_RAD_S, drillstring_from
 from drill_sim.model.simulation import AppliedSetpoint, Simulation
 from drill_sim.topics import SAMPLE_TOPICS
-from helpers import config
 from msg_adapters.cdr import float64_value
-from ros_helpers import Client, NodeProcess
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 SUBMERGED_WEIGHT = drillstring_from(load_params(config("default.yaml"))).submerged_weight

@@ -4,12 +4,25 @@ from __future__ import annotations
 import math
 
 import pytest
+from helpers import config
 
 from drill_sim.config import load_params
-from drill_sim.model.lumped import (RPM_TO_RAD_S, axial_critical_speed, bit_rock_from, characteristic_time,
-                                    dimensionless_groups, drillstring_from)
-from drill_sim.model.parameters import PARAMETERS, SPECS, ParameterError, defaults, resolve, validate_value
-from helpers import config
+from drill_sim.model.lumped import (
+    RPM_TO_RAD_S,
+    axial_critical_speed,
+    bit_rock_from,
+    characteristic_time,
+    dimensionless_groups,
+    drillstring_from,
+)
+from drill_sim.model.parameters import (
+    PARAMETERS,
+    SPECS,
+    ParameterError,
+    defaults,
+    resolve,
+    validate_value,
+)
 
 
 def test_lumped_parameters_of_the_default_geometry_by_hand():

@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
+from helpers import cli_env, config
 from mcap_ros2.reader import read_ros2_messages
 from rclpy.parameter import Parameter
+from ros_helpers import Client, NodeProcess
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
@@ -22,9 +24,7 @@ from std_msgs.msg import Float64
 
 from drill_sim.bags.reader import BagReader
 from drill_sim.topics import SAMPLE_TOPICS
-from helpers import cli_env, config
 from msg_adapters.cdr import float64_value
-from ros_helpers import Client, NodeProcess
 
 HERE = Path(__file__).resolve().parent
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import config, last, simulate
 
 from drill_sim.config import load_params
 from drill_sim.model.lumped import characteristic_time, drillstring_from
@@ -10,7 +11,6 @@ from drill_sim.model.metrics import stick_fraction, stick_slip_severity
 from drill_sim.model.scenario import Scenario, ScenarioEntry
 from drill_sim.model.simulation import Simulation
 from drill_sim.model.stepper import STICK
-from helpers import config, last, simulate
 
 
 def window(rows, start, end):

@@ -13,12 +13,34 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
-from drill_sim.model.parameters import Value
+from drill_sim.model.lumped import bit_rock_from
+from drill_sim.model.parameters import Value, defaults
 from drill_sim.model.scenario import HOOK_LOAD, RPM, WOB
-from drill_sim.model.simulation import ROCK_PROPERTIES, AppliedSetpoint, Simulation
-from drill_sim.topics import (BIT_TORQUE, HOOK_LOAD_SETPOINT, PARAMETER_CHANGES, RPM_SETPOINT, SAMPLE_TOPICS,
-                              WOB_SETPOINT)
-from msg_adapters.cdr import float64_cdr, float64_value, sample_payloads, stamps_ns, string_cdr, string_value
+from drill_sim.model.simulation import (
+    ROCK_PROPERTIES,
+    SAMPLE_DTYPE,
+    AppliedSetpoint,
+    Simulation,
+)
+from drill_sim.model.stepper import CONTACT_LOST, CUTTING, OFF_BOTTOM, STICK
+from drill_sim.topics import (
+    BIT_RPM,
+    BIT_TORQUE,
+    HOOK_LOAD_SETPOINT,
+    PARAMETER_CHANGES,
+    RPM_SETPOINT,
+    SAMPLE_TOPICS,
+    WOB_SETPOINT,
+)
+from msg_adapters.cdr import (
+    FLOAT64_FIELDS,
+    float64_cdr,
+    float64_value,
+    sample_payloads,
+    stamps_ns,
+    string_cdr,
+    string_value,
+)
 
 from .errors import BagError
 from .reader import BagReader
@@ -117,3 +139,41 @@ def read_run(path: str | Path) -> RecordedRun:
         if not reader.complete:
             raise BagError(reader.path, f"incomplete ({reader.problem}); run 'drill_sim repair' on it first")
     return RecordedRun(params, setpoints, samples, namespace)
+
+
+def read_samples(path: str | Path) -> tuple[np.ndarray, dict[str, Value]]:
+    """The output samples of a simulator bag as SAMPLE_DTYPE rows, and its stored parameters.
+
+    The interaction mode is not a topic; it is inferred: stick where the bit speed is 0,
+    off bottom where d < 0, contact lost where W is the cutting force alone, else cutting.
+    """
+    with BagReader(path) as reader:
+        params = decode_parameters(reader.metadata.get(PARAMETERS_METADATA, {}))
+        topics = [t.topic for t in reader.topics.values() if t.topic.endswith("/" + BIT_TORQUE.name)]
+        if not topics:
+            raise BagError(reader.path, f"not a drill_sim simulator bag: no {BIT_TORQUE.name} topic")
+        namespace = topics[0][: -len(BIT_TORQUE.name) - 1] or "/"
+        # bit/rpm repeats bit/angular_velocity
+        fields = {topic.in_namespace(namespace): spec for topic, spec in FLOAT64_FIELDS.items() if topic != BIT_RPM}
+        columns: dict[str, dict[int, float]] = {}
+        for info, log_time, data in reader.messages():
+            spec = fields.get(info.topic)
+            if spec is not None:
+                columns.setdefault(spec[0], {})[log_time] = float64_value(data) * spec[1]
+    times = sorted(columns.get("torque", {}))
+    rows = np.zeros(len(times), dtype=SAMPLE_DTYPE)
+    rows["time"] = np.array(times, dtype=np.int64) * 1e-9
+    for name, values in columns.items():
+        rows[name] = [values.get(t, np.nan) for t in times]
+    rows["mode"] = infer_modes(rows, params)
+    return rows, {**defaults(), **params}
+
+
+def infer_modes(rows: np.ndarray, params: Mapping[str, Value]) -> np.ndarray:
+    bit = bit_rock_from({**defaults(), **params})
+    modes = np.full(len(rows), CUTTING, dtype=np.int8)
+    cutting_only = np.isclose(rows["weight"], bit.cutting_weight_per_depth * rows["depth_of_cut"], rtol=1e-9)
+    modes[(rows["depth_of_cut"] > 0) & cutting_only & (bit.friction_weight > 0)] = CONTACT_LOST
+    modes[rows["depth_of_cut"] < 0] = OFF_BOTTOM
+    modes[rows["angular_velocity"] == 0.0] = STICK
+    return modes

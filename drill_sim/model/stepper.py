@@ -26,8 +26,15 @@ import math
 from dataclasses import dataclass, replace
 from typing import Mapping
 
-from .lumped import (RPM_TO_RAD_S, BitRock, Drillstring, bit_rock_from, characteristic_time,
-                     drillstring_from, steady_state)
+from .lumped import (
+    RPM_TO_RAD_S,
+    BitRock,
+    Drillstring,
+    bit_rock_from,
+    characteristic_time,
+    drillstring_from,
+    steady_state,
+)
 from .parameters import Value
 
 CUTTING, STICK, CONTACT_LOST, OFF_BOTTOM = 0, 1, 2, 3

@@ -1,0 +1,174 @@
+"""``drill_sim_controller --mode passthrough|torque_feedback``: reference stick-slip controllers.
+
+A separate rclpy node that shares nothing with the simulator but topics: it reads
+``surface/torque`` and ``surface/rpm`` (what a rig measures at the surface) and
+writes ``surface/rpm_setpoint``.
+
+- ``passthrough`` forwards the reference rpm.
+- ``torque_feedback`` is the impedance-matching idea behind Z-Torque and SoftTorque:
+  setpoint = reference - (surface torque - its low-passed value) / Z, so that the top
+  drive gives way to a torque wave instead of reflecting it back down the string.
+  Z defaults to the pipe's torsional impedance zeta_p = J_p sqrt(G rho) from the
+  simulator's params file; the low-pass time constant to 20 t*.
+
+It runs on the simulator's samples: each surface-torque sample updates the filter,
+and one setpoint goes out every (sim.publish_rate / rate) samples, so its rate is in
+simulated time whatever the real-time factor.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Sequence
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from drill_sim.config import ConfigError, load_params
+from drill_sim.lifecycle import StopRequest, split_ros_args
+from drill_sim.model.lumped import RPM_TO_RAD_S, characteristic_time, drillstring_from
+from drill_sim.model.parameters import Value
+from drill_sim.topics import (
+    CLOCK,
+    RPM_REFERENCE,
+    RPM_SETPOINT,
+    SURFACE_RPM,
+    SURFACE_TORQUE,
+)
+from msg_adapters.ros import QOS
+
+MODES = ("passthrough", "torque_feedback")
+GEOMETRY_OVERRIDES = ("string.torsional_stiffness", "string.inertia")
+
+
+class ReferenceController(Node):
+    """One of the reference controllers; see the module docstring."""
+
+    def __init__(self, mode: str, sim_params: dict[str, Value]) -> None:
+        super().__init__("drill_sim_controller")
+        self.mode = mode
+        string = drillstring_from(sim_params)
+        overridden = [name for name in GEOMETRY_OVERRIDES if float(sim_params[name])]
+        self.declare_parameter("enabled", True, ParameterDescriptor(
+            description="publish setpoints; switched off, the reference is sent once and nothing after"))
+        self.declare_parameter("rpm_reference", float(sim_params["surface.rpm"]), ParameterDescriptor(
+            description="reference surface speed [rev/min]; also set by controller/rpm_reference"))
+        self.declare_parameter("impedance", 0.0, ParameterDescriptor(
+            description="Z [N*m*s/rad]; 0 = the pipe impedance zeta_p of the params file"))
+        self.declare_parameter("filter_time_constant", 0.0, ParameterDescriptor(
+            description="low-pass time constant of the surface torque [s]; 0 = 20 t*"))
+        self.declare_parameter("rate", 100.0, ParameterDescriptor(description="setpoints per simulated second [Hz]"))
+        self.declare_parameter("enable_at_time", -1.0, ParameterDescriptor(
+            description="off until the simulator's /clock reaches this, then on [s]; -1 = use enabled"))
+        impedance = float(self.get_parameter("impedance").value)
+        if impedance <= 0.0:
+            if overridden and mode == "torque_feedback":
+                raise ConfigError(f"impedance: the params file overrides {overridden[0]}, so zeta_p does not "
+                                  "describe this string; give -p impedance:=Z (N*m*s/rad)")
+            impedance = string.pipe_impedance
+        time_constant = float(self.get_parameter("filter_time_constant").value) or 20.0 * characteristic_time(string)
+        self.impedance = impedance
+        self.sample_interval = 1.0 / float(sim_params["sim.publish_rate"])
+        self.alpha = 1.0 - math.exp(-self.sample_interval / time_constant)
+        self.every = max(1, round(float(sim_params["sim.publish_rate"]) / float(self.get_parameter("rate").value)))
+        self.max_rpm = float(sim_params["limits.max_rpm"])
+        self.reference = float(self.get_parameter("rpm_reference").value)
+        self.enable_at = float(self.get_parameter("enable_at_time").value)
+        # waiting for enable_at_time means off until then
+        self.enabled = bool(self.get_parameter("enabled").value) and self.enable_at < 0
+        if self.enable_at >= 0:
+            self.set_parameters([Parameter("enabled", value=False)])
+        self.filtered: float | None = None
+        self.samples = 0
+        self.surface_rpm = math.nan
+        self.publisher = self.create_publisher(Float64, RPM_SETPOINT.name, QOS)
+        self.create_subscription(Float64, SURFACE_TORQUE.name, self._on_torque, QOS)
+        self.create_subscription(Float64, SURFACE_RPM.name, self._on_surface_rpm, QOS)
+        self.create_subscription(Float64, RPM_REFERENCE.name, self._on_reference, QOS)
+        if self.enable_at >= 0:
+            self.create_subscription(Clock, CLOCK.name, self._on_clock, QOS)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(f"{mode}: Z = {impedance:.6g} N m s/rad, low-pass {time_constant:.4g} s, "
+                               f"one setpoint every {self.every} samples, "
+                               f"{'on' if self.enabled else 'off'}")
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == "enabled":
+                self._switch(bool(parameter.value))
+            elif parameter.name == "rpm_reference":
+                if not 0.0 <= float(parameter.value) <= self.max_rpm:
+                    return SetParametersResult(successful=False,
+                                               reason=f"rpm_reference: expected a number in [0, {self.max_rpm:g}]")
+                self.reference = float(parameter.value)
+            elif parameter.name != "use_sim_time":
+                return SetParametersResult(successful=False, reason=f"{parameter.name}: read-only; restart to change")
+        return SetParametersResult(successful=True)
+
+    def _switch(self, enabled: bool) -> None:
+        if self.enabled and not enabled:
+            self.publisher.publish(Float64(data=self.reference))  # back to the plain reference
+        self.enabled = enabled
+
+    def _on_clock(self, msg: Clock) -> None:
+        if msg.clock.sec + msg.clock.nanosec * 1e-9 >= self.enable_at >= 0:
+            self.enable_at = -1.0
+            self.set_parameters([Parameter("enabled", value=True)])
+            self.get_logger().info(f"switched on at simulated time {msg.clock.sec + msg.clock.nanosec * 1e-9:.2f} s")
+
+    def _on_surface_rpm(self, msg: Float64) -> None:
+        self.surface_rpm = msg.data
+
+    def _on_reference(self, msg: Float64) -> None:
+        if 0.0 <= msg.data <= self.max_rpm:
+            self.reference = msg.data
+
+    def _on_torque(self, msg: Float64) -> None:
+        torque = msg.data
+        self.filtered = torque if self.filtered is None else self.filtered + self.alpha * (torque - self.filtered)
+        self.samples += 1
+        if not self.enabled or self.samples % self.every:
+            return
+        rpm = self.reference
+        if self.mode == "torque_feedback":
+            rpm -= (torque - self.filtered) / self.impedance / RPM_TO_RAD_S
+        self.publisher.publish(Float64(data=min(self.max_rpm, max(0.0, rpm))))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros = split_ros_args(argv)
+    parser = argparse.ArgumentParser(prog="drill_sim_controller", description=__doc__.splitlines()[0])
+    parser.add_argument("--mode", choices=MODES, required=True)
+    parser.add_argument("--params", default=None, metavar="FILE",
+                        help="the simulator's params file (for zeta_p, t*, the publish rate and limits)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    args = parser.parse_args(own)
+    stop = StopRequest(["drill_sim_controller", *ros])
+    controller = None
+    status = 0
+    try:
+        controller = ReferenceController(args.mode, load_params(args.params, args.set))
+        executor = SingleThreadedExecutor()
+        executor.add_node(controller)
+        stop.spin(executor)
+    except ConfigError as error:
+        print(f"drill_sim_controller: {error}", file=sys.stderr)
+        status = 2
+    except ExternalShutdownException:
+        pass
+    finally:
+        if controller is not None:
+            controller.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
