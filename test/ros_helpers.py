@@ -24,13 +24,13 @@ class NodeProcess:
     """`drill_sim_node` as a subprocess with a params file, overrides and optional namespace."""
 
     def __init__(self, tmp_path: Path, *overrides: str, namespace: str = "", params: str = "default.yaml",
-                 executable: str = "drill_sim_node", extra_args: tuple[str, ...] = ()) -> None:
-        args = [executable, *extra_args, "--ros-args", "--params-file", str(config(params))]
+                 extra_ros_args: tuple[str, ...] = ()) -> None:
+        args = ["drill_sim_node", "--ros-args", "--params-file", str(config(params)), *extra_ros_args]
         for override in overrides:
             args += ["-p", override]
         if namespace:
             args += ["-r", f"__ns:={namespace}"]
-        self.log_path = tmp_path / f"{executable}-{time.monotonic_ns()}.log"
+        self.log_path = tmp_path / f"drill_sim_node-{time.monotonic_ns()}.log"
         self._log = self.log_path.open("w")
         self.process = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, env=cli_env())
 
