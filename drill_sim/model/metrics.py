@@ -126,4 +126,7 @@ def summarize(samples: np.ndarray, bit_radius: float) -> dict[str, float]:
         "mean_torque": float(np.mean(samples["torque"])),
         "mse": mechanical_specific_energy(samples["weight"], samples["torque"], omega,
                                           samples["rate_of_penetration"], bit_radius),
+        "surface_mse": mechanical_specific_energy(samples["weight"], samples["surface_torque"],
+                                                  samples["surface_speed"], samples["rate_of_penetration"],
+                                                  bit_radius),
     }
