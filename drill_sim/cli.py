@@ -9,6 +9,7 @@ import math
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -219,6 +220,66 @@ def compare_outputs(path: str, rows: np.ndarray, namespace: str) -> list[tuple[s
     return report
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    width, sep, height = text.partition("x")
+    try:
+        size = (int(width), int(height))
+    except ValueError:
+        size = (0, 0)
+    if not sep or min(size) < 100 or max(size) > 10000:
+        raise UsageError(f"--size {text}: expected WIDTHxHEIGHT in pixels, 100 to 10000 each, e.g. 1600x900")
+    return size
+
+
+def cmd_plot(args: argparse.Namespace) -> None:
+    from drill_sim.plots import PANELS, plot_run
+
+    size = parse_size(args.size)
+    unknown = [panel for panel in args.topics if panel not in PANELS]
+    if unknown:
+        raise UsageError(f"--topics {unknown[0]}: expected some of {', '.join(PANELS)}")
+    rows, params = read_samples(args.bag)
+    start = rows["time"][0] if len(rows) else 0.0
+    relative = rows["time"] - (start if start > 1e9 else 0.0)  # wall-clock bags start at 0
+    keep = np.ones(len(rows), dtype=bool)
+    if args.start is not None:
+        keep &= relative >= args.start
+    if args.end is not None:
+        keep &= relative <= args.end
+    if not keep.any():
+        raise UsageError(f"{args.bag}: no output samples between --start and --end")
+    plot_run(rows[keep], params, Path(args.output), size, args.topics or PANELS, title=str(args.bag))
+    print(f"wrote {args.output} ({size[0]}x{size[1]} px, {int(keep.sum())} samples)")
+
+
+def cmd_sweep(args: argparse.Namespace) -> None:
+    from drill_sim.plots import plot_sweep
+    from drill_sim.sweep import critical_rpm, parse_param_range, parse_range, run_sweep, write_csv
+
+    params = load_params(args.params, args.set)
+    rpm, wob = parse_range("rpm", "surface.rpm", args.rpm), parse_range("wob", "surface.wob", args.wob)
+    axes = [rpm, wob] + [parse_param_range(text) for text in args.param]
+    if not args.duration > 0:
+        raise UsageError(f"--duration: {args.duration:g} is out of range: expected a number > 0")
+    if not 0 <= args.settle < 1:
+        raise UsageError(f"--settle: {args.settle:g} is out of range: expected a fraction in [0, 1)")
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.monotonic()
+    cases, table = run_sweep(params, axes, args.duration, args.settle,
+                             None if args.quiet else lambda fraction: _progress(fraction, started))
+    if not args.quiet:
+        sys.stderr.write("\n")
+    write_csv(out / "sweep.csv", axes, cases, table)
+    first = slice(0, len(rpm.values) * len(wob.values) * 1)
+    stride = int(np.prod([len(axis.values) for axis in axes[2:]], dtype=int)) if axes[2:] else 1
+    plot_sweep(rpm.values, wob.values, {k: v[::stride][first] for k, v in table.items()}, critical_rpm(params),
+               out / "sweep.png")
+    elapsed = time.monotonic() - started
+    print(f"{len(cases)} cases x {args.duration:g} s in {elapsed:.1f} s; wrote {out / 'sweep.csv'} and "
+          f"{out / 'sweep.png'}")
+
+
 def cmd_summary(args: argparse.Namespace) -> None:
     rows, params = read_samples(args.bag)
     if args.until is not None:
@@ -270,6 +331,28 @@ def build_parser() -> argparse.ArgumentParser:
     summary.add_argument("--window", type=float, default=20.0, metavar="S",
                          help="summarise the last S seconds of each phase (default 20)")
     summary.set_defaults(func=cmd_summary)
+
+    plot = sub.add_parser("plot", help="speeds, torques, WOB, depth of cut, mode and the E-S diagram of a bag")
+    plot.add_argument("bag", help="bag from simulate, the node or drill_sim_record (with the bit topics)")
+    plot.add_argument("-o", "--output", required=True, metavar="PNG")
+    plot.add_argument("--start", type=float, default=None, metavar="S", help="crop: from S seconds")
+    plot.add_argument("--end", type=float, default=None, metavar="S", help="crop: up to S seconds")
+    plot.add_argument("--topics", nargs="+", default=[], metavar="PANEL",
+                      help="panels to draw: speed torque wob depth_of_cut mode es (default all)")
+    plot.add_argument("--size", default="1600x900", metavar="WxH", help="pixels (default 1600x900)")
+    plot.set_defaults(func=cmd_plot)
+
+    sweep = sub.add_parser("sweep", help="stick-slip map over rpm x WOB (and more), as one vectorised ensemble")
+    _add_params_arguments(sweep)
+    sweep.add_argument("--rpm", required=True, metavar="A:B:N", help="surface rpm from A to B in N values")
+    sweep.add_argument("--wob", required=True, metavar="A:B:N", help="applied weight W_o in N, A to B in N values")
+    sweep.add_argument("--param", action="append", default=[], metavar="NAME=A:B:N", help="sweep another parameter")
+    sweep.add_argument("--duration", type=float, required=True, metavar="S", help="simulated seconds per case")
+    sweep.add_argument("--settle", type=float, default=0.5, metavar="F",
+                       help="statistics after this fraction of the run (default 0.5: the last half)")
+    sweep.add_argument("-o", "--output", required=True, metavar="DIR", help="directory for sweep.csv and sweep.png")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=cmd_sweep)
     return parser
 
 
