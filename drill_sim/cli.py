@@ -89,12 +89,23 @@ def cmd_info(args: argparse.Namespace) -> None:
     print("\n".join(line for line in lines if line))
 
 
-def _progress(fraction: float, started: float) -> None:
-    width = 30
-    filled = int(width * fraction)
-    elapsed = time.monotonic() - started
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f}%  {elapsed:6.1f} s")
-    sys.stderr.flush()
+class Progress:
+    """A progress bar on stderr, redrawn at most ten times a second."""
+
+    def __init__(self) -> None:
+        self.started = time.monotonic()
+        self.shown = 0.0
+
+    def __call__(self, fraction: float) -> None:
+        now = time.monotonic()
+        if now - self.shown < 0.1 and fraction < 1.0:
+            return
+        self.shown = now
+        filled = int(30 * fraction)
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f}%  {now - self.started:6.1f} s")
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
@@ -111,8 +122,8 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     total = max(1, round(args.duration * sim.publish_rate))
     batch = max(1, round(sim.publish_rate))
     started = time.monotonic()
+    progress = None if args.quiet else Progress()
     chunks = []
-    last_shown = 0.0
     with SimulationBagWriter(args.output, params) as bag:
         done = 0
         while done < total:
@@ -122,12 +133,9 @@ def cmd_simulate(args: argparse.Namespace) -> None:
             bag.write(rows, sim.applied[applied_before:])
             chunks.append(rows)
             done += count
-            if not args.quiet and (time.monotonic() - last_shown > 0.1 or done == total):
-                _progress(done / total, started)
-                last_shown = time.monotonic()
+            if progress is not None:
+                progress(done / total)
     elapsed = time.monotonic() - started
-    if not args.quiet:
-        sys.stderr.write("\n")
     samples = np.concatenate(chunks)
     changes = [entry.time for entry in scenario.entries] if scenario else []
     for line in phase_summaries(samples, changes, stepper.bit.bit_radius):
@@ -240,7 +248,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
         raise UsageError(f"--topics {unknown[0]}: expected some of {', '.join(PANELS)}")
     rows, params = read_samples(args.bag)
     start = rows["time"][0] if len(rows) else 0.0
-    relative = rows["time"] - (start if start > 1e9 else 0.0)  # wall-clock bags start at 0
+    relative = np.round(rows["time"] - (start if start > 1e9 else 0.0), 6)  # wall-clock bags start at 0
     keep = np.ones(len(rows), dtype=bool)
     if args.start is not None:
         keep &= relative >= args.start
@@ -254,7 +262,13 @@ def cmd_plot(args: argparse.Namespace) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> None:
     from drill_sim.plots import plot_sweep
-    from drill_sim.sweep import critical_rpm, parse_param_range, parse_range, run_sweep, write_csv
+    from drill_sim.sweep import (
+        critical_rpm,
+        parse_param_range,
+        parse_range,
+        run_sweep,
+        write_csv,
+    )
 
     params = load_params(args.params, args.set)
     rpm, wob = parse_range("rpm", "surface.rpm", args.rpm), parse_range("wob", "surface.wob", args.wob)
@@ -266,10 +280,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
-    cases, table = run_sweep(params, axes, args.duration, args.settle,
-                             None if args.quiet else lambda fraction: _progress(fraction, started))
-    if not args.quiet:
-        sys.stderr.write("\n")
+    cases, table = run_sweep(params, axes, args.duration, args.settle, None if args.quiet else Progress())
     write_csv(out / "sweep.csv", axes, cases, table)
     first = slice(0, len(rpm.values) * len(wob.values) * 1)
     stride = int(np.prod([len(axis.values) for axis in axes[2:]], dtype=int)) if axes[2:] else 1

@@ -12,8 +12,14 @@ import numpy as np
 
 from drill_sim.config import ConfigError
 from drill_sim.model.ensemble import Ensemble
-from drill_sim.model.lumped import (RPM_TO_RAD_S, axial_critical_speed, bit_rock_from, characteristic_time,
-                                    dimensionless_groups, drillstring_from)
+from drill_sim.model.lumped import (
+    RPM_TO_RAD_S,
+    axial_critical_speed,
+    bit_rock_from,
+    characteristic_time,
+    dimensionless_groups,
+    drillstring_from,
+)
 from drill_sim.model.parameters import SPECS, ParameterError, Value, check_consistency
 
 AXES = {"rpm": "surface.rpm", "wob": "surface.wob"}
@@ -66,8 +72,6 @@ def grid(params: Mapping[str, Value], axes: Sequence[Axis]) -> list[dict[str, Va
         case = dict(params)
         for axis, value in zip(axes, combination):
             case[axis.name] = int(value) if SPECS[axis.name].kind is int else value
-        if case["surface.rpm"] > case["limits.max_rpm"]:
-            case["limits.max_rpm"] = case["surface.rpm"]
         try:
             check_consistency(case)
         except ParameterError as error:

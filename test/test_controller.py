@@ -5,17 +5,17 @@ import subprocess
 
 import numpy as np
 import pytest
+from helpers import cli_env, config
+from ros_helpers import Client, NodeProcess
 from rosgraph_msgs.msg import Clock
+from test_replay import bag_messages
 
 from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.config import load_params
 from drill_sim.model.lumped import drillstring_from
 from drill_sim.model.metrics import stick_fraction, stick_slip_severity
 from drill_sim.model.stepper import STICK
-from helpers import cli_env, config
 from msg_adapters.cdr import float64_value
-from ros_helpers import Client, NodeProcess
-from test_replay import bag_messages
 
 FACTOR = 6.0  # a Python controller keeps up with every sample here (at 15 it sees about half)
 SWITCH_ON = 30.0

@@ -2,11 +2,11 @@
 from __future__ import annotations
 
 import numpy as np
+from helpers import config
 
 from drill_sim.config import load_params
 from drill_sim.model.ensemble import Ensemble
 from drill_sim.model.simulation import Simulation
-from helpers import config
 
 CASES = [
     ["surface.rpm=60"],                                                  # stick-slip

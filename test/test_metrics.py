@@ -5,11 +5,18 @@ import math
 
 import numpy as np
 import pytest
-
-from drill_sim.model.metrics import (SlidingMetrics, dominant_period, mechanical_specific_energy,
-                                     peak_to_peak_ratio, stick_fraction, stick_slip_severity, summarize)
-from drill_sim.model.stepper import STICK
 from helpers import last, simulate
+
+from drill_sim.model.metrics import (
+    SlidingMetrics,
+    dominant_period,
+    mechanical_specific_energy,
+    peak_to_peak_ratio,
+    stick_fraction,
+    stick_slip_severity,
+    summarize,
+)
+from drill_sim.model.stepper import STICK
 
 
 def test_severity_conventions_stick_fraction_and_period_of_known_signals():
