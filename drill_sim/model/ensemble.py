@@ -67,6 +67,7 @@ class Ensemble:
         for row, member in enumerate(members):
             self.ring[row, : member.cells + 1] = member.surface
         self.rows = np.arange(self.size)
+        self.row_start = self.rows * self.ring.shape[1]  # rows of the ring, flattened
         drives = [m.top_drive for m in members]
         self.pi = np.array([d is not None for d in drives])
         self.kp = f([d.kp if d else 0.0 for d in drives])
@@ -106,8 +107,9 @@ class Ensemble:
 
     def advance(self, steps: int) -> None:
         """``steps`` steps of every member: Stepper.advance, one numpy operation per formula."""
-        ring, rows, cells, slots, delta, inv_delta = (self.ring, self.rows, self.cells, self.slots, self.delta,
-                                                      self.inv_delta)
+        flat, rows, cells, slots, delta, inv_delta = (self.ring.reshape(-1), self.rows, self.cells, self.slots,
+                                                      self.delta, self.inv_delta)
+        row_start = self.row_start
         blades, cut_w, cut_t, flat_w, flat_t = self.blades, self.cut_w, self.cut_t, self.flat_w, self.flat_t
         stiffness, dt_m, dt_i, c_t, c_a, dt = self.stiffness, self.dt_m, self.dt_i, self.c_t, self.c_a, self.dt
         w_o, omega_o = self.w_o, self.omega_o
@@ -123,15 +125,16 @@ class Ensemble:
                 omega_top, integral, tau_m = self._top_drive(omega_top, integral, twist)
             x = phi * inv_delta
             k0 = x.astype(np.int64)
-            z0 = ring[rows, (k0 - cells) % slots]
-            d = blades * (u - z0 - (x - k0) * (ring[rows, (k0 + 1 - cells) % slots] - z0))
+            behind = k0 - cells
+            z0 = flat.take(row_start + behind % slots)
+            d = blades * (u - z0 - (x - k0) * (flat.take(row_start + (behind + 1) % slots) - z0))
             string_torque = stiffness * twist
-            on = d > 0.0
+            cut = np.maximum(d, 0.0)  # cutting only for d > 0: the same values as a branch
             touching = d >= 0.0
-            w_c = np.where(on, cut_w * d, 0.0)
-            t_c = np.where(on, cut_t * d, 0.0)
-            w_f = np.where(touching, flat_w, 0.0)
-            t_f = np.where(touching, flat_t, 0.0)
+            w_c = cut_w * cut
+            t_c = cut_t * cut
+            w_f = flat_w * touching
+            t_f = flat_t * touching
             stay = stuck & (string_torque <= t_c + t_f)
             # moving (or slipping) members
             v_free = v + dt_m * (w_o - w_c - c_a * v)
@@ -175,8 +178,9 @@ class Ensemble:
                     sweep = rows[count >= j] if most > 1 else rows[moved]
                     k = k0[sweep] + j
                     crossing = u[sweep] + (k * delta[sweep] - phi[sweep]) * slope[sweep]
-                    previous = ring[sweep, (k - cells[sweep]) % slots[sweep]]
-                    ring[sweep, k % slots[sweep]] = np.maximum(crossing, previous)
+                    start, width = row_start[sweep], slots[sweep]
+                    previous = flat.take(start + (k - cells[sweep]) % width)
+                    flat[start + k % width] = np.maximum(crossing, previous)
             u, v, phi, omega, stuck = u_new, v_new, phi_new, omega_new, sticks
         if steps > 0:
             self.torque, self.weight, self.depth_of_cut, self.contact = t, w, d, g
