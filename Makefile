@@ -11,7 +11,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export PYTHONUNBUFFERED := 1
 
-.PHONY: install demo demo-offline controller-demo run test bench clean
+.PHONY: install demo demo-offline controller-demo run test bench figures clean
 
 install: $(STAMP)
 
@@ -71,6 +71,13 @@ test: install
 
 bench: install
 	$(PY) bench/simulate_speed.py
+	$(PY) bench/sweep_speed.py
+	$(PY) bench/node_timing.py
+	$(PY) bench/bag_throughput.py
+
+# Regenerates docs/figures/ (the paper's Figs. 12-15 from the model, the field case).
+figures: install
+	$(PY) docs/make_figures.py
 
 clean:
 	rm -rf build install log runs .pytest_cache

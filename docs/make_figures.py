@@ -1,0 +1,128 @@
+"""Regenerate docs/figures/ (``make figures``): the paper's figures from the model, and the field case."""
+from __future__ import annotations
+
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from drill_sim.bags.simulation_bag import SimulationBagWriter, read_samples  # noqa: E402
+from drill_sim.config import load_params, load_scenario  # noqa: E402
+from drill_sim.model.lumped import characteristic_length  # noqa: E402
+from drill_sim.model.scenario import Scenario  # noqa: E402
+from drill_sim.model.simulation import Simulation  # noqa: E402
+from drill_sim.plots import es_diagram, plot_run, plot_sweep  # noqa: E402
+from drill_sim.sweep import critical_rpm, parse_range, run_sweep  # noqa: E402
+
+OUT = ROOT / "docs" / "figures"
+CONFIG = ROOT / "config"
+
+
+def run(name: str, *overrides: str, duration: float) -> tuple[Simulation, np.ndarray]:
+    sim = Simulation(load_params(CONFIG / name, overrides))
+    return sim, sim.run(round(duration * sim.publish_rate))
+
+
+def fig12() -> None:
+    figure, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True, constrained_layout=True)
+    for axis, case, label in zip(axes, "abc", ("A: ω_o = 12, λ = 0.9", "B: ω_o = 7, λ = 0.9",
+                                               "C: ω_o = 4, λ = 0.76")):
+        sim, rows = run(f"paper_fig12_{case}.yaml", duration=100.0)
+        omega_o = sim.stepper.surface_speed  # t* = 1 s: omega is dimensionless
+        axis.plot(rows["time"], rows["angular_velocity"], lw=0.8)
+        axis.axhline(omega_o, color="k", lw=0.6, ls=":")
+        axis.set_ylabel("ω (bit)")
+        axis.set_title(f"Fig. 12 {label}", fontsize="small", loc="left")
+    axes[-1].set_xlabel("τ = t / t*")
+    figure.savefig(OUT / "fig12_regimes.png", dpi=100)
+    plt.close(figure)
+
+
+def fig13() -> None:
+    sim, rows = run("paper_fig12_c.yaml", duration=100.0)
+    window = rows[(rows["time"] > 70.0) & (rows["time"] <= 70.0 + 4 * 6.6)]
+    l_star = characteristic_length(sim.stepper.string, sim.stepper.bit)
+    c = sim.stepper.string.torsional_stiffness
+    figure, axes = plt.subplots(4, 1, figsize=(10, 8), sharex=True, constrained_layout=True)
+    traces = [("ω", window["angular_velocity"]), ("δ = d / L*", window["depth_of_cut"] / l_star),
+              ("T / C", window["torque"] / c), ("W / (ζεaL*)", window["weight"] / (0.6 * 60e6 * 0.1 * l_star))]
+    for axis, (label, values) in zip(axes, traces):
+        axis.plot(window["time"], values, lw=0.9)
+        axis.set_ylabel(label)
+        axis.grid(alpha=0.3)
+    axes[0].set_title("Fig. 13: case C over four stick-slip cycles", fontsize="small", loc="left")
+    axes[-1].set_xlabel("τ")
+    figure.savefig(OUT / "fig13_case_c_cycles.png", dpi=100)
+    plt.close(figure)
+
+
+def fig14() -> None:
+    speeds = (2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0)
+    figure, axis = plt.subplots(figsize=(8, 5), constrained_layout=True)
+    for mu, label in ((0.46, "β = 0.276"), (2.0, "β = 1.2")):
+        torques = []
+        for omega_o in speeds:
+            sim, rows = run("paper_fig12_c.yaml", f"rock.friction_coefficient={mu}",
+                            f"surface.rpm={omega_o * 60 / (2 * math.pi)!r}", duration=150.0)
+            torques.append(np.mean(rows["torque"][rows["time"] > 75.0]) / sim.stepper.string.torsional_stiffness)
+        axis.plot(speeds, torques, "o-", label=label)
+    axis.set_xlabel("ω_o")
+    axis.set_ylabel("mean T / C")
+    axis.set_title("Fig. 14: mean torque against rotary speed", fontsize="small", loc="left")
+    axis.legend()
+    axis.grid(alpha=0.3)
+    figure.savefig(OUT / "fig14_mean_torque.png", dpi=100)
+    plt.close(figure)
+
+
+def fig15() -> None:
+    figure, axes = plt.subplots(1, 2, figsize=(11, 5), constrained_layout=True)
+    for axis, (overrides, label) in zip(axes, (([], "case C, β = 0.276"),
+                                                (["rock.friction_coefficient=2.0"], "case C speed, β = 1.2"))):
+        sim, rows = run("paper_fig12_c.yaml", *overrides, duration=100.0)
+        es_diagram(axis, rows[rows["time"] > 50.0], sim.stepper.params)
+        axis.set_title(f"Fig. 15: E–S diagram, {label}", fontsize="small")
+    figure.savefig(OUT / "fig15_es.png", dpi=100)
+    plt.close(figure)
+
+
+def field_rpm_step() -> None:
+    params = load_params(CONFIG / "default.yaml")
+    sim = Simulation(params)
+    ws = sim.stepper.string.submerged_weight
+    scenario = Scenario(load_scenario(CONFIG / "scenarios" / "rpm_step.yaml", params, ws), 60.0, 80000.0, ws)
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "rpm_step"
+        with SimulationBagWriter(bag, params) as writer:
+            before = len(sim.applied)
+            writer.write(sim.run(6000, scenario), sim.applied[before:])
+        rows, stored = read_samples(bag)
+    plot_run(rows, stored, OUT / "field_rpm_step.png", (1600, 900),
+             title="default field case: 60 rpm, 80 kN, then 180 rpm at 30 s")
+
+
+def field_stability_map() -> None:
+    params = load_params(CONFIG / "default.yaml")
+    rpm, wob = parse_range("rpm", "surface.rpm", "40:240:11"), parse_range("wob", "surface.wob", "40000:120000:9")
+    _, table = run_sweep(params, [rpm, wob], 60.0, 0.5)
+    plot_sweep(rpm.values, wob.values, table, critical_rpm(params), OUT / "field_stability_map.png")
+
+
+def main() -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    for make in (fig12, fig13, fig14, fig15, field_rpm_step, field_stability_map):
+        make()
+        print(f"{make.__name__}: done")
+
+
+if __name__ == "__main__":
+    main()
