@@ -42,14 +42,24 @@ def split_type(msgtype: str) -> tuple[str, str]:
     raise UnknownMessageType(f"not a message type name: {msgtype!r}")
 
 
-@lru_cache(maxsize=None)
-def msg_text(msgtype: str) -> str:
+def interface_file(msgtype: str, suffix: str) -> Path | None:
+    """share/<package>/msg/<Type><suffix> in the first install prefix that has it."""
     package, name = split_type(msgtype)
     for prefix in install_prefixes():
-        path = prefix / "share" / package / "msg" / f"{name}.msg"
+        path = prefix / "share" / package / "msg" / f"{name}{suffix}"
         if path.is_file():
-            return path.read_text(encoding="utf-8")
-    raise UnknownMessageType(f"no definition of {package}/msg/{name} under {', '.join(map(str, install_prefixes()))}")
+            return path
+    return None
+
+
+@lru_cache(maxsize=None)
+def msg_text(msgtype: str) -> str:
+    path = interface_file(msgtype, ".msg")
+    if path is None:
+        package, name = split_type(msgtype)
+        raise UnknownMessageType(f"no definition of {package}/msg/{name} under "
+                                 f"{', '.join(map(str, install_prefixes()))}")
+    return path.read_text(encoding="utf-8")
 
 
 def field_types(text: str, package: str) -> list[str]:
@@ -93,11 +103,11 @@ def message_definition(msgtype: str) -> str:
 @lru_cache(maxsize=None)
 def type_hash(msgtype: str) -> str:
     """The RIHS01 type hash rosbag2 stores per topic, from the installed ``.json``; '' if absent."""
+    path = interface_file(msgtype, ".json")
+    if path is None:
+        return ""
     package, name = split_type(msgtype)
-    for prefix in install_prefixes():
-        path = prefix / "share" / package / "msg" / f"{name}.json"
-        if path.is_file():
-            for entry in json.loads(path.read_text(encoding="utf-8")).get("type_hashes", []):
-                if entry.get("type_name") == f"{package}/msg/{name}":
-                    return str(entry.get("hash_string", ""))
+    for entry in json.loads(path.read_text(encoding="utf-8")).get("type_hashes", []):
+        if entry.get("type_name") == f"{package}/msg/{name}":
+            return str(entry.get("hash_string", ""))
     return ""

@@ -76,6 +76,13 @@ class Client:
         self.node.create_subscription(msg_type, topic, lambda msg: received.append((time.monotonic(), msg)), QOS)
         return received
 
+    def subscribe_received(self, topic: str, msg_type: Any) -> list[tuple[float, Any]]:
+        """Messages as (DDS receive time in s, message): the arrival, without the executor's delay."""
+        received: list[tuple[float, Any]] = []
+        self.node.create_subscription(msg_type, topic,
+                                      lambda msg, info: received.append((info["received_timestamp"] * 1e-9, msg)), QOS)
+        return received
+
     def publisher(self, topic: str, msg_type: Any) -> Any:
         return self.node.create_publisher(msg_type, topic, QOS)
 

@@ -96,7 +96,7 @@ def short_bag(tmp_path_factory):
 def test_play_delivers_every_message_in_order_with_the_recorded_spacing(node_bag, rate):
     recorded = bag_messages(node_bag)
     client = Client(f"play_rate_{int(rate)}")
-    clock = client.subscribe("/clock", Clock)
+    clock = client.subscribe_received("/clock", Clock)
     wrench = client.subscribe("/bit/wrench", WrenchStamped)
     torque = client.subscribe("/bit/torque", Float64)
     rpm_setpoints = client.subscribe("/surface/rpm_setpoint", Float64)
