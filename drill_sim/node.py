@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 from typing import Any
 
@@ -66,7 +67,7 @@ from drill_sim.topics import (
 from msg_adapters.cdr import sample_payloads
 from msg_adapters.ros import QOS, diagnostics, message_class
 
-TICK_BUDGET = 0.05  # s of wall time a timer tick may spend stepping before it lets callbacks run
+TICK_BUDGET = 0.05  # s of wall time one tick may spend stepping before it lets callbacks run
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
 
@@ -109,11 +110,12 @@ class DrillSimNode(Node):
                                                            event_callbacks=quiet)
         self.rejected = {RPM: 0, HOOK_LOAD: 0, WOB: 0}
         for kind, topic in ((RPM, RPM_SETPOINT), (HOOK_LOAD, HOOK_LOAD_SETPOINT), (WOB, WOB_SETPOINT)):
-            self.create_subscription(Float64, topic.name, lambda msg, kind=kind: self._on_setpoint(kind, msg.data), QOS,
+            self.create_subscription(Float64, topic.name,
+                                     self._locked(lambda msg, kind=kind: self._on_setpoint(kind, msg.data)), QOS,
                                      event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_service(SetBool, "~/pause", self._on_pause)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_service(Trigger, "~/reset", self._locked(self._on_reset))
+        self.create_service(SetBool, "~/pause", self._locked(self._on_pause))
+        self.add_on_set_parameters_callback(self._locked(self._on_set_parameters))
 
         self.bags_written = 0
         self.recorder: SimulationBagWriter | None = None
@@ -124,9 +126,14 @@ class DrillSimNode(Node):
         self._last_warning: dict[str, float] = {}
         self._diagnostics_mark = (time.monotonic(), 0.0)
         self.achieved_factor = 0.0
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self.create_timer(self._tick_period(), self._tick, clock=steady)
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self.create_timer(1.0, self._locked(self._publish_diagnostics), clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # Stepping runs in a thread of its own that sleeps until the next sample is due: an
+        # executor timer at 100 Hz would cost more CPU in rclpy's wait-set handling than the
+        # model itself. Callbacks and ticks take turns through the lock.
+        self._lock = threading.Lock()
+        self._stopping = threading.Event()
+        self._ticker = threading.Thread(target=self._run_ticks, name="drill_sim_ticks", daemon=True)
+        self._ticker.start()
         self.get_logger().info(
             f"simulating at real-time factor {self.pacer.factor:g}, dt = {self.sim.stepper.dt:.4g} s, "
             f"{self.rate:g} samples per simulated s" + (f", recording to {self.recorder.path}" if self.recorder else ""))
@@ -168,7 +175,6 @@ class DrillSimNode(Node):
                 self.sim.apply(kind, float(updated[name]))
         if "sim.real_time_factor" in changed:
             self.pacer.rebase(time.monotonic(), self.sim.time, float(updated["sim.real_time_factor"]))
-            self.timer.timer_period_ns = round(self._tick_period() * 1e9)
         return SetParametersResult(successful=True)
 
     # --- inputs and services -------------------------------------------------------------
@@ -204,9 +210,23 @@ class DrillSimNode(Node):
         return response
 
     # --- stepping and outputs ------------------------------------------------------------
-    def _tick_period(self) -> float:
-        factor = self.pacer.factor if hasattr(self, "pacer") else float(self.params["sim.real_time_factor"])
-        return 0.001 if factor == 0 else min(0.01, max(0.001, 1.0 / (self.rate * factor)))
+    def _locked(self, callback):
+        """``callback`` run while holding the lock the stepping thread holds during a tick."""
+        def run(*args):
+            with self._lock:
+                return callback(*args)
+        return run
+
+    def _run_ticks(self) -> None:
+        while not self._stopping.is_set():
+            with self._lock:
+                wake = self.pacer.next_due(time.monotonic(), self.rate, self.sim.samples_done)
+            delay = wake - time.monotonic()
+            if delay > 0:
+                self._stopping.wait(min(delay, 0.05))
+                continue
+            with self._lock:
+                self._tick()
 
     def _tick(self) -> None:
         started = time.monotonic()
@@ -294,7 +314,9 @@ class DrillSimNode(Node):
             self.bags_written += 1
 
     def finish(self) -> None:
-        """Close the bag and say how many samples went out."""
+        """Stop stepping, close the bag and say how many samples went out."""
+        self._stopping.set()
+        self._ticker.join(timeout=5.0)
         self.get_logger().info(f"published {self.published} samples on each of {len(SAMPLE_TOPICS)} output topics, "
                                f"simulated time {self.sim.time:.3f} s")
         self._close_bag()

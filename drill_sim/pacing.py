@@ -31,6 +31,14 @@ class Pacer:
             return AS_FAST_AS_POSSIBLE
         return max(0, math.floor(self.target_time(now) * rate + 1e-9) - done)
 
+    def next_due(self, now: float, rate: float, done: int) -> float:
+        """The wall time at which the next sample is due (``now`` if it already is, or at factor 0)."""
+        if self.paused:
+            return now + 0.05  # look again soon
+        if self.factor == 0:
+            return now
+        return self._wall_anchor + ((done + 1) / rate - self._sim_anchor) / self.factor
+
     def behind(self, now: float, rate: float, done: int) -> int:
         """Samples the run is behind its target (0 when on time)."""
         return 0 if self.factor == 0 else self.samples_due(now, rate, done)
