@@ -72,3 +72,10 @@ def test_readme_lists_every_parameter_and_topic():
         assert f"`{spec.name}`" in readme, spec.name
     for topic in BAG_TOPICS + (DIAGNOSTICS, RPM_REFERENCE):
         assert f"`{topic.name}`" in readme, topic.name
+
+
+def test_no_unused_imports_or_undefined_names():
+    result = subprocess.run([sys.executable, "-m", "ruff", "check", "--select", "F", "--no-cache",
+                             "drill_sim", "msg_adapters", "test", "bench", "docs"],
+                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr

@@ -13,7 +13,6 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .lumped import RPM_TO_RAD_S, steady_state
 from .parameters import Value
 from .stepper import CONTACT_LOST, CUTTING, OFF_BOTTOM, STICK, Stepper
 
@@ -95,9 +94,6 @@ class Ensemble:
     @property
     def time(self) -> float:
         return self.step_index * self.dt
-
-    def set_surface_rpm(self, rpm: np.ndarray) -> None:
-        self.omega_o = np.asarray(rpm, dtype=float) * RPM_TO_RAD_S
 
     @property
     def mode(self) -> np.ndarray:
@@ -237,11 +233,3 @@ class Ensemble:
                 progress((i + 1) / samples)
         return stats
 
-
-def steady_depths(param_sets: Sequence[Mapping[str, Value]]) -> np.ndarray:
-    """d_o of each member at its initial setpoints (for reference lines in plots)."""
-    values = []
-    for params in param_sets:
-        stepper = Stepper(params)
-        values.append(steady_state(stepper.bit, stepper.applied_weight, stepper.surface_speed).depth_of_cut)
-    return np.array(values)

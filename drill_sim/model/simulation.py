@@ -58,11 +58,6 @@ class Simulation:
     def time(self) -> float:
         return self.stepper.time
 
-    def reset(self) -> None:
-        self.stepper.reset()
-        self.metrics.clear()
-        self.samples_done = 0
-
     def apply(self, kind: str, value: float) -> None:
         """Apply a checked setpoint (rpm, wob, hook_load) or rock parameter from the next step on, and log it."""
         stepper = self.stepper
