@@ -168,6 +168,7 @@ def test_bag_holds_every_published_sample_and_resimulates_exactly(driven):
         counts = {c.topic: c.msgcount for c in reader.connections}
     for topic in SAMPLE_TOPICS:
         assert counts[topic.in_namespace("/")] == published, topic
+    assert counts["/diagnostics"] >= 5  # 1 Hz of wall time, recorded at the simulated time
     # The same setpoint schedule through the model offline: identical outputs.
     with BagReader(driven["bag"]) as bag:
         params = decode_parameters(bag.metadata[PARAMETERS_METADATA])

@@ -31,6 +31,7 @@ from drill_sim.topics import (
     RPM_SETPOINT,
     SAMPLE_TOPICS,
     WOB_SETPOINT,
+    Topic,
 )
 from msg_adapters.cdr import (
     FLOAT64_FIELDS,
@@ -69,6 +70,7 @@ class SimulationBagWriter:
                                   for kind, t in SETPOINT_TOPICS.items()}
         self.parameter_channel = self.bag.add_topic(PARAMETER_CHANGES.in_namespace(namespace), PARAMETER_CHANGES.msgtype)
         self.bag.add_metadata(PARAMETERS_METADATA, encode_parameters(params))
+        self.extra_channels: dict[str, int] = {}
 
     @property
     def path(self) -> Path:
@@ -88,6 +90,13 @@ class SimulationBagWriter:
             else:
                 self.bag.write(self.setpoint_channels[setpoint.kind], log_time, float64_cdr(setpoint.value))
         self._write_samples(samples[done:])
+
+    def write_message(self, topic: Topic, namespace: str, log_time: int, data: bytes) -> None:
+        """Any other message the node publishes (its diagnostics), on a channel made on first use."""
+        name = topic.in_namespace(namespace)
+        if name not in self.extra_channels:
+            self.extra_channels[name] = self.bag.add_topic(name, topic.msgtype)
+        self.bag.write(self.extra_channels[name], log_time, data)
 
     def _write_samples(self, samples: np.ndarray) -> None:
         if len(samples):
