@@ -46,8 +46,8 @@ class Mismatch(Exception):
     """A re-run that should have reproduced a bag and did not."""
 
 
-def _add_params_arguments(parser: argparse.ArgumentParser, required: bool = False) -> None:
-    parser.add_argument("--params", required=required, metavar="FILE",
+def _add_params_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--params", metavar="FILE",
                         help="ROS params YAML (e.g. config/default.yaml); defaults when omitted")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override one parameter, e.g. --set surface.rpm=120 (repeatable)")
