@@ -247,8 +247,9 @@ def cmd_plot(args: argparse.Namespace) -> None:
     if unknown:
         raise UsageError(f"--topics {unknown[0]}: expected some of {', '.join(PANELS)}")
     rows, params = read_samples(args.bag)
-    start = rows["time"][0] if len(rows) else 0.0
-    relative = np.round(rows["time"] - (start if start > 1e9 else 0.0), 6)  # wall-clock bags start at 0
+    if len(rows) and rows["time"][0] > 1e9:  # wall-clock log times (drill_sim_record): start at 0
+        rows["time"] -= rows["time"][0]
+    relative = np.round(rows["time"], 6)
     keep = np.ones(len(rows), dtype=bool)
     if args.start is not None:
         keep &= relative >= args.start
@@ -282,9 +283,9 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     started = time.monotonic()
     cases, table = run_sweep(params, axes, args.duration, args.settle, None if args.quiet else Progress())
     write_csv(out / "sweep.csv", axes, cases, table)
-    first = slice(0, len(rpm.values) * len(wob.values) * 1)
-    stride = int(np.prod([len(axis.values) for axis in axes[2:]], dtype=int)) if axes[2:] else 1
-    plot_sweep(rpm.values, wob.values, {k: v[::stride][first] for k, v in table.items()}, critical_rpm(params),
+    # cases run rpm-major, then wob, then the extra axes: every stride-th case has their first values
+    stride = int(np.prod([len(axis.values) for axis in axes[2:]], dtype=int))
+    plot_sweep(rpm.values, wob.values, {k: v[::stride] for k, v in table.items()}, critical_rpm(params),
                out / "sweep.png")
     elapsed = time.monotonic() - started
     print(f"{len(cases)} cases x {args.duration:g} s in {elapsed:.1f} s; wrote {out / 'sweep.csv'} and "

@@ -285,11 +285,11 @@ class DrillSimNode(Node):
             "applied_weight_N": stepper.applied_weight,
         }
         message = f"{mode} at t = {self.sim.time:.2f} s" + (", falling behind real time" if behind else "")
-        array = diagnostics(round(self.sim.time * 1e9), "drill_sim: simulator", 1 if behind else 0, message, values)
+        stamp = round(self.sim.time * 1e9)
+        array = diagnostics(stamp, "drill_sim: simulator", 1 if behind else 0, message, values)
         self.diagnostics_publisher.publish(array)
         if self.recorder is not None:  # every published message goes into the bag, at simulated time
-            self.recorder.write_message(DIAGNOSTICS, self.get_namespace(), round(self.sim.time * 1e9),
-                                        serialize_message(array))
+            self.recorder.write_message(DIAGNOSTICS, self.get_namespace(), stamp, serialize_message(array))
 
     def _warn(self, key: str, text: str) -> None:
         now = time.monotonic()

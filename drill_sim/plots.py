@@ -29,7 +29,7 @@ def plot_run(rows: np.ndarray, params: Mapping[str, Value], path: Path, size: tu
     figure = plt.figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI)
     grid = figure.add_gridspec(max(1, len(time_panels)), 2 if with_es else 1,
                                width_ratios=[2.2, 1] if with_es else [1], hspace=0.12, wspace=0.25)
-    t = rows["time"] - (rows["time"][0] if len(rows) and rows["time"][0] > 1e9 else 0.0)
+    t = rows["time"]
     axes = []
     for index, panel in enumerate(time_panels):
         axis = figure.add_subplot(grid[index, 0], sharex=axes[0] if axes else None)

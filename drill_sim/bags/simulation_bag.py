@@ -122,22 +122,27 @@ class RecordedRun:
     namespace: str
 
 
+def _torque_topic(reader: BagReader) -> tuple[str, str]:
+    """The bag's bit/torque topic and the namespace it sits in (how a simulator bag is recognised)."""
+    topics = [t.topic for t in reader.topics.values() if t.topic.endswith("/" + BIT_TORQUE.name)]
+    if not topics:
+        raise BagError(reader.path, f"not a drill_sim simulator bag: no {BIT_TORQUE.name} topic")
+    return topics[0], topics[0][: -len(BIT_TORQUE.name) - 1] or "/"
+
+
 def read_run(path: str | Path) -> RecordedRun:
     """Parameters, applied setpoints (with their steps) and the sample count of a simulator bag."""
     with BagReader(path) as reader:
         if PARAMETERS_METADATA not in reader.metadata:
             raise BagError(reader.path, "not a drill_sim simulator bag: no stored parameters")
         params = decode_parameters(reader.metadata[PARAMETERS_METADATA])
-        torque_topics = [t.topic for t in reader.topics.values() if t.topic.endswith("/" + BIT_TORQUE.name)]
-        if not torque_topics:
-            raise BagError(reader.path, f"not a drill_sim simulator bag: no {BIT_TORQUE.name} topic")
-        namespace = torque_topics[0][: -len(BIT_TORQUE.name) - 1] or "/"
+        torque_topic, namespace = _torque_topic(reader)
         kinds = {t.in_namespace(namespace): kind for kind, t in SETPOINT_TOPICS.items()}
         changes_topic = PARAMETER_CHANGES.in_namespace(namespace)
         dt = Simulation(params).stepper.dt
         setpoints, samples = [], 0
         for info, log_time, data in reader.messages():
-            if info.topic == torque_topics[0]:
+            if info.topic == torque_topic:
                 samples += 1
             elif info.topic in kinds:
                 setpoints.append(AppliedSetpoint(round(log_time * 1e-9 / dt), log_time * 1e-9, kinds[info.topic],
@@ -157,11 +162,8 @@ def read_samples(path: str | Path) -> tuple[np.ndarray, dict[str, Value]]:
     off bottom where d < 0, contact lost where W is the cutting force alone, else cutting.
     """
     with BagReader(path) as reader:
-        params = decode_parameters(reader.metadata.get(PARAMETERS_METADATA, {}))
-        topics = [t.topic for t in reader.topics.values() if t.topic.endswith("/" + BIT_TORQUE.name)]
-        if not topics:
-            raise BagError(reader.path, f"not a drill_sim simulator bag: no {BIT_TORQUE.name} topic")
-        namespace = topics[0][: -len(BIT_TORQUE.name) - 1] or "/"
+        params = {**defaults(), **decode_parameters(reader.metadata.get(PARAMETERS_METADATA, {}))}
+        _, namespace = _torque_topic(reader)
         # bit/rpm repeats bit/angular_velocity
         fields = {topic.in_namespace(namespace): spec for topic, spec in FLOAT64_FIELDS.items() if topic != BIT_RPM}
         columns: dict[str, dict[int, float]] = {}
@@ -175,11 +177,11 @@ def read_samples(path: str | Path) -> tuple[np.ndarray, dict[str, Value]]:
     for name, values in columns.items():
         rows[name] = [values.get(t, np.nan) for t in times]
     rows["mode"] = infer_modes(rows, params)
-    return rows, {**defaults(), **params}
+    return rows, params
 
 
 def infer_modes(rows: np.ndarray, params: Mapping[str, Value]) -> np.ndarray:
-    bit = bit_rock_from({**defaults(), **params})
+    bit = bit_rock_from(params)
     modes = np.full(len(rows), CUTTING, dtype=np.int8)
     cutting_only = np.isclose(rows["weight"], bit.cutting_weight_per_depth * rows["depth_of_cut"], rtol=1e-9)
     modes[(rows["depth_of_cut"] > 0) & cutting_only & (bit.friction_weight > 0)] = CONTACT_LOST
