@@ -21,7 +21,7 @@ from drill_sim.model.lumped import characteristic_length  # noqa: E402
 from drill_sim.model.scenario import Scenario  # noqa: E402
 from drill_sim.model.simulation import Simulation  # noqa: E402
 from drill_sim.plots import es_diagram, plot_run, plot_sweep  # noqa: E402
-from drill_sim.sweep import critical_rpm, parse_range, run_sweep  # noqa: E402
+from drill_sim.sweep import critical_rpm, grid, parse_range, run_cases  # noqa: E402
 
 OUT = ROOT / "docs" / "figures"
 CONFIG = ROOT / "config"
@@ -113,8 +113,8 @@ def field_rpm_step() -> None:
 def field_stability_map() -> None:
     params = load_params(CONFIG / "default.yaml")
     rpm, wob = parse_range("rpm", "surface.rpm", "40:240:11"), parse_range("wob", "surface.wob", "40000:120000:9")
-    _, table = run_sweep(params, [rpm, wob], 60.0, 0.5)
-    plot_sweep(rpm.values, wob.values, table, critical_rpm(params), OUT / "field_stability_map.png")
+    table = run_cases(grid(params, [rpm, wob]), 60.0, 0.5)
+    plot_sweep([rpm, wob], table, critical_rpm(params), OUT / "field_stability_map.png")
 
 
 def main() -> None:

@@ -8,9 +8,9 @@ import argparse
 import math
 import sys
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -95,6 +95,7 @@ class Progress:
     def __init__(self) -> None:
         self.started = time.monotonic()
         self.shown = 0.0
+        self.label = ""
 
     def __call__(self, fraction: float) -> None:
         now = time.monotonic()
@@ -102,7 +103,8 @@ class Progress:
             return
         self.shown = now
         filled = int(30 * fraction)
-        sys.stderr.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f}%  {now - self.started:6.1f} s")
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f}%  {now - self.started:6.1f} s"
+                         + self.label)
         if fraction >= 1.0:
             sys.stderr.write("\n")
         sys.stderr.flush()
@@ -131,6 +133,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
             applied_before = len(sim.applied)
             rows = sim.run(count, scenario)
             bag.write(rows, sim.applied[applied_before:])
+            bag.write_profiles(sim.take_profiles())
             chunks.append(rows)
             done += count
             if progress is not None:
@@ -184,6 +187,7 @@ def cmd_resimulate(args: argparse.Namespace) -> None:
     rows = sim.replay(run.samples, setpoints)
     with SimulationBagWriter(args.output, params, namespace=run.namespace) as bag:
         bag.write(rows, sim.applied)
+        bag.write_profiles(sim.take_profiles())
     report = compare_outputs(args.bag, rows, run.namespace)
     identical = all(same == total for _, same, total, _ in report)
     changed = {name: value for name, value in params.items() if run.params.get(name) != value}
@@ -262,34 +266,73 @@ def cmd_plot(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
-    from drill_sim.plots import plot_sweep
+    from drill_sim.plots import plot_samples, plot_sweep
     from drill_sim.sweep import (
         critical_rpm,
-        parse_param_range,
+        grid,
+        monte_carlo,
         parse_range,
-        run_sweep,
+        parse_sample,
+        parse_vary,
+        run_cases,
+        stick_slip_probability,
         write_csv,
     )
 
     params = load_params(args.params, args.set)
-    rpm, wob = parse_range("rpm", "surface.rpm", args.rpm), parse_range("wob", "surface.wob", args.wob)
-    axes = [rpm, wob] + [parse_param_range(text) for text in args.param]
-    if not args.duration > 0:
+    axes = [parse_range(label, name, text) for label, name, text in
+            (("rpm", "surface.rpm", args.rpm), ("wob", "surface.wob", args.wob)) if text is not None]
+    axes += [parse_vary(text) for text in args.vary] + [parse_vary(text, "--param") for text in args.param]
+    distributions = [parse_sample(text) for text in args.sample]
+    if distributions and axes:
+        raise UsageError("give either grid axes (--rpm, --wob, --vary) or Monte Carlo inputs (--sample), not both")
+    if not distributions and not axes:
+        raise UsageError("nothing to sweep: give --rpm A:B:N, --wob A:B:N, --vary NAME=A:B:N or --sample NAME=DIST")
+    if len({axis.name for axis in axes}) != len(axes) or len({d.name for d in distributions}) != len(distributions):
+        raise UsageError("each parameter may be swept or sampled once")
+    if not args.duration > 0 or not math.isfinite(args.duration):
         raise UsageError(f"--duration: {args.duration:g} is out of range: expected a number > 0")
     if not 0 <= args.settle < 1:
         raise UsageError(f"--settle: {args.settle:g} is out of range: expected a fraction in [0, 1)")
+    if args.workers < 0 or args.chunk_size < 1 or (distributions and args.samples < 1):
+        raise UsageError("--workers must be >= 0, --chunk-size and --samples >= 1")
+    if args.workers and args.scheduler:
+        raise UsageError("give --workers N (a local cluster) or --scheduler ADDRESS (an existing one), not both")
+    if distributions:
+        cases = monte_carlo(params, distributions, args.samples, args.seed)
+        inputs = [d.name for d in distributions]
+    else:
+        cases = grid(params, axes)
+        inputs = [axis.label for axis in axes]
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
-    cases, table = run_sweep(params, axes, args.duration, args.settle, None if args.quiet else Progress())
-    write_csv(out / "sweep.csv", axes, cases, table)
-    # cases run rpm-major, then wob, then the extra axes: every stride-th case has their first values
-    stride = int(np.prod([len(axis.values) for axis in axes[2:]], dtype=int))
-    plot_sweep(rpm.values, wob.values, {k: v[::stride] for k, v in table.items()}, critical_rpm(params),
-               out / "sweep.png")
+    progress = None if args.quiet else ChunkProgress()
+    table = run_cases(cases, args.duration, args.settle, chunk_size=args.chunk_size, workers=args.workers,
+                      scheduler=args.scheduler, progress=progress)
+    write_csv(out / "sweep.csv", inputs, cases, table)
+    if distributions:
+        share, low, high = stick_slip_probability(table["stick_fraction"])
+        with (out / "summary.csv").open("w") as stream:
+            stream.write("quantity,estimate,low_95,high_95,cases\n")
+            stream.write(f"stick_slip_probability,{share!r},{low!r},{high!r},{len(cases)}\n")
+        plot_samples([case[distributions[0].name] for case in cases], distributions[0].name, table, share,
+                     (low, high), out / "sweep.png")
+        print(f"probability of stick-slip: {share:.3f} (95 % interval {low:.3f} to {high:.3f}) over "
+              f"{len(cases)} samples (seed {args.seed}); wrote {out / 'summary.csv'}")
+    else:
+        plot_sweep(axes, table, critical_rpm(params), out / "sweep.png")
     elapsed = time.monotonic() - started
     print(f"{len(cases)} cases x {args.duration:g} s in {elapsed:.1f} s; wrote {out / 'sweep.csv'} and "
           f"{out / 'sweep.png'}")
+
+
+class ChunkProgress(Progress):
+    """The progress bar of a sweep: chunks done out of chunks."""
+
+    def __call__(self, done: int, total: int) -> None:  # type: ignore[override]
+        self.label = f"  {done}/{total} chunks"
+        super().__call__(done / total)
 
 
 def cmd_summary(args: argparse.Namespace) -> None:
@@ -354,14 +397,25 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--size", default="1600x900", metavar="WxH", help="pixels (default 1600x900)")
     plot.set_defaults(func=cmd_plot)
 
-    sweep = sub.add_parser("sweep", help="stick-slip map over rpm x WOB (and more), as one vectorised ensemble")
+    sweep = sub.add_parser("sweep", help="stick-slip over a grid or a Monte Carlo sample of parameters, "
+                                          "in chunks, in-process or on Dask")
     _add_params_arguments(sweep)
-    sweep.add_argument("--rpm", required=True, metavar="A:B:N", help="surface rpm from A to B in N values")
-    sweep.add_argument("--wob", required=True, metavar="A:B:N", help="applied weight W_o in N, A to B in N values")
-    sweep.add_argument("--param", action="append", default=[], metavar="NAME=A:B:N", help="sweep another parameter")
+    sweep.add_argument("--rpm", metavar="A:B:N", help="surface rpm from A to B in N values")
+    sweep.add_argument("--wob", metavar="A:B:N", help="applied weight W_o in N, A to B in N values")
+    sweep.add_argument("--vary", action="append", default=[], metavar="NAME=A:B:N",
+                       help="sweep any numeric parameter, e.g. rock.friction_coefficient=0.4:0.8:5 (repeatable)")
+    sweep.add_argument("--param", action="append", default=[], metavar="NAME=A:B:N", help=argparse.SUPPRESS)
+    sweep.add_argument("--sample", action="append", default=[], metavar="NAME=DIST",
+                       help="Monte Carlo input: uniform(a,b), normal(mean,sd) or lognormal(mu,sigma) (repeatable)")
+    sweep.add_argument("--samples", type=int, default=100, metavar="K", help="Monte Carlo draws (default 100)")
+    sweep.add_argument("--seed", type=int, default=0, metavar="S", help="Monte Carlo seed (default 0)")
     sweep.add_argument("--duration", type=float, required=True, metavar="S", help="simulated seconds per case")
     sweep.add_argument("--settle", type=float, default=0.5, metavar="F",
                        help="statistics after this fraction of the run (default 0.5: the last half)")
+    sweep.add_argument("--workers", type=int, default=0, metavar="N",
+                       help="run on a local Dask cluster of N worker processes (default: in this process)")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on an existing Dask cluster")
+    sweep.add_argument("--chunk-size", type=int, default=250, metavar="C", help="cases per chunk (default 250)")
     sweep.add_argument("-o", "--output", required=True, metavar="DIR", help="directory for sweep.csv and sweep.png")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)

@@ -35,7 +35,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
-from drill_sim.bags.simulation_bag import SimulationBagWriter
+from drill_sim.bags.simulation_bag import SimulationBagWriter, profile_label
 from drill_sim.config import ConfigError
 from drill_sim.lifecycle import StopRequest
 from drill_sim.model.metrics import METRICS_WINDOW
@@ -61,14 +61,16 @@ from drill_sim.pacing import Pacer
 from drill_sim.topics import (
     DIAGNOSTICS,
     HOOK_LOAD_SETPOINT,
+    PROFILE_TOPICS,
     RPM_SETPOINT,
     SAMPLE_TOPICS,
     WOB_SETPOINT,
 )
-from msg_adapters.cdr import sample_payloads
+from msg_adapters.cdr import multi_array_batch, sample_payloads
 from msg_adapters.ros import QOS, diagnostics, message_class
 
 TICK_BUDGET = 0.05  # s of wall time one tick may spend stepping before it lets callbacks run
+TICK_BLOCK = 64     # samples per kernel call within a tick
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
 
@@ -107,6 +109,8 @@ class DrillSimNode(Node):
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self.sample_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS, event_callbacks=quiet)
                                   for t in SAMPLE_TOPICS]
+        self.profile_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS, event_callbacks=quiet)
+                                   for t in PROFILE_TOPICS] if self.sim.stepper.distributed else []
         self.diagnostics_publisher = self.create_publisher(message_class(DIAGNOSTICS.msgtype), DIAGNOSTICS.name, QOS,
                                                            event_callbacks=quiet)
         self.rejected = {RPM: 0, HOOK_LOAD: 0, WOB: 0}
@@ -234,18 +238,19 @@ class DrillSimNode(Node):
         due = self.pacer.samples_due(started, self.rate, self.sim.samples_done)
         if due <= 0:
             return
-        rows = []
-        for count in range(due):
-            rows.append(self.sim.step_sample())
-            if count % 16 == 15 and time.monotonic() - started > TICK_BUDGET:
+        blocks, count = [], 0
+        while count < due:
+            blocks.append(self.sim.run(min(TICK_BLOCK, due - count)))
+            count += len(blocks[-1])
+            if time.monotonic() - started > TICK_BUDGET:
                 break
         if self.pacer.behind(time.monotonic(), self.rate, self.sim.samples_done) > max(1, self.rate * TICK_BUDGET):
             self.overruns += 1
             self._warn("overrun", f"cannot keep up with real-time factor {self.pacer.factor:g} "
                                   f"(achieved {self.achieved_factor:.3g}); simulated time stays exact")
-        self._publish(np.array(rows, dtype=SAMPLE_DTYPE))
+        self._publish(np.concatenate(blocks), self.sim.take_profiles())
 
-    def _publish(self, samples: np.ndarray) -> None:
+    def _publish(self, samples: np.ndarray, profiles: list[tuple[float, np.ndarray]]) -> None:
         applied = self.sim.applied
         self.sim.applied = []
         payloads = [payload.tobytes() for payload in sample_payloads(samples)]
@@ -255,8 +260,14 @@ class DrillSimNode(Node):
             for publisher, data, size in zip(publishers, payloads, sizes):
                 publisher.publish(data[i * size:(i + 1) * size])
         self.published += len(samples)
+        if profiles:
+            label = profile_label(self.params)
+            for publisher, column in zip(self.profile_publishers, range(2)):
+                for data in multi_array_batch(label, np.stack([profile[column] for _, profile in profiles])):
+                    publisher.publish(data.tobytes())
         if self.recorder is not None:
             self.recorder.write(samples, applied)
+            self.recorder.write_profiles(profiles)
 
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
@@ -278,8 +289,8 @@ class DrillSimNode(Node):
             "rejected_rpm_setpoints": self.rejected[RPM],
             "rejected_hook_load_setpoints": self.rejected[HOOK_LOAD],
             "rejected_wob_setpoints": self.rejected[WOB],
-            "stick_slip_severity": self.sim.metrics.severity,
-            "stick_fraction": self.sim.metrics.stick_fraction,
+            "stick_slip_severity": self.sim.severity,
+            "stick_fraction": self.sim.stick_fraction,
             "metrics_window_s": METRICS_WINDOW,
             "surface_rpm": stepper.surface_speed * 60 / (2 * math.pi),
             "applied_weight_N": stepper.applied_weight,

@@ -1,8 +1,8 @@
 """Pictures of a run and of a sweep (matplotlib, Agg backend: no screen needed)."""
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import matplotlib
 
@@ -91,22 +91,67 @@ def es_diagram(axis: plt.Axes, rows: np.ndarray, params: Mapping[str, Value]) ->
     axis.grid(alpha=0.3)
 
 
-def plot_sweep(rpm: Sequence[float], wob: Sequence[float], table: Mapping[str, np.ndarray], critical_rpm: float,
-               path: Path) -> None:
-    """Heat maps over rpm x WOB: severity and stick fraction with the axial bound, and mean ROP."""
-    shape = (len(rpm), len(wob))
-    figure, axes = plt.subplots(1, 3, figsize=(15, 4.5), dpi=DPI, constrained_layout=True)
-    extent = (min(rpm), max(rpm), min(wob) / 1e3, max(wob) / 1e3)
-    for axis, (column, label) in zip(axes, [("severity", "stick-slip severity"), ("stick_fraction", "stick fraction"),
-                                            ("mean_rop_m_per_h", "mean ROP, m/h")]):
-        image = axis.imshow(np.asarray(table[column]).reshape(shape).T, origin="lower", aspect="auto",
-                            extent=extent, cmap="viridis" if column == "mean_rop_m_per_h" else "magma")
-        figure.colorbar(image, ax=axis, label=label)
-        if column != "mean_rop_m_per_h" and min(rpm) <= critical_rpm <= max(rpm):
-            axis.axvline(critical_rpm, color="w", ls="--", lw=1.5, label=f"ψ = nω_o²/8 ({critical_rpm:.0f} rpm)")
-            axis.legend(fontsize="x-small", loc="upper right")
-        axis.set_xlabel("surface rpm")
-        axis.set_ylabel("WOB, kN")
-        axis.set_title(label)
+SWEEP_PANELS = (("severity", "stick-slip severity"), ("stick_fraction", "stick fraction"),
+                ("mean_rop_m_per_h", "mean ROP, m/h"))
+
+
+def _axis_label(name: str) -> str:
+    return {"surface.rpm": "surface rpm", "surface.wob": "WOB, kN"}.get(name, name)
+
+
+def _axis_values(name: str, values: Sequence[float]) -> np.ndarray:
+    return np.asarray(values) / (1e3 if name == "surface.wob" else 1.0)
+
+
+def sweep_picture_data(axes: Sequence, table: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """What the sweep picture draws: each panel's values over the first two axes (the first value of any
+    further axis; cases run first axis slowest), or along the only axis."""
+    stride = int(np.prod([len(axis.values) for axis in axes[2:]], dtype=int))
+    shape = tuple(len(axis.values) for axis in axes[:2])
+    return {column: np.asarray(table[column])[::stride].reshape(shape) for column, _ in SWEEP_PANELS}
+
+
+def plot_sweep(axes: Sequence, table: Mapping[str, np.ndarray], critical_rpm: float, path: Path) -> None:
+    """Heat maps over the first two axes (severity, stick fraction with the axial bound, mean ROP),
+    or curves along a single axis."""
+    data = sweep_picture_data(axes, table)
+    figure, panels = plt.subplots(1, 3, figsize=(15, 4.5), dpi=DPI, constrained_layout=True)
+    x = _axis_values(axes[0].name, axes[0].values)
+    for panel, (column, label) in zip(panels, SWEEP_PANELS):
+        if len(axes) >= 2:
+            y = _axis_values(axes[1].name, axes[1].values)
+            image = panel.imshow(data[column].T, origin="lower", aspect="auto", extent=(x[0], x[-1], y[0], y[-1]),
+                                 cmap="viridis" if column == "mean_rop_m_per_h" else "magma")
+            figure.colorbar(image, ax=panel, label=label)
+            panel.set_ylabel(_axis_label(axes[1].name))
+        else:
+            panel.plot(x, data[column], "o-", ms=3)
+            panel.set_ylabel(label)
+            panel.grid(alpha=0.3)
+        if axes[0].name == "surface.rpm" and column != "mean_rop_m_per_h" and x[0] <= critical_rpm <= x[-1]:
+            panel.axvline(critical_rpm, color="w" if len(axes) >= 2 else "k", ls="--", lw=1.5,
+                          label=f"ψ = nω_o²/8 ({critical_rpm:.0f} rpm)")
+            panel.legend(fontsize="x-small", loc="upper right")
+        panel.set_xlabel(_axis_label(axes[0].name))
+        panel.set_title(label)
+    figure.savefig(path, dpi=DPI)
+    plt.close(figure)
+
+
+def plot_samples(values: Sequence[float], name: str, table: Mapping[str, np.ndarray], probability: float,
+                 interval: tuple[float, float], path: Path) -> None:
+    """A Monte Carlo sweep: severity and stick fraction against the first sampled input, and the
+    histogram of severity with the probability of stick-slip."""
+    figure, panels = plt.subplots(1, 3, figsize=(15, 4.5), dpi=DPI, constrained_layout=True)
+    for panel, (column, label) in zip(panels[:2], SWEEP_PANELS[:2]):
+        panel.plot(values, table[column], ".", ms=4, alpha=0.6)
+        panel.set_xlabel(name)
+        panel.set_ylabel(label)
+        panel.grid(alpha=0.3)
+    panels[2].hist(table["severity"], bins=30, color="C3")
+    panels[2].set_xlabel("stick-slip severity")
+    panels[2].set_ylabel("cases")
+    panels[2].set_title(f"P(stick-slip) = {probability:.2f} (95 %: {interval[0]:.2f} to {interval[1]:.2f})",
+                        fontsize="small")
     figure.savefig(path, dpi=DPI)
     plt.close(figure)

@@ -13,6 +13,7 @@ WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
 
 BIT_FRAME = "bit"
 
@@ -50,12 +51,19 @@ SURFACE_RPM = Topic("surface/rpm", FLOAT64, "surface speed, rev/min: the setpoin
 SURFACE_MOTOR_TORQUE = Topic("surface/motor_torque", FLOAT64, "top-drive motor torque, N*m (ideal: the string "
                              "torque it holds)")
 SURFACE_HOOK_LOAD = Topic("surface/hook_load", FLOAT64, "applied hook load, N")
+SURFACE_HOOK_VELOCITY = Topic("surface/hook_velocity", FLOAT64, "axial velocity of the top of the string (down), "
+                              "m/s; the bit's for the axially rigid lumped string")
 STICK_SLIP_SEVERITY = Topic("bit/stick_slip_severity", FLOAT64,
                             "(max - min) / (2 mean) of bit speed over the last 20 s")
 STICK_FRACTION = Topic("metrics/stick_fraction", FLOAT64, "fraction of the last 20 s stuck")
 MSE = Topic("metrics/mse", FLOAT64, "mechanical specific energy at the bit over the last 20 s, Pa")
 CLOCK = Topic("/clock", CLOCK_TYPE, "simulated time, from 0")
 DIAGNOSTICS = Topic("/diagnostics", DIAGNOSTIC_ARRAY, "1 Hz node status")
+
+# Distributed string only, 10 per simulated second: 64 evenly spaced points from the top to the BHA.
+TORQUE_PROFILE = Topic("string/torque_profile", FLOAT64_MULTI_ARRAY, "torque tau(x) along the pipe, N*m")
+SPEED_PROFILE = Topic("string/speed_profile", FLOAT64_MULTI_ARRAY, "angular velocity omega(x) along the pipe, rad/s")
+PROFILE_TOPICS = (TORQUE_PROFILE, SPEED_PROFILE)
 
 # Read by the reference controllers (drill_sim_controller), not by the simulator.
 RPM_REFERENCE = Topic("controller/rpm_reference", FLOAT64, "reference surface speed of a controller, rev/min")
@@ -67,8 +75,8 @@ PARAMETER_CHANGES = Topic("drill_sim/parameter_changes", STRING, "runtime parame
 SAMPLE_TOPICS = (
     BIT_TORQUE, BIT_WEIGHT, BIT_ANGULAR_VELOCITY, BIT_RPM, BIT_DEPTH_OF_CUT, BIT_ROP, BIT_DEPTH,
     BIT_WRENCH, BIT_TWIST, SURFACE_TORQUE, SURFACE_RPM, SURFACE_HOOK_LOAD,
-    STICK_SLIP_SEVERITY, STICK_FRACTION, MSE, SURFACE_MOTOR_TORQUE, CLOCK,
+    STICK_SLIP_SEVERITY, STICK_FRACTION, MSE, SURFACE_MOTOR_TORQUE, SURFACE_HOOK_VELOCITY, CLOCK,
 )
 
 # Every topic drill_sim bags may hold, in the root namespace.
-BAG_TOPICS = INPUTS + (PARAMETER_CHANGES,) + SAMPLE_TOPICS
+BAG_TOPICS = INPUTS + (PARAMETER_CHANGES,) + SAMPLE_TOPICS  # distributed-string bags add PROFILE_TOPICS

@@ -28,6 +28,7 @@ from drill_sim.topics import (
     STICK_FRACTION,
     STICK_SLIP_SEVERITY,
     SURFACE_HOOK_LOAD,
+    SURFACE_HOOK_VELOCITY,
     SURFACE_MOTOR_TORQUE,
     SURFACE_RPM,
     SURFACE_TORQUE,
@@ -121,6 +122,7 @@ FLOAT64_FIELDS = {
     STICK_FRACTION: ("stick_fraction", 1.0),
     MSE: ("mse", 1.0),
     SURFACE_MOTOR_TORQUE: ("motor_torque", 1.0),
+    SURFACE_HOOK_VELOCITY: ("hook_velocity", 1.0),
 }
 
 
@@ -132,3 +134,33 @@ def sample_payloads(samples: np.ndarray) -> list[np.ndarray]:
     by_topic[BIT_TWIST] = stamped_z_batch(stamps, samples["rate_of_penetration"], samples["angular_velocity"])
     by_topic[CLOCK] = clock_batch(stamps)
     return [by_topic[topic] for topic in SAMPLE_TOPICS]
+
+
+def multi_array_dtype(label: str, size: int) -> np.dtype:
+    """std_msgs/Float64MultiArray with one labelled dimension of ``size`` values, packed as CDR."""
+    raw = label.encode("utf-8") + b"\0"
+    label_end = 4 + 4 + len(raw)  # dim count, label length, label: CDR aligns from the end of the encapsulation
+    label_pad = (-label_end) % 4
+    data_count_end = label_end + label_pad + 4 + 4 + 4 + 4   # size, stride, data_offset, data count
+    data_pad = (-data_count_end) % 8
+    fields = [("cdr", "<u4"), ("dims", "<u4"), ("label_length", "<u4"), ("label", f"S{len(raw) + label_pad}"),
+              ("size", "<u4"), ("stride", "<u4"), ("data_offset", "<u4"), ("count", "<u4")]
+    if data_pad:
+        fields.append(("pad", f"V{data_pad}"))
+    fields.append(("data", "<f8", (size,)))
+    return np.dtype(fields)
+
+
+def multi_array_batch(label: str, values: np.ndarray) -> np.ndarray:
+    """One Float64MultiArray per row of ``values`` (rows x size), dimension ``label``."""
+    rows, size = values.shape
+    out = np.zeros(rows, dtype=multi_array_dtype(label, size))
+    out["cdr"] = ENCAPSULATION
+    out["dims"] = 1
+    out["label_length"] = len(label.encode("utf-8")) + 1
+    out["label"] = label.encode("utf-8")
+    out["size"] = size
+    out["stride"] = size
+    out["count"] = size
+    out["data"] = values
+    return out

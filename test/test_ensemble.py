@@ -1,4 +1,4 @@
-"""The vectorised ensemble equals the single-trajectory stepper, member by member."""
+"""The ensemble kernel equals single runs member by member, whatever members share its ensemble."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,6 +6,8 @@ from helpers import config
 
 from drill_sim.config import load_params
 from drill_sim.model.ensemble import Ensemble
+from drill_sim.model.kernel import STICK
+from drill_sim.model.metrics import stick_fraction, stick_slip_severity
 from drill_sim.model.simulation import Simulation
 
 CASES = [
@@ -17,24 +19,36 @@ CASES = [
     ["surface.rpm=60", "top_drive.model=pi"],
     ["surface.rpm=120", "string.torsional_damping=50", "string.axial_damping=2e4"],
     ["surface.rpm=70", "sim.initial_state=rest", "bit.blades=4"],
+    ["surface.rpm=60", "string.pipe_length=2000"],                       # another time step
+    ["surface.rpm=60", "string.model=distributed"],                      # the wave-carrying pipe
+    ["surface.rpm=90", "string.model=distributed", "string.pipe_torsional_damping=2"],
 ]
 
 
-def test_eight_different_cases_equal_their_single_runs_for_60_s():
-    dt = Simulation(load_params(config("default.yaml"))).stepper.dt
-    param_sets = [load_params(config("default.yaml"), case + [f"sim.time_step={dt!r}"]) for case in CASES]
-    ensemble = Ensemble(param_sets)
-    out = ensemble.run(6000)
-    assert ensemble.dt == dt
+def single_statistics(params, samples, start):
+    rows = Simulation(params).run(samples)[start:]
+    return {"severity": stick_slip_severity(rows["angular_velocity"]),
+            "stick": stick_fraction(rows["mode"] == STICK),
+            "torque": np.mean(rows["torque"]), "rate": np.mean(rows["rate_of_penetration"])}
+
+
+def test_members_equal_their_single_runs_alone_or_together():
+    param_sets = [load_params(config("default.yaml"), case) for case in CASES]
+    samples, start = 3000, 1000
+    together = Ensemble(param_sets).statistics(samples, start)
+    alone = Ensemble(param_sets[-3:][::-1]).statistics(samples, start)
     for member, params in enumerate(param_sets):
-        sim = Simulation(params)
-        assert sim.stepper.dt == dt
-        rows = sim.run(6000)
-        for name in ("torque", "weight", "angular_velocity", "depth_of_cut", "rate_of_penetration", "depth",
-                     "surface_torque", "surface_speed"):
-            np.testing.assert_allclose(out[name][:, member], rows[name], rtol=1e-9, atol=1e-12,
-                                       err_msg=f"{CASES[member]} {name}")
-        np.testing.assert_array_equal(out["mode"][:, member], rows["mode"])
-    # the cases really differ: stick in some, none in others, a bounce in one
-    assert (out["mode"][:, 0] == 1).any() and not (out["mode"][-2000:, 1] == 1).any()
-    assert (out["rate_of_penetration"][:, 2] < 0).any()
+        single = single_statistics(params, samples, start)
+        mean = together.speed_sum[member] / together.count[member]
+        assert together.count[member] == samples - start
+        severity = (together.speed_max[member] - together.speed_min[member]) / (2 * mean)
+        np.testing.assert_allclose(severity, single["severity"], rtol=1e-12, err_msg=str(CASES[member]))
+        assert together.stuck[member] / together.count[member] == single["stick"], CASES[member]
+        np.testing.assert_allclose(together.torque_sum[member] / (samples - start), single["torque"], rtol=1e-12)
+        np.testing.assert_allclose(together.rate_sum[member] / (samples - start), single["rate"], rtol=1e-12)
+    # the same members in another ensemble, in another order, give the same sums to the bit
+    for position, member in enumerate(range(len(CASES) - 1, len(CASES) - 4, -1)):
+        assert alone.torque_sum[position] == together.torque_sum[member]
+        assert alone.speed_max[position] == together.speed_max[member]
+    # the cases really differ: stick in some, none in others
+    assert together.stuck[0] > 0 and together.stuck[1] == 0

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from helpers import last, simulate
 
+from drill_sim.model import kernel
 from drill_sim.model.metrics import (
-    SlidingMetrics,
     dominant_period,
     mechanical_specific_energy,
     peak_to_peak_ratio,
@@ -30,13 +30,14 @@ def test_severity_conventions_stick_fraction_and_period_of_known_signals():
 
 
 def test_mechanical_specific_energy_of_the_steady_state():
-    # steady drilling: MSE = (W V + T Omega) / (pi a^2 V), with V = d Omega / (2 pi)
-    weight, torque, omega, depth_of_cut, radius = 8e4, 4.5e3, 2 * math.pi, 0.0086, 0.108
-    rate = depth_of_cut * omega / (2 * math.pi)
-    expected = (weight * rate + torque * omega) / (math.pi * radius ** 2 * rate)
+    # Steady drilling at one rev/s with d = 8.6 mm/rev, so V = 8.6 mm/s: Teale's MSE is the thrust
+    # term W / (pi a^2) plus the rotary term 2 T / (a^2 d), by hand:
+    #   80e3 / (pi * 0.108^2) = 80e3 / 0.0366435 = 2.18320e6 Pa
+    #   2 * 4.5e3 / (0.011664 * 0.0086) = 9000 / 1.003104e-4 = 8.97215e7 Pa
+    weight, torque, omega, rate, radius = 8e4, 4.5e3, 2 * math.pi, 0.0086, 0.108
     ones = np.ones(5)
     assert mechanical_specific_energy(weight * ones, torque * ones, omega * ones, rate * ones,
-                                      radius) == pytest.approx(expected)
+                                      radius) == pytest.approx(2.18320e6 + 8.97215e7, rel=1e-5)
     assert mechanical_specific_energy(ones, ones, ones, 0 * ones, radius) == math.inf
 
 
@@ -48,9 +49,11 @@ def test_sliding_window_equals_the_batch_metrics_over_the_last_20_s():
     assert rows["stick_fraction"][-1] == pytest.approx(stick_fraction(tail["mode"] == STICK), abs=1e-12)
     assert rows["mse"][-1] == pytest.approx(mechanical_specific_energy(
         tail["weight"], tail["torque"], tail["angular_velocity"], tail["rate_of_penetration"], 0.108), rel=1e-9)
-    window = SlidingMetrics(3, 0.1)
-    for value in (1.0, 5.0, 3.0, 2.0):
-        window.push(value, False, 1.0, 1.0)
-    assert window.severity == pytest.approx((5.0 - 2.0) / (2 * 10.0 / 3))
+    # a window of 3 samples after 1, 5, 3, 2: (5 - 2) / (2 * 10/3); 1 stuck of 3; power 6 / (area * rate 3)
+    state, window, queues = np.zeros(kernel.M_SIZE), np.zeros((3, 4)), np.zeros((2, 4, 2))
+    for value, stuck in ((1.0, 1.0), (5.0, 0.0), (3.0, 1.0), (2.0, 0.0)):
+        kernel.metrics_push(state, window, queues, value, stuck, 2.0, 1.0)
+    severity, stuck_share, mse = kernel.metrics_values(state, window, queues, 0.5)
+    assert severity == pytest.approx(0.45) and stuck_share == pytest.approx(1 / 3) and mse == pytest.approx(4.0)
     summary = summarize(tail, 0.108)
     assert summary["surface_mse"] == pytest.approx(summary["mse"], rel=0.05)  # little energy stays in the string

@@ -64,13 +64,13 @@ def test_colcon_build_puts_each_console_script_into_lib_drill_sim(tmp_path):
 
 def test_readme_lists_every_parameter_and_topic():
     from drill_sim.model.parameters import PARAMETERS
-    from drill_sim.topics import BAG_TOPICS, DIAGNOSTICS, RPM_REFERENCE
+    from drill_sim.topics import BAG_TOPICS, DIAGNOSTICS, PROFILE_TOPICS, RPM_REFERENCE
 
     readme = (ROOT / "README.md").read_text()
     assert readme.index("make demo") < readme.index("make test") < readme.index("colcon build")
     for spec in PARAMETERS:
         assert f"`{spec.name}`" in readme, spec.name
-    for topic in BAG_TOPICS + (DIAGNOSTICS, RPM_REFERENCE):
+    for topic in BAG_TOPICS + PROFILE_TOPICS + (DIAGNOSTICS, RPM_REFERENCE):
         assert f"`{topic.name}`" in readme, topic.name
 
 

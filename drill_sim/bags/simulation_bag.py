@@ -7,9 +7,9 @@ which it applied.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping
 
 import numpy as np
 
@@ -28,6 +28,7 @@ from drill_sim.topics import (
     BIT_TORQUE,
     HOOK_LOAD_SETPOINT,
     PARAMETER_CHANGES,
+    PROFILE_TOPICS,
     RPM_SETPOINT,
     SAMPLE_TOPICS,
     WOB_SETPOINT,
@@ -37,6 +38,7 @@ from msg_adapters.cdr import (
     FLOAT64_FIELDS,
     float64_cdr,
     float64_value,
+    multi_array_batch,
     sample_payloads,
     stamps_ns,
     string_cdr,
@@ -60,6 +62,11 @@ def decode_parameters(data: Mapping[str, str]) -> dict[str, Value]:
     return {name: json.loads(text) for name, text in data.items()}
 
 
+def profile_label(params: Mapping[str, Value]) -> str:
+    """The dimension label of the string profiles: where along the pipe the points lie."""
+    return f"depth_from_top_0_to_{float(params['string.pipe_length']):g}_m_evenly_spaced"
+
+
 class SimulationBagWriter:
     """A BagWriter set up with the simulator's topics, in ``namespace``."""
 
@@ -71,6 +78,11 @@ class SimulationBagWriter:
         self.parameter_channel = self.bag.add_topic(PARAMETER_CHANGES.in_namespace(namespace), PARAMETER_CHANGES.msgtype)
         self.bag.add_metadata(PARAMETERS_METADATA, encode_parameters(params))
         self.extra_channels: dict[str, int] = {}
+        self.profile_channels: list[int] = []
+        self.profile_label = ""
+        if params.get("string.model") == "distributed":
+            self.profile_channels = [self.bag.add_topic(t.in_namespace(namespace), t.msgtype) for t in PROFILE_TOPICS]
+            self.profile_label = profile_label(params)
 
     @property
     def path(self) -> Path:
@@ -91,6 +103,15 @@ class SimulationBagWriter:
                 self.bag.write(self.setpoint_channels[setpoint.kind], log_time, float64_cdr(setpoint.value))
         self._write_samples(samples[done:])
 
+    def write_profiles(self, profiles: Sequence[tuple[float, np.ndarray]]) -> None:
+        """String profiles (time, [torque, speed] x points) of the distributed string."""
+        if profiles and self.profile_channels:
+            times = np.array([time for time, _ in profiles])
+            values = np.stack([profile for _, profile in profiles])
+            self.bag.write_fixed(stamps_ns(times), self.profile_channels,
+                                 [multi_array_batch(self.profile_label, values[:, 0]),
+                                  multi_array_batch(self.profile_label, values[:, 1])])
+
     def write_message(self, topic: Topic, namespace: str, log_time: int, data: bytes) -> None:
         """Any other message the node publishes (its diagnostics), on a channel made on first use."""
         name = topic.in_namespace(namespace)
@@ -105,7 +126,7 @@ class SimulationBagWriter:
     def close(self) -> None:
         self.bag.close()
 
-    def __enter__(self) -> "SimulationBagWriter":
+    def __enter__(self) -> SimulationBagWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -1,12 +1,11 @@
-"""Stick-slip and drilling-efficiency metrics, over whole records and over a sliding window."""
+"""Stick-slip and drilling-efficiency metrics over whole records (the sliding window is in ``kernel``)."""
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import numpy as np
 
-from .stepper import STICK
+from .kernel import STICK
 
 METRICS_WINDOW = 20.0  # s of simulated time behind the published metrics
 
@@ -53,65 +52,6 @@ def mechanical_specific_energy(weight: np.ndarray, torque: np.ndarray, angular_v
         return math.inf
     power = np.mean(np.asarray(weight) * rate_of_penetration + np.asarray(torque) * angular_velocity)
     return float(power) / (math.pi * bit_radius ** 2 * mean_rate)
-
-
-class SlidingMetrics:
-    """Severity, stick fraction and MSE over the last ``length`` samples, O(1) amortised per sample.
-
-    The node and ``simulate`` publish these every sample, so a full recomputation
-    over 20 s of samples each time would dominate their cost.
-    """
-
-    def __init__(self, length: int, bit_radius: float) -> None:
-        self.length = length
-        self.area = math.pi * bit_radius ** 2
-        self.clear()
-
-    def clear(self) -> None:
-        self.count = 0
-        self._values: deque[tuple[float, bool, float, float]] = deque()
-        self._maxima: deque[tuple[int, float]] = deque()
-        self._minima: deque[tuple[int, float]] = deque()
-        self._speed_sum = self._stuck_sum = self._power_sum = self._rate_sum = 0.0
-
-    def push(self, angular_velocity: float, stuck: bool, power: float, rate_of_penetration: float) -> None:
-        index = self.count
-        self.count += 1
-        self._values.append((angular_velocity, stuck, power, rate_of_penetration))
-        self._speed_sum += angular_velocity
-        self._stuck_sum += stuck
-        self._power_sum += power
-        self._rate_sum += rate_of_penetration
-        while self._maxima and self._maxima[-1][1] <= angular_velocity:
-            self._maxima.pop()
-        self._maxima.append((index, angular_velocity))
-        while self._minima and self._minima[-1][1] >= angular_velocity:
-            self._minima.pop()
-        self._minima.append((index, angular_velocity))
-        if len(self._values) > self.length:
-            old_speed, old_stuck, old_power, old_rate = self._values.popleft()
-            self._speed_sum -= old_speed
-            self._stuck_sum -= old_stuck
-            self._power_sum -= old_power
-            self._rate_sum -= old_rate
-        first = self.count - len(self._values)
-        while self._maxima[0][0] < first:
-            self._maxima.popleft()
-        while self._minima[0][0] < first:
-            self._minima.popleft()
-
-    @property
-    def severity(self) -> float:
-        mean = self._speed_sum / len(self._values) if self._values else 0.0
-        return (self._maxima[0][1] - self._minima[0][1]) / (2.0 * mean) if mean > 0.0 else 0.0
-
-    @property
-    def stick_fraction(self) -> float:
-        return self._stuck_sum / len(self._values) if self._values else 0.0
-
-    @property
-    def mse(self) -> float:
-        return self._power_sum / (self.area * self._rate_sum) if self._rate_sum > 0.0 else math.inf
 
 
 def summarize(samples: np.ndarray, bit_radius: float) -> dict[str, float]:

@@ -7,8 +7,9 @@ written here and nowhere else.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping, Union
+from typing import Union
 
 Value = Union[float, int, str]
 
@@ -106,6 +107,14 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("string.torsional_damping", 0.0, "N*m*s/rad", "viscous torque -c_t*Omega on the BHA; 0 = the paper's model",
        0.0, 1e9),
     _p("string.axial_damping", 0.0, "N*s/m", "viscous force -c_a*V on the BHA; 0 = the paper's model", 0.0, 1e9),
+    _p("string.model", "lumped", "", "lumped: the paper's massless torsional spring; distributed: torsional and "
+       "axial waves in the drill pipe (DESIGN 1b)", choices=("lumped", "distributed")),
+    _p("string.youngs_modulus", 207e9, "Pa", "steel Young's modulus E (axial waves of the distributed string)",
+       1e9, 1e12),
+    _p("string.pipe_torsional_damping", 0.0, "N*m*s/rad/m", "viscous torque per metre of pipe k_t (distributed "
+       "string); 0 = lossless", 0.0, 1e6),
+    _p("string.pipe_axial_damping", 0.0, "N*s/m/m", "viscous force per metre of pipe k_a (distributed string); "
+       "0 = lossless", 0.0, 1e8),
     _p("surface.rpm", 60.0, "rev/min", "surface rotary speed setpoint Omega_o", 0.0, 1000.0, runtime=True),
     _p("surface.wob", 80000.0, "N", "applied weight W_o (hook load = W_s - W_o)", 0.0, 1e8, runtime=True),
     _p("sim.time_step", 0.0, "s", "time step upper bound; 0 = 1e-3 * t*; rounded down so that a whole "
@@ -165,5 +174,10 @@ def check_consistency(params: Mapping[str, Value]) -> None:
                              f"must be smaller than string.steel_density ({params['string.steel_density']:g})")
     if params["top_drive.min_torque"] >= params["top_drive.max_torque"]:
         raise ParameterError("top_drive.min_torque", "must be smaller than top_drive.max_torque")
+    if params["string.model"] == "distributed":
+        for name in ("string.torsional_stiffness", "string.submerged_weight"):
+            if params[name] != 0:
+                raise ParameterError(name, "describes the lumped spring; the distributed string takes it from the "
+                                           "pipe geometry (set it to 0 or use string.model: lumped)")
     if params["surface.rpm"] > params["limits.max_rpm"]:
         raise ParameterError("surface.rpm", f"must not exceed limits.max_rpm ({params['limits.max_rpm']:g})")

@@ -1,10 +1,11 @@
 """Timed setpoint schedules (DESIGN §5) and the setpoint limits of DESIGN §6."""
 from __future__ import annotations
 
-import bisect
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+
+import numpy as np
 
 from .parameters import Value
 
@@ -58,13 +59,21 @@ class _Ramp:
         self.segments.append((time, time + ramp, start_value, target))
 
     def __call__(self, time: float) -> float:
-        index = bisect.bisect_right(self.times, time) - 1
-        if index < 0:
-            return self.initial
-        start, end, value_from, value_to = self.segments[index]
-        if time >= end:
-            return value_to
-        return value_from + (value_to - value_from) * (time - start) / (end - start)
+        return float(self.values(np.array([time]))[0])
+
+    def values(self, times: np.ndarray) -> np.ndarray:
+        """The setpoint at each of ``times`` (s)."""
+        times = np.asarray(times, dtype=float)
+        index = np.searchsorted(np.array(self.times), times, side="right") - 1
+        out = np.full(len(times), self.initial)
+        for number, (start, end, value_from, value_to) in enumerate(self.segments):
+            inside = index == number
+            if not inside.any():
+                continue
+            t = times[inside]
+            ramped = value_from + (value_to - value_from) * (t - start) / (end - start) if end > start else t * 0.0
+            out[inside] = np.where(t >= end, value_to, ramped)
+        return out
 
 
 class Scenario:

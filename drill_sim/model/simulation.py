@@ -6,23 +6,26 @@ produce the same numbers for the same parameters and setpoint log.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 
+from . import kernel
 from .lumped import RPM_TO_RAD_S
-from .metrics import METRICS_WINDOW, SlidingMetrics
+from .metrics import METRICS_WINDOW
 from .parameters import Value
 from .scenario import HOOK_LOAD, RPM, WOB, Scenario
-from .stepper import STICK, Stepper
+from .stepper import Stepper
 
 SAMPLE_DTYPE = np.dtype([
     ("time", "f8"), ("torque", "f8"), ("weight", "f8"), ("angular_velocity", "f8"), ("depth_of_cut", "f8"),
     ("rate_of_penetration", "f8"), ("depth", "f8"), ("surface_torque", "f8"), ("surface_speed", "f8"),
     ("hook_load", "f8"), ("mode", "i1"), ("severity", "f8"), ("stick_fraction", "f8"), ("mse", "f8"),
-    ("motor_torque", "f8"),
+    ("motor_torque", "f8"), ("hook_velocity", "f8"),
 ])
+assert SAMPLE_DTYPE.names == kernel.SAMPLE_FIELDS
+PROFILE_RATE = 10.0  # string profiles per simulated second (distributed string)
 
 
 # Runtime-changeable rock parameters and the BitRock field each sets: changed while running,
@@ -45,18 +48,37 @@ class AppliedSetpoint:
 
 
 class Simulation:
-    """The stepper plus the sliding metrics and a log of every setpoint applied."""
+    """The stepper plus the sliding metrics and a log of every setpoint applied.
+
+    Samples come out of the compiled kernel a block at a time; setpoints apply at
+    sample boundaries, which is where the node, scenarios and replays change them.
+    """
 
     def __init__(self, params: Mapping[str, Value], rigid_torsion: bool = False) -> None:
         self.stepper = Stepper(params, rigid_torsion=rigid_torsion)
         self.publish_rate = float(params["sim.publish_rate"])
-        self.metrics = SlidingMetrics(max(1, round(METRICS_WINDOW * self.publish_rate)), self.stepper.bit.bit_radius)
+        length = max(1, round(METRICS_WINDOW * self.publish_rate))
+        self.metrics_state = np.zeros(kernel.M_SIZE)
+        self.metrics_window = np.zeros((length, 4))
+        self.metrics_queues = np.zeros((2, length + 1, 2))
+        self.profile_every = max(1, round(self.publish_rate / PROFILE_RATE)) if self.stepper.distributed else 0
         self.applied: list[AppliedSetpoint] = []
+        self.profiles: list[tuple[float, np.ndarray]] = []  # (time, [torque, speed] x PROFILE_POINTS) not yet taken
         self.samples_done = 0
 
     @property
     def time(self) -> float:
         return self.stepper.time
+
+    @property
+    def severity(self) -> float:
+        return kernel.metrics_values(self.metrics_state, self.metrics_window, self.metrics_queues,
+                                     self.stepper.p[kernel.P_AREA])[0]
+
+    @property
+    def stick_fraction(self) -> float:
+        return kernel.metrics_values(self.metrics_state, self.metrics_window, self.metrics_queues,
+                                     self.stepper.p[kernel.P_AREA])[1]
 
     def apply(self, kind: str, value: float) -> None:
         """Apply a checked setpoint (rpm, wob, hook_load) or rock parameter from the next step on, and log it."""
@@ -73,51 +95,76 @@ class Simulation:
             raise ValueError(f"unknown setpoint kind {kind!r}")
         self.applied.append(AppliedSetpoint(stepper.step_index, stepper.time, kind, value))
 
-    def step_sample(self) -> tuple:
-        """Advance one publish period and return the sample as a SAMPLE_DTYPE row."""
-        stepper = self.stepper
-        stepper.advance(stepper.steps_per_sample)
-        self.samples_done += 1
-        omega, torque, weight, rate = (stepper.angular_velocity, stepper.last_torque, stepper.last_weight,
-                                       stepper.rate_of_penetration)
-        mode = stepper.mode
-        metrics = self.metrics
-        metrics.push(omega, mode == STICK, weight * rate + torque * omega, rate)
-        return (stepper.time, torque, weight, omega, stepper.last_depth_of_cut, rate, stepper.depth,
-                stepper.string.torsional_stiffness * stepper.twist, stepper.top_speed, stepper.hook_load,
-                mode, metrics.severity, metrics.stick_fraction, metrics.mse, stepper.motor_torque)
+    def _block(self, speeds: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """One sample per entry of the setpoint arrays, through the kernel."""
+        stepper, count = self.stepper, len(speeds)
+        out = np.empty((count, len(SAMPLE_DTYPE.names)))
+        room = count // self.profile_every + 1 if self.profile_every else 0
+        profiles = np.empty((room, 2, kernel.PROFILE_POINTS))
+        first = self.samples_done
+        filled = kernel.run_samples(stepper.p, stepper.s, stepper.surface, stepper.pipe, self.metrics_state,
+                                    self.metrics_window, self.metrics_queues, speeds, weights, out,
+                                    self.profile_every, profiles)
+        self.samples_done += count
+        if filled:
+            numbers = [n for n in range(first + 1, first + count + 1) if n % self.profile_every == 0]
+            self.profiles += [(out[n - first - 1, 0], profiles[i]) for i, n in enumerate(numbers)]
+        rows = np.empty(count, dtype=SAMPLE_DTYPE)
+        for column, name in enumerate(SAMPLE_DTYPE.names):
+            rows[name] = out[:, column]
+        return rows
 
     def run(self, samples: int, scenario: Scenario | None = None) -> np.ndarray:
         """``samples`` output samples; a scenario's setpoints take effect at the sample boundaries."""
-        rows = []
-        for _ in range(samples):
-            if scenario is not None:
-                self.follow(scenario)
-            rows.append(self.step_sample())
-        return np.array(rows, dtype=SAMPLE_DTYPE)
+        stepper = self.stepper
+        if scenario is None:
+            return self._block(np.full(samples, stepper.surface_speed), np.full(samples, stepper.applied_weight))
+        times = (self.samples_done + np.arange(samples)) * stepper.steps_per_sample * stepper.dt
+        rpms = scenario.rpm.values(times)
+        weights = scenario.applied_weight.values(times)
+        # The scenario's setpoints as the sample boundaries meet them: the rpm where the speed changes,
+        # the weight (as a hook load, W_s - W_o, as on a rig) where it moves by more than 1e-9 N.
+        # Only samples where the scenario moves at all are looked at one by one.
+        speeds = rpms * RPM_TO_RAD_S
+        moved = np.flatnonzero((speeds != np.concatenate(([stepper.surface_speed], speeds[:-1])))
+                               | (weights != np.concatenate(([stepper.applied_weight], weights[:-1]))))
+        submerged = stepper.string.submerged_weight
+        applied_speeds, applied_weights = np.empty(samples), np.empty(samples)
+        rows, start = [], 0
+        for i in moved.tolist():
+            speed_changes = speeds[i] != stepper.surface_speed
+            weight_changes = not math.isclose(weights[i], stepper.applied_weight, rel_tol=0.0, abs_tol=1e-9)
+            if not (speed_changes or weight_changes):
+                continue
+            applied_speeds[start:i], applied_weights[start:i] = stepper.surface_speed, stepper.applied_weight
+            if i > start:
+                rows.append(self._block(applied_speeds[start:i], applied_weights[start:i]))
+                start = i
+            if speed_changes:
+                self.apply(RPM, float(rpms[i]))
+            if weight_changes:
+                self.apply(HOOK_LOAD, submerged - float(weights[i]))
+        applied_speeds[start:], applied_weights[start:] = stepper.surface_speed, stepper.applied_weight
+        rows.append(self._block(applied_speeds[start:], applied_weights[start:]))
+        return np.concatenate(rows)
 
     def replay(self, samples: int, setpoints: Sequence[AppliedSetpoint]) -> np.ndarray:
         """``samples`` output samples, applying each logged setpoint at the step it applied before."""
         pending = sorted(setpoints, key=lambda setpoint: setpoint.step)
-        rows = []
-        index = 0
-        for _ in range(samples):
+        steps = self.stepper.steps_per_sample
+        rows, index, done = [], 0, 0
+        while done < samples:
             while index < len(pending) and pending[index].step <= self.stepper.step_index:
                 self.apply(pending[index].kind, pending[index].value)
                 index += 1
-            rows.append(self.step_sample())
-        return np.array(rows, dtype=SAMPLE_DTYPE)
+            upto = samples
+            if index < len(pending):  # run up to the sample in which the next setpoint is due
+                upto = min(samples, max(done + 1, -(-(pending[index].step - self.stepper.step_index) // steps) + done))
+            rows.append(self.run(upto - done))
+            done = upto
+        return np.concatenate(rows) if rows else np.zeros(0, dtype=SAMPLE_DTYPE)
 
-    def follow(self, scenario: Scenario) -> None:
-        """Apply the scenario's setpoints for the current time where they differ from the applied ones.
-
-        The weight goes in as a hook load (W_s - W_o), as it would on a rig.
-        """
-        stepper = self.stepper
-        time = stepper.time
-        rpm = scenario.rpm(time)
-        if rpm * RPM_TO_RAD_S != stepper.surface_speed:
-            self.apply(RPM, rpm)
-        weight = scenario.applied_weight(time)
-        if not math.isclose(weight, stepper.applied_weight, rel_tol=0.0, abs_tol=1e-9):
-            self.apply(HOOK_LOAD, stepper.string.submerged_weight - weight)
+    def take_profiles(self) -> list[tuple[float, np.ndarray]]:
+        """The string profiles made since the last call (distributed string, PROFILE_RATE a simulated second)."""
+        profiles, self.profiles = self.profiles, []
+        return profiles

@@ -1,0 +1,464 @@
+"""The one compiled implementation of the equations of DESIGN §1 and §1b.
+
+Every caller steps the model through these functions: one trajectory (the node,
+``simulate``, ``resimulate``) through ``run_samples``, and many at once (sweeps)
+through ``ensemble_statistics``, which runs members in parallel with ``prange``.
+They work on plain numpy arrays so that numba compiles them (``@njit(cache=True)``)
+and ``NUMBA_DISABLE_JIT=1`` runs the very same source as Python:
+
+- ``p``: the member's constants, indexed by the ``P_*`` names below (SI units);
+- ``s``: its state, indexed by ``S_*``;
+- ``ring``: the rock surface over one blade sector, a ring buffer indexed by absolute
+  angle cell (cell k holds the deepest U any blade reached at angle k*delta mod 2 pi/n);
+- ``pipe``: the distributed string's Riemann invariants, rows ``D_T``, ``U_T`` (torsion)
+  and ``D_A``, ``U_A`` (axial), each a ring buffer over the nodes of its mode (Courant
+  number 1: an invariant moves one node per step, so lossless transport is free).
+
+Sign conventions follow DESIGN §1b: x down from the surface, tau the torque and f the
+axial force that the part above exerts on the part below (f = -tension).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+CUTTING, STICK, CONTACT_LOST, OFF_BOTTOM = 0, 1, 2, 3
+LUMPED, DISTRIBUTED = 0, 1
+
+# --- p: constants of one member ----------------------------------------------------------
+P_BLADES = 0            # n
+P_CUT_W = 1             # a zeta eps: W_c per depth of cut, N/m
+P_CUT_T = 2             # a^2 eps / 2: T_c per depth of cut, N
+P_FLAT_W = 3            # a l sigma: wear-flat weight in full contact, N
+P_FLAT_T = 4            # a gamma mu W_f / 2: wear-flat torque in full contact, N m
+P_DT = 5                # fixed time step, s
+P_DT_M = 6              # dt / M
+P_DT_I = 7              # dt / I
+P_C_T = 8               # viscous torsional damping on the BHA c_t, N m s/rad
+P_C_A = 9               # viscous axial damping on the BHA c_a, N s/m
+P_CELLS = 10            # rock-surface cells per blade sector
+P_DELTA = 11            # angle of one cell, rad
+P_RIGID = 12            # 1: Omega = Omega_o imposed (axial delay equation alone)
+P_PI_DRIVE = 13         # 1: PI top drive on an inertia, 0: ideal drive
+P_KP = 14               # PI gains, N m s/rad and N m/rad
+P_KI = 15
+P_TAU_MAX = 16          # motor torque limits, N m
+P_TAU_MIN = 17
+P_DT_TD = 18            # dt / I_TD
+P_STIFFNESS = 19        # lumped spring C, N m/rad
+P_STRING_MODEL = 20     # LUMPED or DISTRIBUTED
+P_Z_T = 21              # torsional impedance of the pipe Z_T = J_p sqrt(G rho), N m s/rad
+P_Z_A = 22              # axial impedance Z_A = A_p sqrt(E rho), N s/m
+P_NODES_T = 23          # torsional pipe intervals N_T (nodes 0..N_T)
+P_NODES_A = 24          # axial pipe intervals N_A
+P_LOSS_T = 25           # k_t dx_T: torsional damping over one node, N m s/rad
+P_LOSS_A = 26           # k_a dx_A: axial damping over one node, N s/m
+P_WEIGHT_NODE = 27      # w dx_A: buoyant pipe weight of one axial node, N
+P_BHA_WEIGHT = 28       # buoyant BHA weight W_b, N
+P_SUBMERGED_WEIGHT = 29  # W_s, N (hook load H = W_s - W_o)
+P_STEPS_PER_SAMPLE = 30
+P_AREA = 31             # pi a^2, m^2 (MSE)
+P_INV_DELTA = 32        # 1 / delta, 1/rad
+P_SIZE = 33
+
+# --- s: state of one member --------------------------------------------------------------
+S_STEP = 0              # steps done
+S_U = 1                 # bit depth U, m
+S_V = 2                 # V = dU/dt, m/s
+S_PHI = 3               # bit angle Phi, rad
+S_OMEGA = 4             # Omega, rad/s
+S_TWIST = 5             # lumped string twist Phi_top - Phi, rad
+S_STUCK = 6             # 1 while the bit is stuck
+S_OMEGA_O = 7           # surface speed setpoint, rad/s
+S_W_O = 8               # applied weight setpoint W_o, N
+S_OMEGA_TOP = 9         # surface speed, rad/s
+S_INTEGRAL = 10         # PI speed-error integral, rad
+S_TAU_M = 11            # motor torque, N m
+S_TORQUE = 12           # last T, N m
+S_WEIGHT = 13           # last W, N
+S_DEPTH_OF_CUT = 14     # last d, m
+S_CONTACT = 15          # last wear-flat contact fraction g
+S_SURFACE_TORQUE = 16   # torque at the top of the string, N m
+S_HOOK_VELOCITY = 17    # hook (top of the pipe) axial velocity, m/s (distributed)
+S_SIZE = 18
+
+# --- pipe rows and sample columns --------------------------------------------------------
+D_T, U_T, D_A, U_A = 0, 1, 2, 3
+SAMPLE_FIELDS = ("time", "torque", "weight", "angular_velocity", "depth_of_cut", "rate_of_penetration", "depth",
+                 "surface_torque", "surface_speed", "hook_load", "mode", "severity", "stick_fraction", "mse",
+                 "motor_torque", "hook_velocity")
+PROFILE_POINTS = 64
+
+# --- sliding metrics: m holds the sums, window the last samples, queues the running extremes
+M_COUNT, M_MAX_HEAD, M_MAX_LEN, M_MIN_HEAD, M_MIN_LEN, M_SPEED, M_STUCK, M_POWER, M_RATE = range(9)
+M_SIZE = 9
+
+
+@njit(cache=True)
+def top_drive_torque(p, s, error):
+    """PI speed loop with conditional integration: no wind-up while the motor torque is clipped."""
+    tau_m = p[P_KP] * error + p[P_KI] * s[S_INTEGRAL]
+    if tau_m > p[P_TAU_MAX]:
+        tau_m = p[P_TAU_MAX]
+        if error < 0.0:
+            s[S_INTEGRAL] += error * p[P_DT]
+    elif tau_m < p[P_TAU_MIN]:
+        tau_m = p[P_TAU_MIN]
+        if error > 0.0:
+            s[S_INTEGRAL] += error * p[P_DT]
+    else:
+        s[S_INTEGRAL] += error * p[P_DT]
+    s[S_TAU_M] = tau_m
+    return tau_m
+
+
+@njit(cache=True)
+def bit_step(p, s, ring, string_torque, z_t, string_force, z_a):
+    """One step of the rigid BHA and the bit on the rock; returns the mean (Omega, V) over the step.
+
+    The string acts on the BHA with the torque ``string_torque - z_t * Omega_mean`` and the
+    force ``string_force - z_a * V_mean``: for the lumped spring z = 0 and these are
+    C (Phi_top - Phi) and W_o; for the distributed pipe they are D(L) and D_a(L) + W_b, and
+    the z terms, the energy radiated into the pipe, are taken with the trapezoidal rule.
+    """
+    dt, dt_m, dt_i = p[P_DT], p[P_DT_M], p[P_DT_I]
+    cells = int(p[P_CELLS])
+    slots = cells + 1
+    delta = p[P_DELTA]
+    u, v, phi, omega = s[S_U], s[S_V], s[S_PHI], s[S_OMEGA]
+    # Depth of cut: the rock under a blade is what the previous blade left at the same angle,
+    # read one sector (cells) behind by linear interpolation; d = n (U - z).
+    x = phi * p[P_INV_DELTA]
+    k0 = int(x)
+    z0 = ring[(k0 - cells) % slots]
+    d = p[P_BLADES] * (u - z0 - (x - k0) * (ring[(k0 + 1 - cells) % slots] - z0))
+    # Bit-rock laws: cutting W_c = a zeta eps d, T_c = a^2 eps d / 2 for d > 0; wear flats
+    # W_f = a l sigma g, T_f = a gamma mu W_f / 2 while touching (d >= 0), nothing off bottom.
+    if d > 0.0:
+        w_c, t_c, w_f, t_f = p[P_CUT_W] * d, p[P_CUT_T] * d, p[P_FLAT_W], p[P_FLAT_T]
+    elif d == 0.0:
+        w_c, t_c, w_f, t_f = 0.0, 0.0, p[P_FLAT_W], p[P_FLAT_T]
+    else:
+        w_c, t_c, w_f, t_f = 0.0, 0.0, 0.0, 0.0
+    s[S_DEPTH_OF_CUT] = d
+    c_t, c_a = p[P_C_T], p[P_C_A]
+    # Implicit share of the radiation terms: M dV = (F - z V_mean - ...) dt gives these divisors.
+    axial_divisor = 1.0 + dt_m * z_a * 0.5
+    torsion_divisor = 1.0 + dt_i * z_t * 0.5
+    if s[S_STUCK] != 0.0 and string_torque <= t_c + t_f:
+        # Torsional stick: the bit holds the string torque; on bottom U is frozen and W is the
+        # string's force (W_o for the lumped string) as long as it pushes down.
+        s[S_TORQUE] = string_torque
+        if d >= 0.0 and string_force >= 0.0:
+            s[S_V] = 0.0
+            s[S_WEIGHT], s[S_CONTACT] = string_force, 1.0
+            return 0.0, 0.0
+        v_new = (v + dt_m * (string_force - z_a * 0.5 * v - c_a * v)) / axial_divisor
+        s[S_U] = u + v_new * dt
+        s[S_V] = v_new
+        s[S_WEIGHT], s[S_CONTACT] = 0.0, 0.0
+        return 0.0, 0.5 * (v + v_new)
+    # Axial motion with the set-valued wear-flat contact, resolved at the velocity level:
+    # full friction if the bit still moves down with it, none if it moves up without it,
+    # else V = 0 with the contact fraction g that balances the forces.
+    v_free = (v + dt_m * (string_force - z_a * 0.5 * v - w_c - c_a * v)) / axial_divisor
+    if w_f > 0.0:
+        v_full = v_free - dt_m * w_f / axial_divisor
+        if v_full > 0.0:
+            g, v_new = 1.0, v_full
+        elif v_free < 0.0:
+            g, v_new = 0.0, v_free
+        else:
+            g, v_new = v_free * axial_divisor / (dt_m * w_f), 0.0
+    else:
+        g, v_new = 0.0, v_free
+    w = w_c + g * w_f
+    t = t_c + g * t_f
+    # Torsion: I dOmega/dt = string torque - T - c_t Omega; the bit never turns backwards.
+    if p[P_RIGID] != 0.0:
+        omega_new, stuck = s[S_OMEGA_O], False
+    else:
+        omega_new = (omega + dt_i * (string_torque - z_t * 0.5 * omega - t - c_t * omega)) / torsion_divisor
+        stuck = omega_new <= 0.0
+        if stuck:
+            omega_new = 0.0
+            if d >= 0.0:
+                v_new = 0.0
+    u_new = u + v_new * dt
+    phi_new = phi + omega_new * dt
+    # Rock surface: every cell swept during the step keeps the deepest U reached there.
+    k1 = int(phi_new * p[P_INV_DELTA])
+    if k1 > k0:
+        slope = (u_new - u) / (phi_new - phi)
+        for k in range(k0 + 1, k1 + 1):
+            crossing = u + (k * delta - phi) * slope
+            previous = ring[(k - cells) % slots]
+            ring[k % slots] = max(previous, crossing)
+    s[S_U], s[S_V], s[S_PHI], s[S_OMEGA] = u_new, v_new, phi_new, omega_new
+    s[S_STUCK] = 1.0 if stuck else 0.0
+    s[S_TORQUE], s[S_WEIGHT], s[S_CONTACT] = t, w, g
+    return 0.5 * (omega + omega_new), 0.5 * (v + v_new)
+
+
+@njit(cache=True)
+def lumped_step(p, s, ring):
+    """The paper's string: a massless torsional spring C from the surface to a rigid BHA."""
+    stiffness = p[P_STIFFNESS]
+    if p[P_PI_DRIVE] != 0.0:
+        # I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)
+        tau_m = top_drive_torque(p, s, s[S_OMEGA_O] - s[S_OMEGA_TOP])
+        s[S_OMEGA_TOP] += p[P_DT_TD] * (tau_m - stiffness * s[S_TWIST])
+    else:
+        s[S_OMEGA_TOP] = s[S_OMEGA_O]
+    bit_step(p, s, ring, stiffness * s[S_TWIST], 0.0, s[S_W_O], 0.0)
+    # d(Phi_top - Phi)/dt = Omega_top - Omega
+    s[S_TWIST] += (s[S_OMEGA_TOP] - s[S_OMEGA]) * p[P_DT]
+    s[S_SURFACE_TORQUE] = stiffness * s[S_TWIST]
+    s[S_HOOK_VELOCITY] = s[S_V]  # the lumped string is axially rigid
+
+
+@njit(cache=True)
+def pipe_slot_down(node, step, nodes):
+    """Ring slot of a downgoing invariant at ``node`` after ``step`` steps (it moves one node a step)."""
+    return (node - step) % (nodes + 1)
+
+
+@njit(cache=True)
+def pipe_slot_up(node, step, nodes):
+    """Ring slot of an upgoing invariant at ``node`` after ``step`` steps."""
+    return (node + step) % (nodes + 1)
+
+
+@njit(cache=True)
+def pipe_losses(p, s, pipe, step):
+    """Viscous damping per metre along the characteristics, O(nodes), only when k > 0.
+
+    Torsion: dD = -k_t omega dx going down, dU = +k_t omega |dx| going up, omega = (D - U)/(2 Z_T).
+    Axial: the same with k_a and v = (D_a - U_a)/(2 Z_A); the stored axial invariants are
+    shifted by the buoyant weight picked up on the way (see ``distributed_step``), which
+    adds N_A w dx to D_a - U_a at every node.
+    """
+    loss_t, loss_a = p[P_LOSS_T], p[P_LOSS_A]
+    if loss_t > 0.0:
+        nodes, z_t = int(p[P_NODES_T]), p[P_Z_T]
+        for node in range(nodes + 1):
+            down, up = pipe_slot_down(node, step, nodes), pipe_slot_up(node, step, nodes)
+            change = loss_t * (pipe[D_T, down] - pipe[U_T, up]) / (2.0 * z_t)
+            pipe[D_T, down] -= change
+            pipe[U_T, up] += change
+    if loss_a > 0.0:
+        nodes, z_a = int(p[P_NODES_A]), p[P_Z_A]
+        gravity = nodes * p[P_WEIGHT_NODE]
+        for node in range(nodes + 1):
+            down, up = pipe_slot_down(node, step, nodes), pipe_slot_up(node, step, nodes)
+            change = loss_a * (pipe[D_A, down] - pipe[U_A, up] + gravity) / (2.0 * z_a)
+            pipe[D_A, down] -= change
+            pipe[U_A, up] += change
+
+
+@njit(cache=True)
+def distributed_step(p, s, ring, pipe):
+    """A wave-carrying pipe between the top drive and the rigid BHA (DESIGN §1b).
+
+    D = tau + Z_T omega travels down and U = tau - Z_T omega up, one node per step. Axially
+    D_a = f + Z_A v gains w dx per node on the way down and U_a = f - Z_A v loses w dx per
+    node on the way up; the rows store D_a - j w dx and U_a + (N_A - j) w dx, which the
+    lossless pipe carries unchanged, so transport stays O(1) per step.
+    """
+    step = int(s[S_STEP])
+    pipe_losses(p, s, pipe, step)
+    nodes_t, nodes_a = int(p[P_NODES_T]), int(p[P_NODES_A])
+    z_t, z_a = p[P_Z_T], p[P_Z_A]
+    gravity = nodes_a * p[P_WEIGHT_NODE]
+    # After this step D and D_a arrive at the BHA (node N) and U and U_a at the top (node 0);
+    # the slots they leave free take the new D(0), D_a(0) and U(L), U_a(L).
+    arrive_t, top_t = pipe_slot_down(nodes_t, step + 1, nodes_t), pipe_slot_down(0, step + 1, nodes_t)
+    rise_t, bottom_t = pipe_slot_up(0, step + 1, nodes_t), pipe_slot_up(nodes_t, step + 1, nodes_t)
+    arrive_a, top_a = pipe_slot_down(nodes_a, step + 1, nodes_a), pipe_slot_down(0, step + 1, nodes_a)
+    rise_a, bottom_a = pipe_slot_up(0, step + 1, nodes_a), pipe_slot_up(nodes_a, step + 1, nodes_a)
+    torque_down, torque_up = pipe[D_T, arrive_t], pipe[U_T, rise_t]
+    force_down, force_up = pipe[D_A, arrive_a] + gravity, pipe[U_A, rise_a] - gravity
+    # Top, torsion: the drive imposes omega(0) = Omega_top, so D(0) = U(0) + 2 Z_T Omega_top and
+    # tau(0) = U(0) + Z_T Omega_top; the PI drive turns I_TD dOmega_top/dt = tau_m - tau(0).
+    omega_top = s[S_OMEGA_TOP]
+    if p[P_PI_DRIVE] != 0.0:
+        tau_m = top_drive_torque(p, s, s[S_OMEGA_O] - omega_top)
+        new_top = (omega_top + p[P_DT_TD] * (tau_m - torque_up - z_t * 0.5 * omega_top)) / (1.0 + p[P_DT_TD] * z_t * 0.5)
+        top_mean = 0.5 * (omega_top + new_top)
+    else:
+        new_top = top_mean = s[S_OMEGA_O]
+    s[S_OMEGA_TOP] = new_top
+    pipe[D_T, top_t] = torque_up + 2.0 * z_t * top_mean
+    s[S_SURFACE_TORQUE] = torque_up + z_t * top_mean
+    # Top, axial: the hook holds the hook load H = W_s - W_o, f(0) = -H, so D_a(0) = -2H - U_a(0).
+    hook_load = p[P_SUBMERGED_WEIGHT] - s[S_W_O]
+    pipe[D_A, top_a] = -2.0 * hook_load - force_up
+    s[S_HOOK_VELOCITY] = (-hook_load - force_up) / z_a
+    # Bottom: the BHA and bit under tau(L) = D(L) - Z_T Omega and f(L) + W_b = D_a(L) - Z_A V + W_b;
+    # the reflected waves are U(L) = D(L) - 2 Z_T Omega_mean and U_a(L) = D_a(L) - 2 Z_A V_mean.
+    omega_mean, v_mean = bit_step(p, s, ring, torque_down, z_t, force_down + p[P_BHA_WEIGHT], z_a)
+    pipe[U_T, bottom_t] = torque_down - 2.0 * z_t * omega_mean
+    pipe[U_A, bottom_a] = force_down - 2.0 * z_a * v_mean
+
+
+@njit(cache=True)
+def advance(p, s, ring, pipe, steps):
+    """``steps`` fixed steps of one member at its current setpoints."""
+    for _ in range(steps):
+        if p[P_STRING_MODEL] == DISTRIBUTED:
+            distributed_step(p, s, ring, pipe)
+        else:
+            lumped_step(p, s, ring)
+        s[S_STEP] += 1.0
+
+
+@njit(cache=True)
+def mode_of(p, s):
+    if s[S_STUCK] != 0.0:
+        return STICK
+    if s[S_DEPTH_OF_CUT] < 0.0:
+        return OFF_BOTTOM
+    return CONTACT_LOST if s[S_CONTACT] == 0.0 else CUTTING
+
+
+@njit(cache=True)
+def queue_append(m, queues, q, head, size, sign, index, omega):
+    """Monotone queue q of (sample index, Omega): drop from the back what the new sample dominates."""
+    capacity = queues.shape[1]
+    while m[size] > 0.0:
+        back = (int(m[head]) + int(m[size]) - 1) % capacity
+        if sign * queues[q, back, 1] <= sign * omega:
+            m[size] -= 1.0
+        else:
+            break
+    back = (int(m[head]) + int(m[size])) % capacity
+    queues[q, back, 0] = index
+    queues[q, back, 1] = omega
+    m[size] += 1.0
+
+
+@njit(cache=True)
+def queue_expire(m, queues, q, head, size, first):
+    """Drop from the front of queue q the samples older than the window's first one."""
+    capacity = queues.shape[1]
+    while queues[q, int(m[head]), 0] < first:
+        m[head] = float((int(m[head]) + 1) % capacity)
+        m[size] -= 1.0
+
+
+@njit(cache=True)
+def metrics_push(m, window, queues, omega, stuck, power, rate):
+    """Push one sample into the sliding window: sums and monotone queues of the extremes, O(1) amortised."""
+    length = window.shape[0]
+    index = m[M_COUNT]
+    slot = int(index) % length
+    m[M_COUNT] += 1.0
+    m[M_SPEED] += omega
+    m[M_STUCK] += stuck
+    m[M_POWER] += power
+    m[M_RATE] += rate
+    queue_append(m, queues, 0, M_MAX_HEAD, M_MAX_LEN, 1.0, index, omega)
+    queue_append(m, queues, 1, M_MIN_HEAD, M_MIN_LEN, -1.0, index, omega)
+    if m[M_COUNT] > length:
+        m[M_SPEED] -= window[slot, 0]
+        m[M_STUCK] -= window[slot, 1]
+        m[M_POWER] -= window[slot, 2]
+        m[M_RATE] -= window[slot, 3]
+    window[slot, 0], window[slot, 1], window[slot, 2], window[slot, 3] = omega, stuck, power, rate
+    first = m[M_COUNT] - min(m[M_COUNT], length)
+    queue_expire(m, queues, 0, M_MAX_HEAD, M_MAX_LEN, first)
+    queue_expire(m, queues, 1, M_MIN_HEAD, M_MIN_LEN, first)
+
+
+@njit(cache=True)
+def metrics_values(m, window, queues, area):
+    """(severity, stick fraction, MSE) over the window: (max - min)/(2 mean) of Omega, mean stuck,
+    mean power over (pi a^2 mean V)."""
+    count = min(m[M_COUNT], window.shape[0])
+    if count == 0.0:
+        return 0.0, 0.0, math.inf
+    mean = m[M_SPEED] / count
+    top = queues[0, int(m[M_MAX_HEAD]), 1]
+    bottom = queues[1, int(m[M_MIN_HEAD]), 1]
+    severity = (top - bottom) / (2.0 * mean) if mean > 0.0 else 0.0
+    mse = m[M_POWER] / (area * m[M_RATE]) if m[M_RATE] > 0.0 else math.inf
+    return severity, m[M_STUCK] / count, mse
+
+
+@njit(cache=True)
+def fill_profile(p, s, pipe, profile):
+    """Torque tau = (D + U)/2 and speed omega = (D - U)/(2 Z_T) at PROFILE_POINTS nodes from the top to the BHA."""
+    nodes, step = int(p[P_NODES_T]), int(s[S_STEP])
+    points = profile.shape[1]
+    for k in range(points):
+        node = (k * nodes + (points - 1) // 2) // (points - 1)
+        down, up = pipe[D_T, pipe_slot_down(node, step, nodes)], pipe[U_T, pipe_slot_up(node, step, nodes)]
+        profile[0, k] = 0.5 * (down + up)
+        profile[1, k] = (down - up) / (2.0 * p[P_Z_T])
+
+
+@njit(cache=True)
+def run_samples(p, s, ring, pipe, m, window, queues, surface_speed, applied_weight, out, profile_every, profiles):
+    """One output sample per row of ``out`` (columns SAMPLE_FIELDS); sample i runs at the setpoints
+    ``surface_speed[i]`` (rad/s) and ``applied_weight[i]`` (N). Every ``profile_every``-th sample
+    (counted from the start of the run) also fills the next row of ``profiles``; returns how many."""
+    steps = int(p[P_STEPS_PER_SAMPLE])
+    filled = 0
+    for i in range(out.shape[0]):
+        s[S_OMEGA_O] = surface_speed[i]
+        s[S_W_O] = applied_weight[i]
+        advance(p, s, ring, pipe, steps)
+        mode = mode_of(p, s)
+        omega, torque, weight, rate = s[S_OMEGA], s[S_TORQUE], s[S_WEIGHT], s[S_V]
+        metrics_push(m, window, queues, omega, 1.0 if mode == STICK else 0.0, weight * rate + torque * omega, rate)
+        severity, stick, mse = metrics_values(m, window, queues, p[P_AREA])
+        row = out[i]
+        row[0] = s[S_STEP] * p[P_DT]
+        row[1], row[2], row[3], row[4] = torque, weight, omega, s[S_DEPTH_OF_CUT]
+        row[5], row[6], row[7], row[8] = rate, s[S_U], s[S_SURFACE_TORQUE], s[S_OMEGA_TOP]
+        row[9], row[10], row[11], row[12], row[13] = p[P_SUBMERGED_WEIGHT] - s[S_W_O], mode, severity, stick, mse
+        row[14] = s[S_TAU_M] if p[P_PI_DRIVE] != 0.0 else s[S_SURFACE_TORQUE]
+        row[15] = s[S_HOOK_VELOCITY]
+        if profile_every > 0 and int(m[M_COUNT]) % profile_every == 0 and filled < profiles.shape[0]:
+            fill_profile(p, s, pipe, profiles[filled])
+            filled += 1
+    return filled
+
+
+# --- ensembles ---------------------------------------------------------------------------
+STAT_SPEED, STAT_MAX, STAT_MIN, STAT_STUCK, STAT_RATE, STAT_TORQUE, STAT_DEPTH_OF_CUT, STAT_POWER, STAT_COUNT = range(9)
+STAT_SIZE = 9
+
+
+@njit(cache=True, parallel=True)
+def ensemble_statistics(P, S, RING, PIPE, samples, start, done, stats):
+    """Run ``samples`` more samples of every member (rows of P, S, RING, PIPE) in parallel and add
+    the sums of the samples numbered ``start`` or later (``done`` were run before) to ``stats``.
+
+    Each member runs on its own with its own time step, exactly as a single run would.
+    """
+    for member in prange(P.shape[0]):
+        p, s, ring, pipe, row = P[member], S[member], RING[member], PIPE[member], stats[member]
+        steps = int(p[P_STEPS_PER_SAMPLE])
+        for i in range(done, done + samples):
+            advance(p, s, ring, pipe, steps)
+            if i >= start:
+                omega = s[S_OMEGA]
+                row[STAT_SPEED] += omega
+                row[STAT_MAX] = max(row[STAT_MAX], omega)
+                row[STAT_MIN] = min(row[STAT_MIN], omega)
+                row[STAT_STUCK] += 1.0 if s[S_STUCK] != 0.0 else 0.0
+                row[STAT_RATE] += s[S_V]
+                row[STAT_TORQUE] += s[S_TORQUE]
+                row[STAT_DEPTH_OF_CUT] += s[S_DEPTH_OF_CUT]
+                row[STAT_POWER] += s[S_WEIGHT] * s[S_V] + s[S_TORQUE] * omega
+                row[STAT_COUNT] += 1.0
+
+
+def new_statistics(members: int) -> np.ndarray:
+    stats = np.zeros((members, STAT_SIZE))
+    stats[:, STAT_MAX] = -np.inf
+    stats[:, STAT_MIN] = np.inf
+    return stats
