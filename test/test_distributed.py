@@ -1,0 +1,209 @@
+"""The distributed string of DESIGN §1b: facts D1-D6 against the frequency equation, wave travel,
+the lumped limit and the paper's averages."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from helpers import config, last
+
+from drill_sim.config import load_params
+from drill_sim.model import kernel
+from drill_sim.model.distributed import torsional_frequencies
+from drill_sim.model.metrics import dominant_period, stick_fraction
+from drill_sim.model.simulation import Simulation
+from drill_sim.model.stepper import STICK, Stepper
+
+DISTRIBUTED = "string.model=distributed"
+
+
+def distributed(*overrides: str) -> Simulation:
+    return Simulation(load_params(config("default.yaml"), [DISTRIBUTED, *overrides]))
+
+
+def peak_frequency(signal: np.ndarray, interval: float, low: float, high: float) -> float:
+    """Frequency (Hz) of the largest spectral line between low and high, refined by a parabola in log amplitude."""
+    x = signal - np.mean(signal)
+    spectrum = np.abs(np.fft.rfft(x * np.hanning(len(x))))
+    frequencies = np.fft.rfftfreq(len(x), interval)
+    band = np.flatnonzero((frequencies > low) & (frequencies < high))
+    peak = band[np.argmax(spectrum[band])]
+    a, b, c = np.log(spectrum[peak - 1:peak + 2])
+    return (peak + 0.5 * (a - c) / (a - 2 * b + c)) / (len(x) * interval)
+
+
+def test_default_pipe_on_its_grids():
+    stepper = Stepper(load_params(config("default.yaml"), [DISTRIBUTED]))
+    grid = stepper.pipe_grid
+    # v_T = sqrt(79e9 / 7850) = 3172.3 m/s, v_A = sqrt(207e9 / 7850) = 5135.12 m/s; dt = 1e-3 t* rounded to 1/2700 s
+    assert grid.torsional_wave_speed == pytest.approx(3172.34, rel=1e-5)
+    assert grid.axial_wave_speed == pytest.approx(5135.12, rel=1e-5)
+    assert stepper.dt == pytest.approx(1 / 2700, rel=1e-12)
+    # 1000 m / (3172.34 m/s / 2700) = 851.1 -> 851 nodes; 1000 / (5135.12 / 2700) = 525.8 -> 526
+    assert (grid.torsional_nodes, grid.axial_nodes) == (851, 526)
+    assert abs(grid.torsional_length - 1000.0) < 0.5 * grid.torsional_node_length
+    # I_pipe = rho J_p L = 7850 * 1.18835e-5 * 1000 = 93.29 kg m^2 against I = 129.2
+    assert grid.pipe_inertia == pytest.approx(93.29, rel=1e-3)
+
+
+def test_d1_steady_start_stays_steady_for_ten_travel_times():
+    sim = distributed("sim.perturbation=0", "surface.rpm=150")  # axially stable, so round-off does not grow
+    travel = sim.stepper.pipe_grid.torsional_travel_time
+    rows = sim.run(round(10 * travel * sim.publish_rate) + 1)
+    for name in ("angular_velocity", "torque", "weight", "surface_torque", "rate_of_penetration", "depth_of_cut"):
+        assert np.max(np.abs(rows[name] / rows[name][0] - 1.0)) < 1e-9, name
+    assert rows["weight"][0] == pytest.approx(80000.0, rel=1e-12)
+    assert rows["angular_velocity"][0] == pytest.approx(150 * 2 * math.pi / 60, rel=1e-12)
+
+
+def step_response(sim: Simulation, change, steps: int, read) -> np.ndarray:
+    stepper = sim.stepper
+    before = [read(stepper)]
+    stepper.advance(1)
+    change(stepper)
+    values = []
+    for _ in range(steps):
+        stepper.advance(1)
+        values.append(read(stepper))
+    return np.array(before + values)
+
+
+def test_d2_an_rpm_step_reaches_the_bit_after_one_torsional_travel_time():
+    sim = distributed("sim.perturbation=0", "surface.rpm=150")
+    grid = sim.stepper.pipe_grid
+    omega = 150 * 2 * math.pi / 60
+    surface = []
+
+    def read(stepper):
+        surface.append(stepper.surface_torque)
+        return stepper.angular_velocity
+
+    speeds = step_response(sim, lambda s: s.set_surface_rpm(180), grid.torsional_nodes + 20, read)
+    moved = np.flatnonzero(np.abs(speeds / omega - 1.0) > 1e-9)
+    # the bit first moves when the front arrives: L/v_T = N_T steps after the step at the top
+    assert abs(moved[0] - 1 - grid.torsional_nodes) <= 2
+    # the surface torque jumps at once by Z_T (Omega_new - Omega_old)
+    jump = surface[2] - surface[0]
+    assert jump == pytest.approx(grid.torsional_impedance * (180 - 150) * 2 * math.pi / 60, rel=1e-9)
+
+
+def test_d2_a_hook_load_step_reaches_the_bit_weight_after_one_axial_travel_time():
+    sim = distributed("sim.perturbation=0", "surface.rpm=150")
+    grid = sim.stepper.pipe_grid
+    weights = step_response(sim, lambda s: s.set_applied_weight(90000.0), grid.axial_nodes + 20,
+                            lambda s: s.last_weight)
+    moved = np.flatnonzero(np.abs(weights / 80000.0 - 1.0) > 1e-9)
+    assert abs(moved[0] - 1 - grid.axial_nodes) <= 2
+
+
+@pytest.fixture(scope="module")
+def free_vibration():
+    """W_o = 0: the bit rests on the rock with no load and no torque; the bit speed starts 1 % high."""
+    sim = distributed("surface.wob=0", "sim.perturbation=0.01", "sim.publish_rate=200")
+    return sim, sim.run(round(400 * sim.publish_rate))
+
+
+def test_d3_free_vibration_peaks_at_the_roots_of_the_frequency_equation(free_vibration):
+    sim, rows = free_vibration
+    stepper, grid = sim.stepper, sim.stepper.pipe_grid
+    assert np.all(rows["torque"] == 0.0) and np.all(rows["mode"] != STICK)
+    first, second, _ = torsional_frequencies(grid.pipe_inertia, stepper.string.bha_inertia, grid.length,
+                                             grid.torsional_wave_speed)
+    assert first == pytest.approx(0.3837, abs=5e-4) and second == pytest.approx(1.6933, abs=5e-4)
+    omega = rows["angular_velocity"]
+    assert peak_frequency(omega, 1 / 200, 0.2, 0.8) == pytest.approx(first, rel=0.005)
+    assert peak_frequency(omega, 1 / 200, 1.2, 2.2) == pytest.approx(second, rel=0.005)
+    lumped = math.sqrt(stepper.string.torsional_stiffness / stepper.string.bha_inertia) / (2 * math.pi)
+    assert lumped == pytest.approx(0.429, abs=1e-3)  # the spring the paper uses is 12 % stiffer in frequency
+
+
+def fitted_amplitude(t: np.ndarray, signal: np.ndarray, frequencies: list[float]) -> float:
+    """Least-squares amplitude of the first of ``frequencies`` (sines and cosines of each, and a constant)."""
+    columns = [np.ones_like(t)]
+    for f in frequencies:
+        columns += [np.sin(2 * math.pi * f * t), np.cos(2 * math.pi * f * t)]
+    coefficients, *_ = np.linalg.lstsq(np.column_stack(columns), signal, rcond=None)
+    return math.hypot(coefficients[1], coefficients[2])
+
+
+def test_d4_the_lossless_pipe_keeps_the_first_mode_for_100_periods(free_vibration):
+    sim, rows = free_vibration
+    t, omega = rows["time"], rows["angular_velocity"]
+    first = peak_frequency(omega, 1 / 200, 0.2, 0.8)
+    second = peak_frequency(omega, 1 / 200, 1.2, 2.2)
+    third = peak_frequency(omega, 1 / 200, 2.5, 4.0)
+    window = 20 / first  # 20 periods
+    early = (t > 5) & (t < 5 + window)
+    late = t > t[-1] - window
+    assert t[-1] - 5 - window > 100 / first
+    a_early = fitted_amplitude(t[early], omega[early], [first, second, third])
+    a_late = fitted_amplitude(t[late], omega[late], [first, second, third])
+    assert a_early > 1e-3
+    assert abs(a_late / a_early - 1.0) < 1e-3
+
+
+def test_d4_torsional_damping_attenuates_a_front_by_exp_of_minus_k_l_over_2_z():
+    k_t = 0.15  # N m s/rad per m: k L / (2 Z) = 0.15 * 1000 / (2 * 295.94) = 0.2534 over one travel
+    sim = distributed("sim.perturbation=0", "surface.rpm=150", f"string.pipe_torsional_damping={k_t}")
+    stepper, grid = sim.stepper, sim.stepper.pipe_grid
+    nodes = grid.torsional_nodes
+
+    def arriving(s):
+        return s.pipe[kernel.D_T, kernel.pipe_slot_down(nodes, s.step_index, nodes)]
+
+    values = step_response(sim, lambda s: s.set_surface_rpm(160), nodes + 10, arriving)
+    jumps = np.diff(values)
+    arrival = int(np.argmax(np.abs(jumps)))
+    launched = 2 * grid.torsional_impedance * 10 * 2 * math.pi / 60  # D(0) = U(0) + 2 Z_T Omega_top
+    expected = math.exp(-k_t * grid.torsional_length / (2 * grid.torsional_impedance))
+    assert expected == pytest.approx(math.exp(-0.2534), rel=2e-3)
+    assert jumps[arrival] / launched == pytest.approx(expected, rel=0.01)
+
+
+def test_d5_a_short_pipe_behaves_as_the_lumped_spring():
+    pipe = load_params(config("default.yaml"), [DISTRIBUTED, "string.pipe_length=30", "surface.rpm=30"])
+    sim = Simulation(pipe)
+    grid, string = sim.stepper.pipe_grid, sim.stepper.string
+    assert grid.pipe_inertia / string.bha_inertia == pytest.approx(0.0217, abs=1e-3)
+    # the same C as the pipe on its grid: G J_p / L_T, and the same time step
+    stiffness = 79e9 * string.pipe_polar_moment / grid.torsional_length
+    spring = Simulation(load_params(config("default.yaml"), [
+        "string.pipe_length=30", "surface.rpm=30", f"string.torsional_stiffness={stiffness!r}",
+        f"sim.time_step={sim.stepper.dt!r}"]))
+    assert spring.stepper.dt == sim.stepper.dt
+    rows, lumped = last(sim.run(10000), 50.0), last(spring.run(10000), 50.0)
+    assert stick_fraction(lumped["mode"] == STICK) > 0.1  # a stick-slip case
+    assert dominant_period(rows["angular_velocity"], 0.01) == pytest.approx(
+        dominant_period(lumped["angular_velocity"], 0.01), rel=0.01)
+    assert abs(stick_fraction(rows["mode"] == STICK) - stick_fraction(lumped["mode"] == STICK)) < 0.01
+
+
+def test_d6_means_follow_the_paper():
+    """Mean W = W_o at every speed; from stick-slip at 60 rpm to steady drilling at 240 rpm the mean depth
+    of cut falls onto its steady value and the mean torque falls (beta = 0.36 < 1).
+
+    Between those ends the distributed string is not monotone (150 rpm drills without sticking, 180 rpm
+    sticks again: the pipe's higher modes), which the lumped model cannot show; see the README.
+    """
+    means = {}
+    for rpm in (60, 240):
+        sim = distributed(f"surface.rpm={rpm}")
+        tail = last(sim.run(round(200 * sim.publish_rate)), 100.0)
+        assert np.mean(tail["weight"]) == pytest.approx(80000.0, rel=5e-3), rpm
+        means[rpm] = np.mean(tail["torque"]), np.mean(tail["depth_of_cut"]), stick_fraction(tail["mode"] == STICK)
+    # steady depth of cut: (W_o - a l sigma) / (a zeta eps) = (80000 - 46656) / 3.888e6 = 8.576 mm;
+    # steady torque a^2 eps d / 2 + a gamma mu (a l sigma) / 2:
+    # 0.5 * 0.011664 * 60e6 * 8.576e-3 = 3000.9 and 0.5 * 0.108 * 0.6 * 46656 = 1511.7, so 4512.6 N m
+    steady_depth, steady_torque = (80000 - 46656) / 3.888e6, 3000.9 + 1511.7
+    assert means[60][2] > 0.02 and means[240][2] == 0.0
+    assert means[60][1] > 1.1 * steady_depth and means[240][1] == pytest.approx(steady_depth, rel=1e-3)
+    assert means[60][0] > 1.03 * steady_torque and means[240][0] == pytest.approx(steady_torque, rel=1e-3)
+
+
+def test_distributed_overrides_of_the_lumped_spring_are_refused():
+    from drill_sim.config import ConfigError
+
+    for name in ("string.torsional_stiffness", "string.submerged_weight"):
+        with pytest.raises(ConfigError, match=name):
+            load_params(config("default.yaml"), [DISTRIBUTED, f"{name}=1000"])
