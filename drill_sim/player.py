@@ -37,7 +37,8 @@ class Player(Node):
         super().__init__("drill_sim_play")
         self.args = args
         self.stop = stop
-        self.remap = dict(parse_remap(item) for item in args.remap)
+        self.remap = {self.resolve(old): self.resolve(new) for old, new in map(parse_remap, args.remap)}
+        self.selected = {self.resolve(topic) for topic in args.topics}
         self.publishers_by_channel: dict[int, Any] = {}
         self.clock_publisher = self.create_publisher(Clock, CLOCK.name, QOS) if args.clock else None
         self.published = 0
@@ -46,7 +47,7 @@ class Player(Node):
         """The publisher of a bag channel, made on first use; None if the topic is not selected."""
         if info.channel_id in self.publishers_by_channel:
             return self.publishers_by_channel[info.channel_id]
-        selected = not self.args.topics or info.topic in self.args.topics
+        selected = not self.selected or info.topic in self.selected
         if self.clock_publisher is not None and info.topic == CLOCK.name:
             selected = False  # --clock publishes /clock from the log times instead
         publisher = None
@@ -60,8 +61,16 @@ class Player(Node):
         self.publishers_by_channel[info.channel_id] = publisher
         return publisher
 
+    def resolve(self, name: str) -> str:
+        """A topic name as ROS resolves it: relative names go under the player's namespace."""
+        return name if name.startswith("/") else self.get_namespace().rstrip("/") + "/" + name
+
     def prepare(self, reader: BagReader) -> None:
         """Publishers for every topic the summary lists, so that subscribers can match before playing."""
+        present = {info.topic for info in reader.topics.values()}
+        missing = sorted(self.selected - present)
+        if missing:
+            raise BagError(reader.path, f"no topic {missing[0]} in the bag; it has {', '.join(sorted(present))}")
         for info in reader.topics.values():
             self.publisher_for(info)
 

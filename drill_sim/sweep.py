@@ -77,25 +77,25 @@ def _numeric_parameter(option: str, text: str, name: str) -> None:
                           "README's parameter table)")
 
 
-def parse_range(label: str, name: str, text: str, option: str | None = None) -> Axis:
-    """'A:B:N' -> N evenly spaced values, each checked against the parameter table."""
-    option = option or f"--{label}"
+def parse_range(label: str, name: str, text: str, where: str | None = None) -> Axis:
+    """'A:B:N' -> N evenly spaced values, each checked against the parameter table; errors start with ``where``."""
+    where = where or f"--{label} {text}"
     parts = text.split(":")
     try:
         if len(parts) != 3:
             raise ValueError
         start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
-        raise ConfigError(f"{option} {text}: expected A:B:N, e.g. 40:200:9") from None
+        raise ConfigError(f"{where}: expected A:B:N, e.g. 40:200:9") from None
     well_formed = math.isfinite(start) and math.isfinite(stop) and 1 <= count <= 1_000_000
     if not well_formed or (count == 1 and start != stop) or (count > 1 and not start < stop):
-        raise ConfigError(f"{option} {text}: expected A < B and a whole number N >= 2 of values (or A:A:1)")
+        raise ConfigError(f"{where}: expected A < B and a whole number N >= 2 of values (or A:A:1)")
     values = tuple(np.linspace(start, stop, count).tolist())
     try:
         for value in values:
             SPECS[name].validate(value)
     except ParameterError as error:
-        raise ConfigError(f"{option} {text}: {error}") from None
+        raise ConfigError(f"{where}: {error}") from None
     return Axis(name, label, values)
 
 
@@ -106,7 +106,7 @@ def parse_vary(text: str, option: str = "--vary") -> Axis:
     if not sep:
         raise ConfigError(f"{option} {text}: expected NAME=A:B:N, e.g. rock.friction_coefficient=0.4:0.8:5")
     _numeric_parameter(option, text, name)
-    axis = parse_range(name, name, spec, option=f"{option} {name}=")
+    axis = parse_range(name, name, spec, where=f"{option} {text}")
     return Axis(axis.name, name, axis.values)
 
 

@@ -146,7 +146,7 @@ def test_d4_the_lossless_pipe_keeps_the_first_mode_for_100_periods(free_vibratio
 def test_d4_torsional_damping_attenuates_a_front_by_exp_of_minus_k_l_over_2_z():
     k_t = 0.15  # N m s/rad per m: k L / (2 Z) = 0.15 * 1000 / (2 * 295.94) = 0.2534 over one travel
     sim = distributed("sim.perturbation=0", "surface.rpm=150", f"string.pipe_torsional_damping={k_t}")
-    stepper, grid = sim.stepper, sim.stepper.pipe_grid
+    grid = sim.stepper.pipe_grid
     nodes = grid.torsional_nodes
 
     def arriving(s):

@@ -118,9 +118,22 @@ def test_play_delivers_every_message_in_order_with_the_recorded_spacing(node_bag
     received = np.array([t for t, _ in clock])
     logged = np.array([t for t, _ in recorded["/clock"]]) * 1e-9
     error = np.abs(np.diff(received) - np.diff(logged) / rate)
-    if rate == 1.0:
-        assert np.percentile(error, 99) < 0.002
+    # No absolute wall-clock figure (DESIGN §9): the spacing error is compared with the wake-up lag of a
+    # bare Python sleep loop measured now, on the same machine, with the same subscriber spinning.
+    baseline = sleep_loop_lag(0.01, 300)
+    assert np.percentile(error, 99) <= 2.0 * np.percentile(baseline, 99) + 0.002
+    assert np.median(error) <= 2.0 * np.median(baseline) + 0.001
     assert received[-1] - received[0] == pytest.approx((logged[-1] - logged[0]) / rate, rel=0.02)
+
+
+def sleep_loop_lag(period: float, count: int) -> np.ndarray:
+    """How late each wake-up of a plain ``time.sleep(period)`` loop is, in seconds: the machine's own noise."""
+    lags = []
+    for _ in range(count):
+        started = time.monotonic()
+        time.sleep(period)
+        lags.append(time.monotonic() - started - period)
+    return np.array(lags)
 
 
 def test_play_loop_repeats(short_bag):
@@ -152,6 +165,27 @@ def test_play_topics_and_remap_select_and_rename(short_bag):
     assert result.returncode == 0, result.stderr
     assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/rpm"]]
     assert not original and not clock
+
+
+def test_play_resolves_relative_topic_names_as_ros_does(short_bag):
+    recorded = bag_messages(short_bag)
+    client = Client("play_relative")
+    replayed = client.subscribe("/replay/torque", Float64)
+    result = tool("drill_sim_play", str(short_bag), "--topics", "bit/torque", "--remap", "bit/torque:=replay/torque",
+                  "--rate", "4", "--delay", "1.5")
+    time.sleep(0.3)
+    client.close()
+    assert result.returncode == 0, result.stderr
+    assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/torque"]]
+    assert f"published {len(recorded['/bit/torque'])} messages" in result.stderr
+
+
+def test_play_of_a_topic_not_in_the_bag_exits_2_naming_the_bag_topics(short_bag):
+    result = tool("drill_sim_play", str(short_bag), "--topics", "bit/pressure")
+    assert result.returncode == 2
+    first = result.stderr.splitlines()[0]
+    assert "no topic /bit/pressure in the bag" in first and "/bit/torque" in first and "/clock" in first
+    assert "Traceback" not in result.stderr
 
 
 def test_play_clock_drives_a_use_sim_time_client(short_bag):

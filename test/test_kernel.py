@@ -1,0 +1,99 @@
+"""The one compiled kernel: the same numbers without the compiler, the compile cache where the package
+is read-only, and no second copy of the equations in the tree."""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+from helpers import ROOT, cli_env, config
+
+from drill_sim.config import load_params
+from drill_sim.model.simulation import Simulation
+
+CASES = (["surface.rpm=60"], ["string.model=distributed", "string.pipe_torsional_damping=1", "surface.rpm=90"],
+         ["top_drive.model=pi", "sim.initial_state=rest"])
+SCRIPT = """
+import sys
+import numpy as np
+from drill_sim.config import load_params
+from drill_sim.model.simulation import Simulation
+for case in {cases!r}:
+    rows = Simulation(load_params({config!r}, case)).run(150)
+    sys.stdout.write(repr([float(x) for x in np.concatenate([rows[n] for n in rows.dtype.names])]) + "\\n")
+"""
+
+
+def test_the_kernel_without_the_compiler_gives_the_same_numbers():
+    script = SCRIPT.format(cases=CASES, config=str(config("default.yaml")))
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600,
+                            env=cli_env(NUMBA_DISABLE_JIT="1"))
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert len(lines) == len(CASES)
+    for case, line in zip(CASES, lines):
+        rows = Simulation(load_params(config("default.yaml"), case)).run(150)
+        compiled = np.concatenate([rows[n] for n in rows.dtype.names])
+        plain = np.array(eval(line, {"inf": np.inf, "nan": np.nan}))
+        np.testing.assert_array_equal(plain, compiled, err_msg=str(case))
+
+
+RUN = """
+import drill_sim
+from drill_sim.config import load_params
+from drill_sim.model.simulation import Simulation
+rows = Simulation(load_params(None, [])).run(50)
+print(drill_sim.__file__, repr(float(rows["torque"][-1])))
+"""
+
+
+def run_read_only(tmp_path, **env: str) -> subprocess.CompletedProcess:
+    """RUN with the package on a read-only bind mount, as after a colcon install into a system prefix."""
+    package = tmp_path / "pkg"
+    command = (f"mount --bind -o ro {package} {package} && exec {sys.executable} -c '{RUN}'")
+    environment = cli_env(PYTHONPATH=str(package), HOME=str(tmp_path / "home"),
+                          XDG_CACHE_HOME=str(tmp_path / "home" / ".cache"), NUMBA_DEBUG_CACHE="1", **env)
+    if "NUMBA_CACHE_DIR" not in env:
+        environment.pop("NUMBA_CACHE_DIR", None)
+    return subprocess.run(["unshare", "--mount", "sh", "-c", command], capture_output=True, text=True,
+                          env=environment, timeout=600, cwd=tmp_path)
+
+
+def test_the_compile_cache_falls_back_to_a_user_directory_when_the_package_is_read_only(tmp_path):
+    package = tmp_path / "pkg"
+    for name in ("drill_sim", "msg_adapters"):
+        shutil.copytree(ROOT / name, package / name, ignore=shutil.ignore_patterns("__pycache__"))
+    cold = run_read_only(tmp_path)
+    assert cold.returncode == 0, cold.stderr
+    assert cold.stdout.splitlines()[-1].startswith(str(package / "drill_sim"))  # the read-only copy ran
+    assert "data saved to" in cold.stdout
+    user_cache = list((tmp_path / "home" / ".cache" / "numba").rglob("kernel.*.nbi"))
+    assert user_cache, "no compiled kernel in the user cache"
+    assert not list(package.rglob("*.nbi"))
+    warm = run_read_only(tmp_path)
+    assert warm.returncode == 0, warm.stderr
+    assert "data loaded from" in warm.stdout and "data saved to" not in warm.stdout
+    assert warm.stdout.splitlines()[-1] == cold.stdout.splitlines()[-1]
+    # NUMBA_CACHE_DIR, when set, is where the cache goes
+    chosen = tmp_path / "chosen"
+    explicit = run_read_only(tmp_path, NUMBA_CACHE_DIR=str(chosen))
+    assert explicit.returncode == 0, explicit.stderr
+    assert list(chosen.rglob("kernel.*.nbi"))
+
+
+def test_one_source_of_the_equations():
+    """The bit-rock laws and the string equations are written in kernel.py and nowhere else."""
+    laws = [re.compile(p) for p in (r"cutting_weight_per_depth\s*\*\s*d\b", r"string_torque\s*-\s*t\b",
+                                    r"v_free\s*=", r"omega_new\s*=")]
+    for path in list((ROOT / "drill_sim").rglob("*.py")) + list((ROOT / "msg_adapters").rglob("*.py")):
+        if path.name == "kernel.py":
+            continue
+        text = path.read_text()
+        for law in laws:
+            assert not law.search(text), (path, law.pattern)
+    kernel = (ROOT / "drill_sim" / "model" / "kernel.py").read_text()
+    assert kernel.count("def bit_step(") == 1 and "@njit(cache=True)" in kernel
+    assert os.path.exists(ROOT / "drill_sim" / "model" / "kernel.py")
