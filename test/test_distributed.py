@@ -150,7 +150,7 @@ def test_d4_torsional_damping_attenuates_a_front_by_exp_of_minus_k_l_over_2_z():
     nodes = grid.torsional_nodes
 
     def arriving(s):
-        return s.pipe[kernel.D_T, kernel.pipe_slot_down(nodes, s.step_index, nodes)]
+        return s.pipe[kernel.D_T, kernel.pipe_slot_down(nodes, s.step_index, int(s.p[kernel.P_PIPE_MASK]))]
 
     values = step_response(sim, lambda s: s.set_surface_rpm(160), nodes + 10, arriving)
     jumps = np.diff(values)

@@ -95,5 +95,5 @@ def test_one_source_of_the_equations():
         for law in laws:
             assert not law.search(text), (path, law.pattern)
     kernel = (ROOT / "drill_sim" / "model" / "kernel.py").read_text()
-    assert kernel.count("def bit_step(") == 1 and "@njit(cache=True)" in kernel
+    assert kernel.count("def bit_step(") == 1 and "JIT = dict(cache=True" in kernel
     assert os.path.exists(ROOT / "drill_sim" / "model" / "kernel.py")

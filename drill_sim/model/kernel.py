@@ -3,7 +3,7 @@
 Every caller steps the model through these functions: one trajectory (the node,
 ``simulate``, ``resimulate``) through ``run_samples``, and many at once (sweeps)
 through ``ensemble_statistics``, which runs members in parallel with ``prange``.
-They work on plain numpy arrays so that numba compiles them (``@njit(cache=True)``)
+They work on plain numpy arrays so that numba compiles them (``@njit(cache=True, error_model="numpy")``)
 and ``NUMBA_DISABLE_JIT=1`` runs the very same source as Python:
 
 - ``p``: the member's constants, indexed by the ``P_*`` names below (SI units);
@@ -13,6 +13,8 @@ and ``NUMBA_DISABLE_JIT=1`` runs the very same source as Python:
 - ``pipe``: the distributed string's Riemann invariants, rows ``D_T``, ``U_T`` (torsion)
   and ``D_A``, ``U_A`` (axial), each a ring buffer over the nodes of its mode (Courant
   number 1: an invariant moves one node per step, so lossless transport is free).
+
+Both rings have a power-of-two length, so that a slot is an index masked, not divided.
 
 Sign conventions follow DESIGN §1b: x down from the surface, tau the torque and f the
 axial force that the part above exerts on the part below (f = -tension).
@@ -61,7 +63,9 @@ P_SUBMERGED_WEIGHT = 29  # W_s, N (hook load H = W_s - W_o)
 P_STEPS_PER_SAMPLE = 30
 P_AREA = 31             # pi a^2, m^2 (MSE)
 P_INV_DELTA = 32        # 1 / delta, 1/rad
-P_SIZE = 33
+P_RING_MASK = 33        # rock ring length - 1 (a power of two, at least cells + 1 slots)
+P_PIPE_MASK = 34        # pipe ring length - 1 (a power of two, at least N + 1 slots per mode)
+P_SIZE = 35
 
 # --- s: state of one member --------------------------------------------------------------
 S_STEP = 0              # steps done
@@ -96,70 +100,68 @@ M_COUNT, M_MAX_HEAD, M_MAX_LEN, M_MIN_HEAD, M_MIN_LEN, M_SPEED, M_STUCK, M_POWER
 M_SIZE = 9
 
 
-@njit(cache=True)
-def top_drive_torque(p, s, error):
-    """PI speed loop with conditional integration: no wind-up while the motor torque is clipped."""
-    tau_m = p[P_KP] * error + p[P_KI] * s[S_INTEGRAL]
-    if tau_m > p[P_TAU_MAX]:
-        tau_m = p[P_TAU_MAX]
+# The step functions take and return the state as plain floats, so that within ``advance`` it lives in
+# registers; they are inlined into it. Constants come in small tuples read once from ``p``.
+JIT = dict(cache=True, error_model="numpy")
+STEP = dict(cache=True, error_model="numpy", inline="always")
+
+
+@njit(**STEP)
+def top_drive_torque(drive, dt, error, integral):
+    """PI speed loop with conditional integration: no wind-up while the motor torque is clipped.
+    Returns (motor torque, new integral)."""
+    kp, ki, tau_max, tau_min, _ = drive
+    tau_m = kp * error + ki * integral
+    if tau_m > tau_max:
+        tau_m = tau_max
         if error < 0.0:
-            s[S_INTEGRAL] += error * p[P_DT]
-    elif tau_m < p[P_TAU_MIN]:
-        tau_m = p[P_TAU_MIN]
+            integral += error * dt
+    elif tau_m < tau_min:
+        tau_m = tau_min
         if error > 0.0:
-            s[S_INTEGRAL] += error * p[P_DT]
+            integral += error * dt
     else:
-        s[S_INTEGRAL] += error * p[P_DT]
-    s[S_TAU_M] = tau_m
-    return tau_m
+        integral += error * dt
+    return tau_m, integral
 
 
-@njit(cache=True)
-def bit_step(p, s, ring, string_torque, z_t, string_force, z_a):
-    """One step of the rigid BHA and the bit on the rock; returns the mean (Omega, V) over the step.
+@njit(**STEP)
+def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torque, z_t, string_force, z_a):
+    """One step of the rigid BHA and the bit on the rock.
 
-    The string acts on the BHA with the torque ``string_torque - z_t * Omega_mean`` and the
-    force ``string_force - z_a * V_mean``: for the lumped spring z = 0 and these are
-    C (Phi_top - Phi) and W_o; for the distributed pipe they are D(L) and D_a(L) + W_b, and
-    the z terms, the energy radiated into the pipe, are taken with the trapezoidal rule.
+    The string acts on the BHA with the torque ``string_torque - z_t * Omega_mean`` and the force
+    ``string_force - z_a * V_mean``: for the lumped spring z = 0 and these are C (Phi_top - Phi) and
+    W_o; for the distributed pipe they are D(L) and D_a(L) + W_b, and the z terms, the energy radiated
+    into the pipe, are taken with the trapezoidal rule.
+    Returns (U, V, Phi, Omega, stuck, T, W, d, g, Omega_mean, V_mean).
     """
-    dt, dt_m, dt_i = p[P_DT], p[P_DT_M], p[P_DT_I]
-    cells = int(p[P_CELLS])
-    slots = cells + 1
-    delta = p[P_DELTA]
-    u, v, phi, omega = s[S_U], s[S_V], s[S_PHI], s[S_OMEGA]
+    blades, cut_w, cut_t, flat_w, flat_t = bit
+    dt, dt_m, dt_i, c_t, c_a, rigid = bha
+    cells, mask, delta, inv_delta = grid
     # Depth of cut: the rock under a blade is what the previous blade left at the same angle,
     # read one sector (cells) behind by linear interpolation; d = n (U - z).
-    x = phi * p[P_INV_DELTA]
+    x = phi * inv_delta
     k0 = int(x)
-    z0 = ring[(k0 - cells) % slots]
-    d = p[P_BLADES] * (u - z0 - (x - k0) * (ring[(k0 + 1 - cells) % slots] - z0))
+    z0 = ring[(k0 - cells) & mask]
+    d = blades * (u - z0 - (x - k0) * (ring[(k0 + 1 - cells) & mask] - z0))
     # Bit-rock laws: cutting W_c = a zeta eps d, T_c = a^2 eps d / 2 for d > 0; wear flats
     # W_f = a l sigma g, T_f = a gamma mu W_f / 2 while touching (d >= 0), nothing off bottom.
     if d > 0.0:
-        w_c, t_c, w_f, t_f = p[P_CUT_W] * d, p[P_CUT_T] * d, p[P_FLAT_W], p[P_FLAT_T]
+        w_c, t_c, w_f, t_f = cut_w * d, cut_t * d, flat_w, flat_t
     elif d == 0.0:
-        w_c, t_c, w_f, t_f = 0.0, 0.0, p[P_FLAT_W], p[P_FLAT_T]
+        w_c, t_c, w_f, t_f = 0.0, 0.0, flat_w, flat_t
     else:
         w_c, t_c, w_f, t_f = 0.0, 0.0, 0.0, 0.0
-    s[S_DEPTH_OF_CUT] = d
-    c_t, c_a = p[P_C_T], p[P_C_A]
     # Implicit share of the radiation terms: M dV = (F - z V_mean - ...) dt gives these divisors.
     axial_divisor = 1.0 + dt_m * z_a * 0.5
     torsion_divisor = 1.0 + dt_i * z_t * 0.5
-    if s[S_STUCK] != 0.0 and string_torque <= t_c + t_f:
+    if stuck and string_torque <= t_c + t_f:
         # Torsional stick: the bit holds the string torque; on bottom U is frozen and W is the
         # string's force (W_o for the lumped string) as long as it pushes down.
-        s[S_TORQUE] = string_torque
         if d >= 0.0 and string_force >= 0.0:
-            s[S_V] = 0.0
-            s[S_WEIGHT], s[S_CONTACT] = string_force, 1.0
-            return 0.0, 0.0
+            return u, 0.0, phi, omega, True, string_torque, string_force, d, 1.0, 0.0, 0.0
         v_new = (v + dt_m * (string_force - z_a * 0.5 * v - c_a * v)) / axial_divisor
-        s[S_U] = u + v_new * dt
-        s[S_V] = v_new
-        s[S_WEIGHT], s[S_CONTACT] = 0.0, 0.0
-        return 0.0, 0.5 * (v + v_new)
+        return u + v_new * dt, v_new, phi, omega, True, string_torque, 0.0, d, 0.0, 0.0, 0.5 * (v + v_new)
     # Axial motion with the set-valued wear-flat contact, resolved at the velocity level:
     # full friction if the bit still moves down with it, none if it moves up without it,
     # else V = 0 with the contact fraction g that balances the forces.
@@ -177,8 +179,8 @@ def bit_step(p, s, ring, string_torque, z_t, string_force, z_a):
     w = w_c + g * w_f
     t = t_c + g * t_f
     # Torsion: I dOmega/dt = string torque - T - c_t Omega; the bit never turns backwards.
-    if p[P_RIGID] != 0.0:
-        omega_new, stuck = s[S_OMEGA_O], False
+    if rigid:
+        omega_new, stuck = omega_o, False
     else:
         omega_new = (omega + dt_i * (string_torque - z_t * 0.5 * omega - t - c_t * omega)) / torsion_divisor
         stuck = omega_new <= 0.0
@@ -189,132 +191,126 @@ def bit_step(p, s, ring, string_torque, z_t, string_force, z_a):
     u_new = u + v_new * dt
     phi_new = phi + omega_new * dt
     # Rock surface: every cell swept during the step keeps the deepest U reached there.
-    k1 = int(phi_new * p[P_INV_DELTA])
+    k1 = int(phi_new * inv_delta)
     if k1 > k0:
         slope = (u_new - u) / (phi_new - phi)
         for k in range(k0 + 1, k1 + 1):
             crossing = u + (k * delta - phi) * slope
-            previous = ring[(k - cells) % slots]
-            ring[k % slots] = max(previous, crossing)
-    s[S_U], s[S_V], s[S_PHI], s[S_OMEGA] = u_new, v_new, phi_new, omega_new
-    s[S_STUCK] = 1.0 if stuck else 0.0
-    s[S_TORQUE], s[S_WEIGHT], s[S_CONTACT] = t, w, g
-    return 0.5 * (omega + omega_new), 0.5 * (v + v_new)
+            previous = ring[(k - cells) & mask]
+            ring[k & mask] = crossing if crossing > previous else previous
+    return u_new, v_new, phi_new, omega_new, stuck, t, w, d, g, 0.5 * (omega + omega_new), 0.5 * (v + v_new)
 
 
-@njit(cache=True)
-def lumped_step(p, s, ring):
-    """The paper's string: a massless torsional spring C from the surface to a rigid BHA."""
-    stiffness = p[P_STIFFNESS]
-    if p[P_PI_DRIVE] != 0.0:
-        # I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)
-        tau_m = top_drive_torque(p, s, s[S_OMEGA_O] - s[S_OMEGA_TOP])
-        s[S_OMEGA_TOP] += p[P_DT_TD] * (tau_m - stiffness * s[S_TWIST])
-    else:
-        s[S_OMEGA_TOP] = s[S_OMEGA_O]
-    bit_step(p, s, ring, stiffness * s[S_TWIST], 0.0, s[S_W_O], 0.0)
-    # d(Phi_top - Phi)/dt = Omega_top - Omega
-    s[S_TWIST] += (s[S_OMEGA_TOP] - s[S_OMEGA]) * p[P_DT]
-    s[S_SURFACE_TORQUE] = stiffness * s[S_TWIST]
-    s[S_HOOK_VELOCITY] = s[S_V]  # the lumped string is axially rigid
-
-
-@njit(cache=True)
-def pipe_slot_down(node, step, nodes):
+@njit(**STEP)
+def pipe_slot_down(node, step, mask):
     """Ring slot of a downgoing invariant at ``node`` after ``step`` steps (it moves one node a step)."""
-    return (node - step) % (nodes + 1)
+    return (node - step) & mask
 
 
-@njit(cache=True)
-def pipe_slot_up(node, step, nodes):
+@njit(**STEP)
+def pipe_slot_up(node, step, mask):
     """Ring slot of an upgoing invariant at ``node`` after ``step`` steps."""
-    return (node + step) % (nodes + 1)
+    return (node + step) & mask
 
 
-@njit(cache=True)
-def pipe_losses(p, s, pipe, step):
-    """Viscous damping per metre along the characteristics, O(nodes), only when k > 0.
+@njit(**STEP)
+def pipe_losses(pipe, row_down, row_up, nodes, mask, step, loss, impedance, offset):
+    """Viscous damping per metre along the characteristics of one mode, O(nodes), only when k > 0.
 
-    Torsion: dD = -k_t omega dx going down, dU = +k_t omega |dx| going up, omega = (D - U)/(2 Z_T).
-    Axial: the same with k_a and v = (D_a - U_a)/(2 Z_A); the stored axial invariants are
-    shifted by the buoyant weight picked up on the way (see ``distributed_step``), which
-    adds N_A w dx to D_a - U_a at every node.
+    Torsion: dD = -k_t omega dx going down, dU = +k_t omega |dx| going up, omega = (D - U)/(2 Z_T);
+    axially the same with k_a and v = (D_a - U_a)/(2 Z_A), where the stored axial invariants are
+    shifted by the buoyant weight picked up on the way (see ``distributed_step``): ``offset``
+    = N_A w dx is added to D_a - U_a at every node.
     """
-    loss_t, loss_a = p[P_LOSS_T], p[P_LOSS_A]
-    if loss_t > 0.0:
-        nodes, z_t = int(p[P_NODES_T]), p[P_Z_T]
-        for node in range(nodes + 1):
-            down, up = pipe_slot_down(node, step, nodes), pipe_slot_up(node, step, nodes)
-            change = loss_t * (pipe[D_T, down] - pipe[U_T, up]) / (2.0 * z_t)
-            pipe[D_T, down] -= change
-            pipe[U_T, up] += change
-    if loss_a > 0.0:
-        nodes, z_a = int(p[P_NODES_A]), p[P_Z_A]
-        gravity = nodes * p[P_WEIGHT_NODE]
-        for node in range(nodes + 1):
-            down, up = pipe_slot_down(node, step, nodes), pipe_slot_up(node, step, nodes)
-            change = loss_a * (pipe[D_A, down] - pipe[U_A, up] + gravity) / (2.0 * z_a)
-            pipe[D_A, down] -= change
-            pipe[U_A, up] += change
+    for node in range(nodes + 1):
+        down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
+        change = loss * (pipe[row_down, down] - pipe[row_up, up] + offset) / (2.0 * impedance)
+        pipe[row_down, down] -= change
+        pipe[row_up, up] += change
 
 
-@njit(cache=True)
-def distributed_step(p, s, ring, pipe):
-    """A wave-carrying pipe between the top drive and the rigid BHA (DESIGN §1b).
-
-    D = tau + Z_T omega travels down and U = tau - Z_T omega up, one node per step. Axially
-    D_a = f + Z_A v gains w dx per node on the way down and U_a = f - Z_A v loses w dx per
-    node on the way up; the rows store D_a - j w dx and U_a + (N_A - j) w dx, which the
-    lossless pipe carries unchanged, so transport stays O(1) per step.
-    """
-    step = int(s[S_STEP])
-    pipe_losses(p, s, pipe, step)
-    nodes_t, nodes_a = int(p[P_NODES_T]), int(p[P_NODES_A])
-    z_t, z_a = p[P_Z_T], p[P_Z_A]
-    gravity = nodes_a * p[P_WEIGHT_NODE]
-    # After this step D and D_a arrive at the BHA (node N) and U and U_a at the top (node 0);
-    # the slots they leave free take the new D(0), D_a(0) and U(L), U_a(L).
-    arrive_t, top_t = pipe_slot_down(nodes_t, step + 1, nodes_t), pipe_slot_down(0, step + 1, nodes_t)
-    rise_t, bottom_t = pipe_slot_up(0, step + 1, nodes_t), pipe_slot_up(nodes_t, step + 1, nodes_t)
-    arrive_a, top_a = pipe_slot_down(nodes_a, step + 1, nodes_a), pipe_slot_down(0, step + 1, nodes_a)
-    rise_a, bottom_a = pipe_slot_up(0, step + 1, nodes_a), pipe_slot_up(nodes_a, step + 1, nodes_a)
-    torque_down, torque_up = pipe[D_T, arrive_t], pipe[U_T, rise_t]
-    force_down, force_up = pipe[D_A, arrive_a] + gravity, pipe[U_A, rise_a] - gravity
-    # Top, torsion: the drive imposes omega(0) = Omega_top, so D(0) = U(0) + 2 Z_T Omega_top and
-    # tau(0) = U(0) + Z_T Omega_top; the PI drive turns I_TD dOmega_top/dt = tau_m - tau(0).
-    omega_top = s[S_OMEGA_TOP]
-    if p[P_PI_DRIVE] != 0.0:
-        tau_m = top_drive_torque(p, s, s[S_OMEGA_O] - omega_top)
-        new_top = (omega_top + p[P_DT_TD] * (tau_m - torque_up - z_t * 0.5 * omega_top)) / (1.0 + p[P_DT_TD] * z_t * 0.5)
-        top_mean = 0.5 * (omega_top + new_top)
-    else:
-        new_top = top_mean = s[S_OMEGA_O]
-    s[S_OMEGA_TOP] = new_top
-    pipe[D_T, top_t] = torque_up + 2.0 * z_t * top_mean
-    s[S_SURFACE_TORQUE] = torque_up + z_t * top_mean
-    # Top, axial: the hook holds the hook load H = W_s - W_o, f(0) = -H, so D_a(0) = -2H - U_a(0).
-    hook_load = p[P_SUBMERGED_WEIGHT] - s[S_W_O]
-    pipe[D_A, top_a] = -2.0 * hook_load - force_up
-    s[S_HOOK_VELOCITY] = (-hook_load - force_up) / z_a
-    # Bottom: the BHA and bit under tau(L) = D(L) - Z_T Omega and f(L) + W_b = D_a(L) - Z_A V + W_b;
-    # the reflected waves are U(L) = D(L) - 2 Z_T Omega_mean and U_a(L) = D_a(L) - 2 Z_A V_mean.
-    omega_mean, v_mean = bit_step(p, s, ring, torque_down, z_t, force_down + p[P_BHA_WEIGHT], z_a)
-    pipe[U_T, bottom_t] = torque_down - 2.0 * z_t * omega_mean
-    pipe[U_A, bottom_a] = force_down - 2.0 * z_a * v_mean
-
-
-@njit(cache=True)
+@njit(**JIT)
 def advance(p, s, ring, pipe, steps):
-    """``steps`` fixed steps of one member at its current setpoints."""
-    for _ in range(steps):
-        if p[P_STRING_MODEL] == DISTRIBUTED:
-            distributed_step(p, s, ring, pipe)
-        else:
-            lumped_step(p, s, ring)
-        s[S_STEP] += 1.0
+    """``steps`` fixed steps of one member at its current setpoints, the state held in locals."""
+    bit = (p[P_BLADES], p[P_CUT_W], p[P_CUT_T], p[P_FLAT_W], p[P_FLAT_T])
+    bha = (p[P_DT], p[P_DT_M], p[P_DT_I], p[P_C_T], p[P_C_A], p[P_RIGID] != 0.0)
+    grid = (int(p[P_CELLS]), int(p[P_RING_MASK]), p[P_DELTA], p[P_INV_DELTA])
+    drive = (p[P_KP], p[P_KI], p[P_TAU_MAX], p[P_TAU_MIN], p[P_DT_TD])
+    dt, pi_drive, stiffness = p[P_DT], p[P_PI_DRIVE] != 0.0, p[P_STIFFNESS]
+    omega_o, w_o = s[S_OMEGA_O], s[S_W_O]
+    u, v, phi, omega, stuck = s[S_U], s[S_V], s[S_PHI], s[S_OMEGA], s[S_STUCK] != 0.0
+    twist, omega_top, integral, tau_m = s[S_TWIST], s[S_OMEGA_TOP], s[S_INTEGRAL], s[S_TAU_M]
+    t, w, d, g = s[S_TORQUE], s[S_WEIGHT], s[S_DEPTH_OF_CUT], s[S_CONTACT]
+    surface_torque, hook_velocity = s[S_SURFACE_TORQUE], s[S_HOOK_VELOCITY]
+    step = int(s[S_STEP])
+    if p[P_STRING_MODEL] == DISTRIBUTED:
+        # A wave-carrying pipe between the top drive and the rigid BHA (DESIGN 1b). D = tau + Z_T omega
+        # travels down and U = tau - Z_T omega up, one node per step. Axially D_a = f + Z_A v gains w dx
+        # per node on the way down and U_a = f - Z_A v loses w dx on the way up; the rows store
+        # D_a - j w dx and U_a + (N_A - j) w dx, which the lossless pipe carries unchanged (O(1) a step).
+        nodes_t, nodes_a, mask = int(p[P_NODES_T]), int(p[P_NODES_A]), int(p[P_PIPE_MASK])
+        z_t, z_a, loss_t, loss_a = p[P_Z_T], p[P_Z_A], p[P_LOSS_T], p[P_LOSS_A]
+        gravity = nodes_a * p[P_WEIGHT_NODE]
+        bha_weight, submerged_weight, dt_td = p[P_BHA_WEIGHT], p[P_SUBMERGED_WEIGHT], p[P_DT_TD]
+        for _ in range(steps):
+            if loss_t > 0.0:
+                pipe_losses(pipe, D_T, U_T, nodes_t, mask, step, loss_t, z_t, 0.0)
+            if loss_a > 0.0:
+                pipe_losses(pipe, D_A, U_A, nodes_a, mask, step, loss_a, z_a, gravity)
+            # After this step D and D_a arrive at the BHA (node N) and U and U_a at the top (node 0);
+            # the slots they leave free take the new D(0), D_a(0) and U(L), U_a(L).
+            arrive_t, top_t = pipe_slot_down(nodes_t, step + 1, mask), pipe_slot_down(0, step + 1, mask)
+            rise_t, bottom_t = pipe_slot_up(0, step + 1, mask), pipe_slot_up(nodes_t, step + 1, mask)
+            arrive_a, top_a = pipe_slot_down(nodes_a, step + 1, mask), pipe_slot_down(0, step + 1, mask)
+            rise_a, bottom_a = pipe_slot_up(0, step + 1, mask), pipe_slot_up(nodes_a, step + 1, mask)
+            torque_down, torque_up = pipe[D_T, arrive_t], pipe[U_T, rise_t]
+            force_down, force_up = pipe[D_A, arrive_a] + gravity, pipe[U_A, rise_a] - gravity
+            # Top, torsion: the drive imposes omega(0) = Omega_top, so D(0) = U(0) + 2 Z_T Omega_top and
+            # tau(0) = U(0) + Z_T Omega_top; the PI drive turns I_TD dOmega_top/dt = tau_m - tau(0).
+            if pi_drive:
+                tau_m, integral = top_drive_torque(drive, dt, omega_o - omega_top, integral)
+                new_top = (omega_top + dt_td * (tau_m - torque_up - z_t * 0.5 * omega_top)) / (1.0 + dt_td * z_t * 0.5)
+                top_mean = 0.5 * (omega_top + new_top)
+                omega_top = new_top
+            else:
+                omega_top = top_mean = omega_o
+            pipe[D_T, top_t] = torque_up + 2.0 * z_t * top_mean
+            surface_torque = torque_up + z_t * top_mean
+            # Top, axial: the hook holds the hook load H = W_s - W_o, f(0) = -H, so D_a(0) = -2H - U_a(0).
+            hook_load = submerged_weight - w_o
+            pipe[D_A, top_a] = -2.0 * hook_load - force_up
+            hook_velocity = (-hook_load - force_up) / z_a
+            # Bottom: the BHA and bit under tau(L) = D(L) - Z_T Omega and f(L) + W_b = D_a(L) - Z_A V + W_b;
+            # the reflected waves are U(L) = D(L) - 2 Z_T Omega_mean and U_a(L) = D_a(L) - 2 Z_A V_mean.
+            u, v, phi, omega, stuck, t, w, d, g, omega_mean, v_mean = bit_step(
+                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, torque_down, z_t, force_down + bha_weight, z_a)
+            pipe[U_T, bottom_t] = torque_down - 2.0 * z_t * omega_mean
+            pipe[U_A, bottom_a] = force_down - 2.0 * z_a * v_mean
+            step += 1
+    else:
+        # The paper's string: a massless torsional spring C from the surface to a rigid BHA.
+        for _ in range(steps):
+            if pi_drive:
+                # I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)
+                tau_m, integral = top_drive_torque(drive, dt, omega_o - omega_top, integral)
+                omega_top += drive[4] * (tau_m - stiffness * twist)
+            else:
+                omega_top = omega_o
+            u, v, phi, omega, stuck, t, w, d, g, _, _ = bit_step(
+                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, stiffness * twist, 0.0, w_o, 0.0)
+            # d(Phi_top - Phi)/dt = Omega_top - Omega
+            twist += (omega_top - omega) * dt
+            step += 1
+        surface_torque = stiffness * twist
+        hook_velocity = v  # the lumped string is axially rigid
+    s[S_U], s[S_V], s[S_PHI], s[S_OMEGA], s[S_STUCK] = u, v, phi, omega, 1.0 if stuck else 0.0
+    s[S_TWIST], s[S_OMEGA_TOP], s[S_INTEGRAL], s[S_TAU_M] = twist, omega_top, integral, tau_m
+    s[S_TORQUE], s[S_WEIGHT], s[S_DEPTH_OF_CUT], s[S_CONTACT] = t, w, d, g
+    s[S_SURFACE_TORQUE], s[S_HOOK_VELOCITY] = surface_torque, hook_velocity
+    s[S_STEP] = float(step)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def mode_of(p, s):
     if s[S_STUCK] != 0.0:
         return STICK
@@ -323,7 +319,7 @@ def mode_of(p, s):
     return CONTACT_LOST if s[S_CONTACT] == 0.0 else CUTTING
 
 
-@njit(cache=True)
+@njit(**JIT)
 def queue_append(m, queues, q, head, size, sign, index, omega):
     """Monotone queue q of (sample index, Omega): drop from the back what the new sample dominates."""
     capacity = queues.shape[1]
@@ -339,7 +335,7 @@ def queue_append(m, queues, q, head, size, sign, index, omega):
     m[size] += 1.0
 
 
-@njit(cache=True)
+@njit(**JIT)
 def queue_expire(m, queues, q, head, size, first):
     """Drop from the front of queue q the samples older than the window's first one."""
     capacity = queues.shape[1]
@@ -348,7 +344,7 @@ def queue_expire(m, queues, q, head, size, first):
         m[size] -= 1.0
 
 
-@njit(cache=True)
+@njit(**JIT)
 def metrics_push(m, window, queues, omega, stuck, power, rate):
     """Push one sample into the sliding window: sums and monotone queues of the extremes, O(1) amortised."""
     length = window.shape[0]
@@ -372,7 +368,7 @@ def metrics_push(m, window, queues, omega, stuck, power, rate):
     queue_expire(m, queues, 1, M_MIN_HEAD, M_MIN_LEN, first)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def metrics_values(m, window, queues, area):
     """(severity, stick fraction, MSE) over the window: (max - min)/(2 mean) of Omega, mean stuck,
     mean power over (pi a^2 mean V)."""
@@ -387,19 +383,19 @@ def metrics_values(m, window, queues, area):
     return severity, m[M_STUCK] / count, mse
 
 
-@njit(cache=True)
+@njit(**JIT)
 def fill_profile(p, s, pipe, profile):
     """Torque tau = (D + U)/2 and speed omega = (D - U)/(2 Z_T) at PROFILE_POINTS nodes from the top to the BHA."""
-    nodes, step = int(p[P_NODES_T]), int(s[S_STEP])
+    nodes, step, mask = int(p[P_NODES_T]), int(s[S_STEP]), int(p[P_PIPE_MASK])
     points = profile.shape[1]
     for k in range(points):
         node = (k * nodes + (points - 1) // 2) // (points - 1)
-        down, up = pipe[D_T, pipe_slot_down(node, step, nodes)], pipe[U_T, pipe_slot_up(node, step, nodes)]
+        down, up = pipe[D_T, pipe_slot_down(node, step, mask)], pipe[U_T, pipe_slot_up(node, step, mask)]
         profile[0, k] = 0.5 * (down + up)
         profile[1, k] = (down - up) / (2.0 * p[P_Z_T])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def run_samples(p, s, ring, pipe, m, window, queues, surface_speed, applied_weight, out, profile_every, profiles):
     """One output sample per row of ``out`` (columns SAMPLE_FIELDS); sample i runs at the setpoints
     ``surface_speed[i]`` (rad/s) and ``applied_weight[i]`` (N). Every ``profile_every``-th sample
@@ -432,7 +428,7 @@ STAT_SPEED, STAT_MAX, STAT_MIN, STAT_STUCK, STAT_RATE, STAT_TORQUE, STAT_DEPTH_O
 STAT_SIZE = 9
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **JIT)
 def ensemble_statistics(P, S, RING, PIPE, samples, start, done, stats):
     """Run ``samples`` more samples of every member (rows of P, S, RING, PIPE) in parallel and add
     the sums of the samples numbered ``start`` or later (``done`` were run before) to ``stats``.

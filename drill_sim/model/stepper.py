@@ -76,6 +76,11 @@ def cells_per_sector(blades: int, surface_speed: float, dt: float) -> int:
     return min(MAX_CELLS_PER_SECTOR, max(MIN_CELLS_PER_SECTOR, cells))
 
 
+def ring_length(slots: int) -> int:
+    """The smallest power of two that holds ``slots``: ring slots are then indices masked, not divided."""
+    return 1 << max(0, slots - 1).bit_length()
+
+
 class Stepper:
     """One RGD trajectory advanced with a fixed time step by the compiled kernel.
 
@@ -107,6 +112,7 @@ class Stepper:
         p[k.P_DT], p[k.P_DT_M], p[k.P_DT_I] = dt, dt / string.bha_mass, dt / string.bha_inertia
         p[k.P_C_T], p[k.P_C_A] = string.torsional_damping, string.axial_damping
         p[k.P_CELLS], p[k.P_DELTA], p[k.P_INV_DELTA] = self.cells, self.delta, 1.0 / self.delta
+        p[k.P_RING_MASK] = ring_length(self.cells + 1) - 1
         p[k.P_RIGID] = 1.0 if self.rigid_torsion else 0.0
         p[k.P_STIFFNESS] = string.torsional_stiffness
         p[k.P_SUBMERGED_WEIGHT] = string.submerged_weight
@@ -119,6 +125,7 @@ class Stepper:
             p[k.P_STRING_MODEL] = k.DISTRIBUTED
             p[k.P_Z_T], p[k.P_Z_A] = grid.torsional_impedance, grid.axial_impedance
             p[k.P_NODES_T], p[k.P_NODES_A] = grid.torsional_nodes, grid.axial_nodes
+            p[k.P_PIPE_MASK] = ring_length(1 + max(grid.torsional_nodes, grid.axial_nodes)) - 1
             p[k.P_LOSS_T] = grid.torsional_damping * grid.torsional_node_length
             p[k.P_LOSS_A] = grid.axial_damping * grid.axial_node_length
             p[k.P_WEIGHT_NODE] = grid.weight_per_length * grid.axial_node_length
@@ -153,9 +160,9 @@ class Stepper:
         self.s = s = np.zeros(k.S_SIZE)
         self.set_surface_rpm(float(self.params["surface.rpm"]))
         self.set_applied_weight(float(self.params["surface.wob"]))
-        self.surface = ring = np.zeros(self.cells + 1)
+        self.surface = ring = np.zeros(int(self.p[k.P_RING_MASK]) + 1)
         grid = self.pipe_grid
-        self.pipe = np.zeros((4, 1 + max(grid.torsional_nodes, grid.axial_nodes) if grid else 1))
+        self.pipe = np.zeros((4, int(self.p[k.P_PIPE_MASK]) + 1))
         speed, weight = self.surface_speed, self.applied_weight
         if self.params["sim.initial_state"] == "rest":
             s[k.S_OMEGA_TOP] = 0.0 if self.top_drive is not None else speed
