@@ -1,13 +1,16 @@
-"""Speed of the model and of `drill_sim simulate` (prints ratios, never asserts).
+"""Speed of the compiled stepper and of `drill_sim simulate` (prints ratios, never asserts).
 
     .venv/bin/python bench/simulate_speed.py [--duration 600]
 
-End to end: `simulate` on config/default.yaml at 60 rpm / 80 kN (stick-slip), every output
-topic at 100 Hz into a bag. Stepper alone: the same run without outputs.
+Stepper alone: the kernel's advance, warm, for the lumped and the distributed string (default
+config at 60 rpm / 80 kN: stick-slip; lossless, and the 3000 m string with damping per metre).
+End to end: `drill_sim simulate` as a new process (compile cache warm), every output topic at
+100 Hz into a bag. The old pure-Python stepper measured 915 ns/step on this machine.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import subprocess
 import sys
@@ -22,34 +25,47 @@ from drill_sim.config import load_params  # noqa: E402
 from drill_sim.model.stepper import Stepper  # noqa: E402
 from drill_sim.topics import SAMPLE_TOPICS  # noqa: E402
 
+CASES = {
+    "lumped (the paper)": ("default.yaml", []),
+    "distributed, lossless": ("default.yaml", ["string.model=distributed"]),
+    "distributed 3000 m, k_t = 0.5, k_a = 50": ("field_3000m_distributed.yaml",
+                                                ["string.pipe_torsional_damping=0.5", "string.pipe_axial_damping=50"]),
+}
+
+
+def simulate(config: str, overrides: list[str], duration: float) -> tuple[float, int]:
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "bench"
+        command = [sys.executable, "-m", "drill_sim.cli", "simulate", "--params", str(ROOT / "config" / config),
+                   "--duration", str(duration), "-o", str(bag), "--quiet"]
+        for override in overrides:
+            command += ["--set", override]
+        started = time.perf_counter()
+        subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        elapsed = time.perf_counter() - started
+        return elapsed, sum(f.stat().st_size for f in bag.iterdir())
+
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds")
     args = parser.parse_args()
-    params = load_params(ROOT / "config" / "default.yaml")
-
-    stepper = Stepper(params)
-    steps = round(args.duration / stepper.dt)
-    started = time.perf_counter()
-    stepper.advance(steps)
-    elapsed = time.perf_counter() - started
-    print(f"stepper alone: {args.duration / elapsed:8.0f} simulated s per wall s, "
-          f"{elapsed / steps * 1e9:6.0f} ns per step ({1 / stepper.dt:.0f} steps per simulated s)")
-
-    with tempfile.TemporaryDirectory() as tmp:
-        bag = Path(tmp) / "bench"
-        command = [sys.executable, "-m", "drill_sim.cli", "simulate", "--params", str(ROOT / "config" / "default.yaml"),
-                   "--duration", str(args.duration), "-o", str(bag), "--quiet"]
+    for name, (config, overrides) in CASES.items():
+        stepper = Stepper(load_params(ROOT / "config" / config, overrides))
+        stepper.advance(10)  # load the compiled kernel
+        steps = round(args.duration / stepper.dt)
         started = time.perf_counter()
-        subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        stepper.advance(steps)
         elapsed = time.perf_counter() - started
-        size = sum(f.stat().st_size for f in bag.iterdir())
-    messages = round(args.duration * 100) * len(SAMPLE_TOPICS)
-    print(f"simulate end to end (process start, {len(SAMPLE_TOPICS)} topics at 100 Hz into the bag): "
-          f"{args.duration / elapsed:8.0f} simulated s per wall s, {messages / elapsed:9.0f} messages per wall s, "
-          f"bag {size / 1e6:.1f} MB")
-    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, Python {platform.python_version()}, "
+        print(f"stepper, {name}: {elapsed / steps * 1e9:6.1f} ns per step, {args.duration / elapsed:8.0f}x real time "
+              f"({1 / stepper.dt:.0f} steps per simulated s)")
+    for name, (config, overrides) in CASES.items():
+        elapsed, size = simulate(config, overrides, args.duration)
+        messages = round(args.duration * 100) * len(SAMPLE_TOPICS)
+        print(f"simulate end to end, {name} ({len(SAMPLE_TOPICS)} topics at 100 Hz into the bag, process start "
+              f"included): {args.duration / elapsed:7.0f}x real time, {messages / elapsed:9.0f} messages per wall s, "
+              f"bag {size / 1e6:.1f} MB")
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"{time.strftime('%Y-%m-%d')}")
 
 

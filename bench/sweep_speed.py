@@ -1,9 +1,11 @@
-"""Wall time per simulated step per trajectory: the vectorised ensemble against the single stepper.
+"""Ensembles and sweeps: ns per step per trajectory, and a 1000-case sweep in-process and on Dask.
 
     .venv/bin/python bench/sweep_speed.py
 
-Default config, members spread over 40-240 rpm and 40-120 kN (stick-slip and not), 3 s of
-simulated time each (8100 steps) after 0.2 s of warm-up. Prints, never asserts.
+Ensemble: default config, members spread over 40-240 rpm and 40-120 kN (stick-slip and not),
+30 s of simulated time each after a warm-up, both cores (prange). Sweep: 40 x 25 cases of 30 s
+(81 t*) with `drill_sim sweep`'s own functions, in this process and on a local Dask cluster of
+2 workers (cluster start included). Prints, never asserts.
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -20,7 +23,8 @@ sys.path.insert(0, str(ROOT))
 
 from drill_sim.config import load_params  # noqa: E402
 from drill_sim.model.ensemble import Ensemble  # noqa: E402
-from drill_sim.model.stepper import Stepper  # noqa: E402
+from drill_sim.model.kernel import P_STEPS_PER_SAMPLE  # noqa: E402
+from drill_sim.sweep import grid, parse_range, run_cases  # noqa: E402
 
 
 def members(count: int) -> list[dict]:
@@ -31,20 +35,23 @@ def members(count: int) -> list[dict]:
 
 
 def main() -> None:
-    stepper = Stepper(load_params(ROOT / "config" / "default.yaml"))
-    steps = round(3.0 / stepper.dt)
-    stepper.advance(steps // 15)
-    started = time.perf_counter()
-    stepper.advance(steps)
-    single = (time.perf_counter() - started) / steps * 1e9
-    print(f"single-trajectory stepper: {single:8.0f} ns per step")
+    print(f"numba {numba.__version__}, {numba.get_num_threads()} threads")
     for count in (1, 100, 1000, 4000):
         ensemble = Ensemble(members(count))
-        ensemble.advance(steps // 15)
+        ensemble.statistics(10, 0)  # warm-up and compile-cache load
+        samples = 3000
+        steps = samples * int(ensemble.P[0, P_STEPS_PER_SAMPLE])
         started = time.perf_counter()
-        ensemble.advance(steps)
+        ensemble.statistics(samples, 0, blocks=1)
         per = (time.perf_counter() - started) / steps / count * 1e9
-        print(f"ensemble K = {count:5d}: {per:8.0f} ns per step per trajectory ({single / per:5.1f}x the single stepper)")
+        print(f"ensemble K = {count:5d}: {per:7.1f} ns per step per trajectory")
+    params = load_params(ROOT / "config" / "default.yaml")
+    cases = grid(params, [parse_range("rpm", "surface.rpm", "40:240:40"), parse_range("wob", "surface.wob",
+                                                                                   "40000:120000:25")])
+    for label, workers in (("in-process", 0), ("local Dask cluster, 2 workers", 2)):
+        started = time.perf_counter()
+        run_cases(cases, 30.0, 0.5, workers=workers, chunk_size=100)
+        print(f"sweep of {len(cases)} cases x 30 s, {label}: {time.perf_counter() - started:6.2f} s wall")
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"numpy {np.__version__}, {time.strftime('%Y-%m-%d')}")
 

@@ -20,6 +20,7 @@ from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
 from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples
 from drill_sim.config import ConfigError, load_params, load_scenario
+from drill_sim.model.distributed import torsional_frequencies
 from drill_sim.model.lumped import (
     RPM_TO_RAD_S,
     axial_critical_speed,
@@ -86,7 +87,33 @@ def cmd_info(args: argparse.Namespace) -> None:
         "" if steady.depth_of_cut > 0 else "  no drilling: W_o <= a l sigma, the wear flats carry the weight",
         f"steady drilling is axially unstable (stick-slip expected) below {critical / RPM_TO_RAD_S:.4g} rpm",
     ]
+    if stepper.pipe_grid is not None:
+        lines += distributed_info(stepper)
     print("\n".join(line for line in lines if line))
+
+
+def distributed_info(stepper) -> list[str]:
+    """The distributed string: waves, grids and the rounding of the pipe length, natural frequencies."""
+    grid, string = stepper.pipe_grid, stepper.string
+    frequencies = torsional_frequencies(grid.pipe_inertia, string.bha_inertia, grid.length, grid.torsional_wave_speed)
+    lumped = math.sqrt(string.torsional_stiffness / string.bha_inertia) / (2 * math.pi)
+    return [
+        "distributed string (string.model: distributed; the lumped values above are its equivalent spring)",
+        f"  torsional waves v_T = {grid.torsional_wave_speed:.6g} m/s, Z_T = {grid.torsional_impedance:.6g} N m s/rad, "
+        f"travel L/v_T = {grid.torsional_travel_time:.6g} s",
+        f"  axial waves v_A = {grid.axial_wave_speed:.6g} m/s, Z_A = {grid.axial_impedance:.6g} N s/m, "
+        f"travel L/v_A = {grid.axial_travel_time:.6g} s",
+        f"  grids: {grid.torsional_nodes} torsional nodes of {grid.torsional_node_length:.4g} m "
+        f"(pipe length {grid.length:g} m rounded to {grid.torsional_length:.6g} m), {grid.axial_nodes} axial nodes "
+        f"of {grid.axial_node_length:.4g} m (rounded to {grid.axial_length:.6g} m)",
+        f"  pipe inertia I_pipe = {grid.pipe_inertia:.5g} kg m^2 ({grid.pipe_inertia / string.bha_inertia:.3g} x the "
+        f"BHA's), buoyant weight {grid.weight_per_length:.5g} N/m, BHA weight W_b = {grid.bha_weight:.6g} N",
+        "  torsional natural frequencies (k L tan k L = I_pipe/I): "
+        + ", ".join(f"{f:.4g} Hz" for f in frequencies)
+        + f"; the lumped spring: sqrt(C/I)/2pi = {lumped:.4g} Hz",
+        f"  damping per metre: k_t = {grid.torsional_damping:g} N m s/rad/m, k_a = {grid.axial_damping:g} N s/m/m"
+        + (" (lossless)" if grid.torsional_damping == grid.axial_damping == 0 else ""),
+    ]
 
 
 class Progress:

@@ -207,3 +207,50 @@ def test_distributed_overrides_of_the_lumped_spring_are_refused():
     for name in ("string.torsional_stiffness", "string.submerged_weight"):
         with pytest.raises(ConfigError, match=name):
             load_params(config("default.yaml"), [DISTRIBUTED, f"{name}=1000"])
+
+
+# --- D7: the node, bags and resimulate with the distributed string ------------------------------------
+def test_d7_the_node_publishes_waves_and_its_bag_resimulates_bit_for_bit(tmp_path):
+    import subprocess
+
+    from ros_helpers import Client, NodeProcess
+    from rosbags.highlevel import AnyReader
+    from std_msgs.msg import Float64, Float64MultiArray
+
+    from drill_sim.bags.reader import BagReader
+    from helpers import cli_env
+
+    bag = tmp_path / "waves"
+    client = Client("waves")
+    torque = client.subscribe("/string/torque_profile", Float64MultiArray)
+    speed = client.subscribe("/string/speed_profile", Float64MultiArray)
+    hook = client.subscribe("/surface/hook_velocity", Float64)
+    rpm = client.publisher("/surface/rpm_setpoint", Float64)
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=10.0", f"record.path:={bag}", params="default_distributed.yaml")
+    try:
+        client.wait_for(lambda: len(hook) > 100, 30.0, "hook velocity samples")
+        client.wait_for_subscribers(rpm)
+        rpm.publish(Float64(data=90.0))
+        client.wait_for(lambda: len(torque) > 100, 30.0, "profiles")
+    finally:
+        assert node.stop() == 0, node.output
+        client.close()
+    message = torque[-1][1]
+    assert len(message.data) == 64 and message.layout.dim[0].size == 64
+    assert message.layout.dim[0].label == "depth_from_top_0_to_1000_m_evenly_spaced"
+    assert len(speed[-1][1].data) == 64
+    # 10 profiles per simulated second against 100 samples: one profile per 10 hook-velocity samples
+    assert abs(len(hook) / len(torque) - 10.0) < 1.0
+    with BagReader(bag) as reader:
+        counts = {}
+        for info, _, _ in reader.messages():
+            counts[info.topic] = counts.get(info.topic, 0) + 1
+    assert counts["/string/torque_profile"] == counts["/surface/hook_velocity"] // 10
+    with AnyReader([bag]) as reader:  # rosbags decodes the profiles
+        connection = next(c for c in reader.connections if c.topic == "/string/speed_profile")
+        _, _, raw = next(reader.messages(connections=[connection]))
+        assert len(reader.deserialize(raw, connection.msgtype).data) == 64
+    result = subprocess.run(["drill_sim", "resimulate", str(bag), "-o", str(tmp_path / "again")], capture_output=True,
+                            text=True, env=cli_env(), timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "bit for bit" in result.stdout
