@@ -149,7 +149,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
         scenario = Scenario(entries, float(params["surface.rpm"]), float(params["surface.wob"]),
                             stepper.string.submerged_weight)
     total = max(1, round(args.duration * sim.publish_rate))
-    batch = max(1, round(sim.publish_rate))
+    batch = max(1, round(10 * sim.publish_rate))  # 10 simulated s a call: the kernel and the bag writer work on arrays
     started = time.monotonic()
     progress = None if args.quiet else Progress()
     chunks = []

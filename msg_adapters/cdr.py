@@ -7,6 +7,7 @@ samples becomes bag payloads without a per-message Python call.
 from __future__ import annotations
 
 import struct
+from functools import lru_cache
 
 import numpy as np
 
@@ -60,6 +61,7 @@ def string_value(data: bytes) -> str:
     return data[8:8 + length - 1].decode("utf-8")
 
 
+@lru_cache(maxsize=16)
 def stamped_vectors_dtype(frame_id: str) -> np.dtype:
     """Header (stamp, frame_id) then two Vector3: WrenchStamped (force, torque) or TwistStamped (linear, angular)."""
     length = len(frame_id.encode("utf-8")) + 1

@@ -17,6 +17,7 @@ from __future__ import annotations
 import struct
 import time
 import zlib
+from functools import lru_cache
 from pathlib import Path
 from types import TracebackType
 from typing import Mapping, Sequence
@@ -52,12 +53,22 @@ def _record(opcode: int, body: bytes) -> bytes:
     return struct.pack("<BQ", opcode, len(body)) + body
 
 
+@lru_cache(maxsize=64)
+def _row_dtype(payload_dtypes: tuple[np.dtype, ...]) -> np.dtype:
+    """One row of write_fixed: a whole MCAP message record (header and CDR) per payload."""
+    fields: list[tuple[str, object]] = []
+    for j, payload in enumerate(payload_dtypes):
+        fields += [(f"op{j}", "u1"), (f"len{j}", "<u8"), (f"ch{j}", "<u2"), (f"seq{j}", "<u4"),
+                   (f"log{j}", "<u8"), (f"pub{j}", "<u8"), (f"data{j}", payload)]
+    return np.dtype(fields)
+
+
 class _Channel:
     def __init__(self, channel_id: int, topic: str, msgtype: str, qos: list[dict]) -> None:
         self.id, self.topic, self.msgtype, self.qos = channel_id, topic, msgtype, qos
         self.count = 0
-        self.index_times: list[int] = []
-        self.index_offsets: list[int] = []
+        # message index of the open chunk: (log time, offset) pairs, as arrays a batch at a time
+        self.index: list[np.ndarray] = []
 
 
 class BagWriter:
@@ -126,8 +137,7 @@ class BagWriter:
     def write(self, channel_id: int, log_time: int, data: bytes, publish_time: int | None = None) -> None:
         """One serialized message."""
         channel = self._channels[channel_id]
-        channel.index_times.append(log_time)
-        channel.index_offsets.append(len(self._chunk))
+        channel.index.append(np.array([[log_time, len(self._chunk)]], dtype="<u8"))
         channel.count += 1
         self._chunk += MESSAGE_PREFIX.pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time,
                                            log_time if publish_time is None else publish_time)
@@ -143,11 +153,7 @@ class BagWriter:
         rows = len(log_times)
         if rows == 0:
             return
-        fields: list[tuple[str, object]] = []
-        for j, payload in enumerate(payloads):
-            fields += [(f"op{j}", "u1"), (f"len{j}", "<u8"), (f"ch{j}", "<u2"), (f"seq{j}", "<u4"),
-                       (f"log{j}", "<u8"), (f"pub{j}", "<u8"), (f"data{j}", payload.dtype)]
-        row = np.zeros(rows, dtype=np.dtype(fields))
+        row = np.zeros(rows, dtype=_row_dtype(tuple(payload.dtype for payload in payloads)))
         times = np.asarray(log_times, dtype=np.uint64)
         base = len(self._chunk)
         for j, (channel_id, payload) in enumerate(zip(channel_ids, payloads)):
@@ -159,8 +165,10 @@ class BagWriter:
             row[f"data{j}"] = payload
             channel = self._channels[channel_id]
             offset = base + row.dtype.fields[f"op{j}"][1]
-            channel.index_times.extend(times.tolist())
-            channel.index_offsets.extend(range(offset, offset + rows * row.dtype.itemsize, row.dtype.itemsize))
+            pairs = np.empty((rows, 2), dtype="<u8")
+            pairs[:, 0] = times
+            pairs[:, 1] = np.arange(offset, offset + rows * row.dtype.itemsize, row.dtype.itemsize, dtype=np.uint64)
+            channel.index.append(pairs)
             channel.count += rows
         self._chunk += row.tobytes()
         self._note_times(int(times.min()), int(times.max()), rows * len(payloads))
@@ -198,16 +206,13 @@ class BagWriter:
         index_offsets = []
         index_start = self._file.tell()
         for channel in self._channels:
-            if not channel.index_times:
+            if not channel.index:
                 continue
-            pairs = np.empty((len(channel.index_times), 2), dtype="<u8")
-            pairs[:, 0] = channel.index_times
-            pairs[:, 1] = channel.index_offsets
+            pairs = np.concatenate(channel.index)
             index_offsets.append(struct.pack("<HQ", channel.id, self._file.tell()))
             body = pairs.tobytes()
             self._file.write(_record(OP_MESSAGE_INDEX, struct.pack("<HI", channel.id, len(body)) + body))
-            channel.index_times.clear()
-            channel.index_offsets.clear()
+            channel.index.clear()
         index_length = self._file.tell() - index_start
         offsets = b"".join(index_offsets)
         self._chunk_indexes.append(_record(

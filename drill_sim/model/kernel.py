@@ -395,7 +395,7 @@ def fill_profile(p, s, pipe, profile):
         profile[1, k] = (down - up) / (2.0 * p[P_Z_T])
 
 
-@njit(**JIT)
+@njit(nogil=True, **JIT)
 def run_samples(p, s, ring, pipe, m, window, queues, surface_speed, applied_weight, out, profile_every, profiles):
     """One output sample per row of ``out`` (columns SAMPLE_FIELDS); sample i runs at the setpoints
     ``surface_speed[i]`` (rad/s) and ``applied_weight[i]`` (N). Every ``profile_every``-th sample
@@ -428,7 +428,7 @@ STAT_SPEED, STAT_MAX, STAT_MIN, STAT_STUCK, STAT_RATE, STAT_TORQUE, STAT_DEPTH_O
 STAT_SIZE = 9
 
 
-@njit(parallel=True, **JIT)
+@njit(parallel=True, nogil=True, **JIT)
 def ensemble_statistics(P, S, RING, PIPE, samples, start, done, stats):
     """Run ``samples`` more samples of every member (rows of P, S, RING, PIPE) in parallel and add
     the sums of the samples numbered ``start`` or later (``done`` were run before) to ``stats``.
