@@ -213,12 +213,12 @@ def test_distributed_overrides_of_the_lumped_spring_are_refused():
 def test_d7_the_node_publishes_waves_and_its_bag_resimulates_bit_for_bit(tmp_path):
     import subprocess
 
+    from helpers import cli_env
     from ros_helpers import Client, NodeProcess
     from rosbags.highlevel import AnyReader
     from std_msgs.msg import Float64, Float64MultiArray
 
     from drill_sim.bags.reader import BagReader
-    from helpers import cli_env
 
     bag = tmp_path / "waves"
     client = Client("waves")
