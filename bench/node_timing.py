@@ -2,9 +2,10 @@
 
     .venv/bin/python bench/node_timing.py
 
+0. Start to first sample with an empty and with a warm compile cache.
 1. real_time_factor 1, publish_rate 100: wall interval between consecutive bit/rpm messages.
 2. Setpoint-to-output latency: publish an rpm setpoint, wait for surface/rpm to show it.
-3. CPU of the node process over that run, as % of one core.
+3. CPU of the node process over that run, as % of one core (lumped and distributed string).
 4. The highest real_time_factor the node sustains with every output published.
 """
 from __future__ import annotations
@@ -14,6 +15,7 @@ import platform
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -33,11 +35,11 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
 
-def start_node(factor: float) -> subprocess.Popen:
+def start_node(factor: float, params: str = "default.yaml", **env: str) -> subprocess.Popen:
     executable = Path(sys.executable).parent / "drill_sim_node"
-    return subprocess.Popen([str(executable), "--ros-args", "--params-file", str(ROOT / "config" / "default.yaml"),
+    return subprocess.Popen([str(executable), "--ros-args", "--params-file", str(ROOT / "config" / params),
                              "-p", f"sim.real_time_factor:={factor}"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.DEVNULL, env={**os.environ, **env})
 
 
 def cpu_seconds(pid: int) -> float:
@@ -82,8 +84,25 @@ def percentiles(values: np.ndarray) -> str:
             f"max {np.max(values):.2f} ms")
 
 
-def real_time(probe: Probe) -> None:
-    node = start_node(1.0)
+def first_sample(probe: Probe) -> None:
+    """Wall time from starting the node process to the first /clock a client receives, with the
+    compile cache empty (NUMBA_CACHE_DIR a new directory: the kernel is compiled) and then warm."""
+    with tempfile.TemporaryDirectory() as cache:
+        for label in ("cold (empty compile cache)", "warm (cached kernel)"):
+            probe.clock.clear()
+            started = time.monotonic()
+            node = start_node(1.0, NUMBA_CACHE_DIR=cache)
+            try:
+                seen = probe.wait(lambda: len(probe.clock) > 0, 120.0)
+                elapsed = probe.clock[0][0] - started if seen else float("nan")
+                print(f"node start to first sample, {label}: {elapsed:.2f} s")
+            finally:
+                node.send_signal(signal.SIGINT)
+                node.wait(timeout=20)
+
+
+def real_time(probe: Probe, params: str = "default.yaml") -> None:
+    node = start_node(1.0, params)
     try:
         probe.wait(lambda: len(probe.rpm) > 100, 20.0)
         probe.wait(lambda: probe.setpoint.get_subscription_count() > 0, 10.0)
@@ -100,7 +119,7 @@ def real_time(probe: Probe) -> None:
         intervals = np.diff(np.array(probe.rpm[first:])) * 1e3
         print(f"real_time_factor 1, 100 Hz: bit/rpm interval {percentiles(intervals)} ({len(intervals)} intervals)")
         print(f"setpoint -> surface/rpm latency: {percentiles(np.array(latencies))} ({len(latencies)} of 100 seen)")
-        print(f"node CPU at real_time_factor 1: {100 * cpu:.1f} % of one core")
+        print(f"node CPU at real_time_factor 1, {params}: {100 * cpu:.1f} % of one core")
     finally:
         node.send_signal(signal.SIGINT)
         node.wait(timeout=20)
@@ -108,7 +127,7 @@ def real_time(probe: Probe) -> None:
 
 def sustained(probe: Probe) -> None:
     best = 0.0
-    for factor in (10, 25, 50, 100, 150, 200, 300):
+    for factor in (10, 25, 50, 100, 150, 200, 300, 400, 600):
         probe.clock.clear()
         node = start_node(float(factor))
         try:
@@ -137,8 +156,12 @@ def sustained(probe: Probe) -> None:
 
 def main() -> None:
     rclpy.init()
+    probe = Probe("start_probe", light=True)
+    first_sample(probe)
+    probe.close()
     probe = Probe("timing_probe")
     real_time(probe)
+    real_time(probe, "default_distributed.yaml")
     probe.close()
     probe = Probe("clock_probe", light=True)
     sustained(probe)

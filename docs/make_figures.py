@@ -20,7 +20,7 @@ from drill_sim.config import load_params, load_scenario  # noqa: E402
 from drill_sim.model.lumped import characteristic_length  # noqa: E402
 from drill_sim.model.scenario import Scenario  # noqa: E402
 from drill_sim.model.simulation import Simulation  # noqa: E402
-from drill_sim.plots import es_diagram, plot_run, plot_sweep  # noqa: E402
+from drill_sim.plots import es_diagram, plot_run, plot_sweep, run_picture_data  # noqa: E402
 from drill_sim.sweep import critical_rpm, grid, parse_range, run_cases  # noqa: E402
 
 OUT = ROOT / "docs" / "figures"
@@ -89,7 +89,7 @@ def fig15() -> None:
     for axis, (overrides, label) in zip(axes, (([], "case C, β = 0.276"),
                                                 (["rock.friction_coefficient=2.0"], "case C speed, β = 1.2"))):
         sim, rows = run("paper_fig12_c.yaml", *overrides, duration=100.0)
-        es_diagram(axis, rows[rows["time"] > 50.0], sim.stepper.params)
+        es_diagram(axis, run_picture_data(rows[rows["time"] > 50.0], sim.stepper.params, ["es"])["es"], sim.stepper.params)
         axis.set_title(f"Fig. 15: E–S diagram, {label}", fontsize="small")
     figure.savefig(OUT / "fig15_es.png", dpi=100)
     plt.close(figure)
@@ -105,7 +105,8 @@ def field_rpm_step() -> None:
         with SimulationBagWriter(bag, params) as writer:
             before = len(sim.applied)
             writer.write(sim.run(6000, scenario), sim.applied[before:])
-        rows, stored = read_samples(bag)
+        recorded = read_samples(bag)
+        rows, stored = recorded.rows, recorded.params
     plot_run(rows, stored, OUT / "field_rpm_step.png", (1600, 900),
              title="default field case: 60 rpm, 80 kN, then 180 rpm at 30 s")
 

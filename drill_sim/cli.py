@@ -277,9 +277,9 @@ def cmd_plot(args: argparse.Namespace) -> None:
     unknown = [panel for panel in args.topics if panel not in PANELS]
     if unknown:
         raise UsageError(f"--topics {unknown[0]}: expected some of {', '.join(PANELS)}")
-    rows, params = read_samples(args.bag)
-    if len(rows) and rows["time"][0] > 1e9:  # wall-clock log times (drill_sim_record): start at 0
-        rows["time"] -= rows["time"][0]
+    recorded = read_samples(args.bag)
+    rows, params = recorded.rows, recorded.params
+    say_missing(args.bag, recorded.missing)
     relative = np.round(rows["time"], 6)
     keep = np.ones(len(rows), dtype=bool)
     if args.start is not None:
@@ -288,8 +288,14 @@ def cmd_plot(args: argparse.Namespace) -> None:
         keep &= relative <= args.end
     if not keep.any():
         raise UsageError(f"{args.bag}: no output samples between --start and --end")
-    plot_run(rows[keep], params, Path(args.output), size, args.topics or PANELS, title=str(args.bag))
-    print(f"wrote {args.output} ({size[0]}x{size[1]} px, {int(keep.sum())} samples)")
+    drawn = plot_run(rows[keep], params, Path(args.output), size, args.topics or PANELS, title=str(args.bag))
+    print(f"wrote {args.output} ({size[0]}x{size[1]} px, {int(keep.sum())} samples; panels: {', '.join(drawn)})")
+
+
+def say_missing(bag: str, missing: Sequence[str]) -> None:
+    """One line for the columns a bag does not hold (they are left out, not drawn empty)."""
+    if missing:
+        print(f"{bag}: no topic for {', '.join(missing)}; left out", file=sys.stderr)
 
 
 def cmd_sweep(args: argparse.Namespace) -> None:
@@ -363,7 +369,9 @@ class ChunkProgress(Progress):
 
 
 def cmd_summary(args: argparse.Namespace) -> None:
-    rows, params = read_samples(args.bag)
+    recorded = read_samples(args.bag)
+    rows, params = recorded.rows, recorded.params
+    say_missing(args.bag, recorded.missing)
     if args.until is not None:
         rows = rows[rows["time"] <= args.until]
     if not len(rows):

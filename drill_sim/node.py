@@ -72,6 +72,7 @@ from msg_adapters.ros import QOS, diagnostics, message_class
 TICK_BUDGET = 0.05  # s of wall time one tick may spend stepping before it lets callbacks run
 TICK_BLOCK = 64     # samples per kernel call within a tick
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
+OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
 
 
@@ -131,6 +132,7 @@ class DrillSimNode(Node):
         self._last_warning: dict[str, float] = {}
         self._diagnostics_mark = (time.monotonic(), 0.0)
         self.achieved_factor = 0.0
+        self.periods_behind = 0  # consecutive 1 s diagnostics periods below 90 % of the target factor
         self.create_timer(1.0, self._locked(self._publish_diagnostics), clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Stepping runs in a thread of its own that sleeps until the next sample is due: an
         # executor timer at 100 Hz would cost more CPU in rclpy's wait-set handling than the
@@ -180,6 +182,7 @@ class DrillSimNode(Node):
                 self.sim.apply(kind, float(updated[name]))
         if "sim.real_time_factor" in changed:
             self.pacer.rebase(time.monotonic(), self.sim.time, float(updated["sim.real_time_factor"]))
+            self._restart_rate_window()
         return SetParametersResult(successful=True)
 
     # --- inputs and services -------------------------------------------------------------
@@ -197,7 +200,7 @@ class DrillSimNode(Node):
         self._close_bag()
         self.sim = Simulation(self.params)
         self.pacer.rebase(time.monotonic(), 0.0)
-        self._diagnostics_mark = (time.monotonic(), 0.0)
+        self._restart_rate_window()
         self._open_bag()
         response.success = True
         response.message = "reset to the initial state, simulated time 0" + (
@@ -210,6 +213,7 @@ class DrillSimNode(Node):
             self.pacer.pause(now, self.sim.time)
         else:
             self.pacer.resume(now)
+        self._restart_rate_window()
         response.success = True
         response.message = f"{'paused' if request.data else 'running'} at simulated time {self.sim.time:.3f} s"
         return response
@@ -245,9 +249,7 @@ class DrillSimNode(Node):
             if time.monotonic() - started > TICK_BUDGET:
                 break
         if self.pacer.behind(time.monotonic(), self.rate, self.sim.samples_done) > max(1, self.rate * TICK_BUDGET):
-            self.overruns += 1
-            self._warn("overrun", f"cannot keep up with real-time factor {self.pacer.factor:g} "
-                                  f"(achieved {self.achieved_factor:.3g}); simulated time stays exact")
+            self.overruns += 1  # counted in /diagnostics; the warning waits for a sustained shortfall
         self._publish(np.concatenate(blocks), self.sim.take_profiles())
 
     def _publish(self, samples: np.ndarray, profiles: list[tuple[float, np.ndarray]]) -> None:
@@ -269,6 +271,11 @@ class DrillSimNode(Node):
             self.recorder.write(samples, applied)
             self.recorder.write_profiles(profiles)
 
+    def _restart_rate_window(self) -> None:
+        """Measure the achieved factor afresh (after a pause, a reset or a new target)."""
+        self._diagnostics_mark = (time.monotonic(), self.sim.time)
+        self.periods_behind = 0
+
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
         wall_mark, sim_mark = self._diagnostics_mark
@@ -278,6 +285,10 @@ class DrillSimNode(Node):
         stepper = self.sim.stepper
         mode = MODE_NAMES[stepper.mode]
         behind = self.pacer.factor > 0 and not self.pacer.paused and self.achieved_factor < 0.9 * self.pacer.factor
+        self.periods_behind = self.periods_behind + 1 if behind else 0
+        if self.periods_behind >= OVERRUN_WINDOW:
+            self._warn("overrun", f"cannot keep up with real-time factor {self.pacer.factor:g}: achieved "
+                                  f"{self.achieved_factor:.3g} for {self.periods_behind} s; simulated time stays exact")
         values: dict[str, Any] = {
             "mode": mode,
             "sim_time": self.sim.time,

@@ -21,63 +21,95 @@ MODE_COLOURS = ("#4c9a2a", "#d62728", "#ff7f0e", "#7f7f7f")  # cutting, stick, c
 DPI = 100
 
 
+PANEL_COLUMNS = {"speed": ("angular_velocity",), "torque": ("torque",), "wob": ("weight",),
+                 "depth_of_cut": ("depth_of_cut",), "mode": ("angular_velocity",),
+                 "es": ("weight", "torque", "depth_of_cut")}
+
+
+def run_picture_data(rows: np.ndarray, params: Mapping[str, Value],
+                     panels: Sequence[str] = PANELS) -> dict[str, dict[str, np.ndarray]]:
+    """What ``plot_run`` draws, panel by panel, in the units of the axes. A panel whose columns the
+    bag does not hold (all NaN) is left out, never drawn empty."""
+    have = {name: bool(np.isfinite(rows[name]).any()) if name != "mode" else True for name in rows.dtype.names}
+    t = rows["time"]
+    data: dict[str, dict[str, np.ndarray]] = {}
+    for panel in panels:
+        if not all(have[column] for column in PANEL_COLUMNS[panel]):
+            continue
+        if panel == "speed":
+            data[panel] = {"time": t, "bit": rows["angular_velocity"] / RPM_TO_RAD_S}
+            if have["surface_speed"]:
+                data[panel]["surface"] = rows["surface_speed"] / RPM_TO_RAD_S
+        elif panel == "torque":
+            data[panel] = {"time": t, "on bit": rows["torque"] / 1e3}
+            if have["surface_torque"]:
+                data[panel]["surface"] = rows["surface_torque"] / 1e3
+        elif panel == "wob":
+            data[panel] = {"time": t, "WOB": rows["weight"] / 1e3}
+        elif panel == "depth_of_cut":
+            data[panel] = {"time": t, "d": rows["depth_of_cut"] * 1e3}
+        elif panel == "mode":
+            data[panel] = {"time": t, "mode": np.asarray(rows["mode"])}
+        else:
+            bit = bit_rock_from(params)
+            cutting = rows["depth_of_cut"] > 1e-6
+            depth = rows["depth_of_cut"][cutting]
+            data[panel] = {"S": rows["weight"][cutting] / (bit.bit_radius * depth),
+                           "E": 2 * rows["torque"][cutting] / (bit.bit_radius ** 2 * depth)}
+    return data
+
+
 def plot_run(rows: np.ndarray, params: Mapping[str, Value], path: Path, size: tuple[int, int],
-             panels: Sequence[str] = PANELS, title: str = "") -> None:
-    """Time traces on a shared axis (speeds, torques, WOB, depth of cut, mode band) and the E-S diagram."""
-    time_panels = [p for p in PANELS[:-1] if p in panels]
-    with_es = "es" in panels
+             panels: Sequence[str] = PANELS, title: str = "") -> list[str]:
+    """Time traces on a shared axis (speeds, torques, WOB, depth of cut, mode band) and the E-S diagram;
+    returns the panels drawn."""
+    data = run_picture_data(rows, params, panels)
+    time_panels = [p for p in PANELS[:-1] if p in data]
+    with_es = "es" in data
     figure = plt.figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI)
     grid = figure.add_gridspec(max(1, len(time_panels)), 2 if with_es else 1,
                                width_ratios=[2.2, 1] if with_es else [1], hspace=0.12, wspace=0.25)
-    t = rows["time"]
     axes = []
+    labels = {"speed": "rpm", "torque": "torque, kN m", "wob": "WOB, kN", "depth_of_cut": "d, mm/rev"}
     for index, panel in enumerate(time_panels):
         axis = figure.add_subplot(grid[index, 0], sharex=axes[0] if axes else None)
         axes.append(axis)
-        if panel == "speed":
-            axis.plot(t, rows["surface_speed"] / RPM_TO_RAD_S, label="surface", lw=0.8)
-            axis.plot(t, rows["angular_velocity"] / RPM_TO_RAD_S, label="bit", lw=0.8)
-            axis.set_ylabel("rpm")
-        elif panel == "torque":
-            axis.plot(t, rows["torque"] / 1e3, label="on bit", lw=0.8)
-            axis.plot(t, rows["surface_torque"] / 1e3, label="surface", lw=0.8)
-            axis.set_ylabel("torque, kN m")
-        elif panel == "wob":
-            axis.plot(t, rows["weight"] / 1e3, lw=0.8, color="C2")
-            axis.set_ylabel("WOB, kN")
-        elif panel == "depth_of_cut":
-            axis.plot(t, rows["depth_of_cut"] * 1e3, lw=0.8, color="C4")
-            axis.set_ylabel("d, mm/rev")
-        else:
-            axis.imshow(rows["mode"][np.newaxis, :], aspect="auto", cmap=ListedColormap(MODE_COLOURS),
+        series = data[panel]
+        t = series["time"]
+        if panel == "mode":
+            axis.imshow(series["mode"][np.newaxis, :], aspect="auto", cmap=ListedColormap(MODE_COLOURS),
                         vmin=-0.5, vmax=3.5, extent=(t[0], t[-1], 0, 1), interpolation="nearest")
             axis.set_yticks([])
             axis.set_ylabel("mode")
             axis.legend(handles=[Patch(color=c, label=n.replace("_", " ")) for c, n in zip(MODE_COLOURS, MODE_NAMES)],
                         loc="upper right", ncol=4, fontsize="x-small")
-        if panel in ("speed", "torque"):
-            axis.legend(loc="upper right", fontsize="x-small")
+        else:
+            for label, values in series.items():
+                if label != "time":
+                    axis.plot(t, values, label=label, lw=0.8)
+            axis.set_ylabel(labels[panel])
+            if len(series) > 2:
+                axis.legend(loc="upper right", fontsize="x-small")
         axis.grid(alpha=0.3)
     if axes:
         for axis in axes[:-1]:
             axis.tick_params(labelbottom=False)
         axes[-1].set_xlabel("simulated time, s")
     if with_es:
-        es_diagram(figure.add_subplot(grid[:, 1]), rows, params)
+        es_diagram(figure.add_subplot(grid[:, 1]), data["es"], params)
     if title:
         figure.suptitle(title)
     figure.savefig(path, dpi=DPI)
     plt.close(figure)
+    return time_panels + (["es"] if with_es else [])
 
 
-def es_diagram(axis: plt.Axes, rows: np.ndarray, params: Mapping[str, Value]) -> None:
+def es_diagram(axis: plt.Axes, points: Mapping[str, np.ndarray], params: Mapping[str, Value]) -> None:
     """E = 2T/(a^2 d) against S = W/(a d), the cutting point (zeta eps, eps) and the friction line."""
     bit = bit_rock_from(params)
-    a, epsilon, zeta = bit.bit_radius, bit.intrinsic_specific_energy, bit.force_ratio
+    epsilon, zeta = bit.intrinsic_specific_energy, bit.force_ratio
     beta = bit.friction_coefficient * bit.geometry_factor * zeta
-    cutting = rows["depth_of_cut"] > 1e-6
-    specific = rows["weight"][cutting] / (a * rows["depth_of_cut"][cutting])
-    energy = 2 * rows["torque"][cutting] / (a ** 2 * rows["depth_of_cut"][cutting])
+    specific, energy = points["S"], points["E"]
     axis.plot(specific / 1e6, energy / 1e6, ".", ms=1.5, alpha=0.4, label="run")
     high = max(float(np.percentile(specific, 99)) if len(specific) else 0.0, 2 * zeta * epsilon)
     line = np.linspace(zeta * epsilon, high, 50)

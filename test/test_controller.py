@@ -59,7 +59,7 @@ def run_rigs(tmp_path, rigs: dict[str, tuple[list[str], list[str]]]) -> dict[str
 
 
 def phases(bag) -> tuple[np.ndarray, np.ndarray]:
-    rows, _ = read_samples(bag)
+    rows = read_samples(bag).rows
     t = np.round(rows["time"], 6)  # sample times are whole multiples of 10 ms, up to round-off
     before = rows[(t > SWITCH_ON - 20) & (t <= SWITCH_ON)]
     after = rows[(t > END - 20) & (t <= END)]
@@ -102,8 +102,9 @@ def test_two_rigs_in_their_own_namespaces_do_not_cross_talk(tmp_path):
     assert rig2 and set(rig2) == {120.0}
     assert rig1 and 120.0 not in rig1 and abs(np.mean(rig1) - 60.0) < 5.0
     assert stats(phases(bags["/rig1"])[1])[0] == 0.0
-    rows, _ = read_samples(bags["/rig2"])
-    assert np.mean(rows["surface_speed"][rows["time"] > 10]) * 60 / (2 * np.pi) == pytest.approx(120.0)
+    rows = read_samples(bags["/rig2"]).rows
+    late = rows["time"] > rows["time"][-1] / 2  # once the controller is certainly connected
+    assert np.mean(rows["surface_speed"][late]) * 60 / (2 * np.pi) == pytest.approx(120.0)
 
 
 def test_feedback_needs_an_impedance_when_the_geometry_is_overridden():

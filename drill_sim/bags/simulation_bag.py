@@ -7,6 +7,7 @@ which it applied.
 from __future__ import annotations
 
 import json
+import struct
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,8 +25,12 @@ from drill_sim.model.simulation import (
 )
 from drill_sim.model.stepper import CONTACT_LOST, CUTTING, OFF_BOTTOM, STICK
 from drill_sim.topics import (
+    BIT_FRAME,
     BIT_RPM,
     BIT_TORQUE,
+    BIT_TWIST,
+    BIT_WRENCH,
+    CLOCK,
     HOOK_LOAD_SETPOINT,
     PARAMETER_CHANGES,
     PROFILE_TOPICS,
@@ -40,6 +45,7 @@ from msg_adapters.cdr import (
     float64_value,
     multi_array_batch,
     sample_payloads,
+    stamped_vectors_dtype,
     stamps_ns,
     string_cdr,
     string_value,
@@ -176,29 +182,147 @@ def read_run(path: str | Path) -> RecordedRun:
     return RecordedRun(params, setpoints, samples, namespace)
 
 
-def read_samples(path: str | Path) -> tuple[np.ndarray, dict[str, Value]]:
-    """The output samples of a simulator bag as SAMPLE_DTYPE rows, and its stored parameters.
+@dataclass
+class RecordedSamples:
+    """The output samples found in a bag, on the simulated-time axis, and what was not there."""
 
-    The interaction mode is not a topic; it is inferred: stick where the bit speed is 0,
-    off bottom where d < 0, contact lost where W is the cutting force alone, else cutting.
+    rows: np.ndarray                 # SAMPLE_DTYPE; a missing column is NaN
+    params: dict[str, Value]         # stored parameters over the defaults
+    missing: list[str]               # SAMPLE_DTYPE fields no topic of the bag gave
+
+
+def _clock_value(data: bytes) -> int:
+    sec, nanosec = struct.unpack_from("<iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def sample_offset(sample_log: np.ndarray, message_log: np.ndarray) -> int:
+    """The sample number of a topic's first message, counted from the first /clock sample.
+
+    A topic's messages follow the samples one for one and in order (the node publishes every topic of
+    every sample, reliably); a recorder only starts and stops each topic at its own moment, as it
+    discovers it. So the k-th message belongs to sample k + offset. A recorder logs each topic when its
+    callback runs, a few milliseconds late and not by the same amount for every topic, so log times
+    alone can be off by a sample or two; the gaps between messages are not: every topic shows the node's
+    pauses between the same two samples. The offset is the one whose gaps match the samples' best, and
+    among equals (a bag of the node itself, evenly spaced) the one whose log times match.
+    """
+    samples, messages = len(sample_log), len(message_log)
+    first = int(np.searchsorted(sample_log, message_log[0]))  # the first sample at or after the first message
+    spread = abs(messages - samples) + 5
+    gaps, sample_gaps = np.diff(message_log), np.diff(sample_log)
+    scored = []
+    for offset in range(first - spread, first + spread + 1):
+        lo, hi = max(0, -offset), min(messages, samples - offset)
+        if hi - lo < max(2, min(messages, samples) // 2):
+            continue
+        gap_cost = float(np.mean(np.abs(gaps[lo:hi - 1] - sample_gaps[lo + offset:hi - 1 + offset])))
+        time_cost = float(np.median(np.abs(message_log[lo:hi] - sample_log[lo + offset:hi + offset])))
+        scored.append((gap_cost, time_cost, offset))
+    if not scored:
+        return first
+    least = min(gap for gap, _, _ in scored)
+    return min((time_cost, offset) for gap, time_cost, offset in scored if gap <= least * 1.01 + 1.0)[1]
+
+
+ALIGN_WINDOW = 256  # messages of an unstamped topic lined up with the samples at once
+
+
+def align_topic(sample_log: np.ndarray, message_log: np.ndarray) -> np.ndarray:
+    """The sample index of each message of an unstamped topic, or -1 where it cannot be told.
+
+    With no message lost between its first and its last (the offsets of its first and last windows
+    agree, see ``sample_offset``) the whole topic takes one offset. A recorder that fell behind loses
+    messages: then each window takes its own offset, and a window after which the offset changes
+    (the loss is inside it) is left out rather than placed wrong.
+    """
+    count = len(message_log)
+    window = min(ALIGN_WINDOW, count)
+    first = sample_offset(sample_log, message_log[:window])
+    last = sample_offset(sample_log, message_log[count - window:]) - (count - window)
+    if first == last:
+        return first + np.arange(count)
+    starts = list(range(0, count, window))
+    offsets = [sample_offset(sample_log, message_log[s:s + window]) - s for s in starts]
+    index = np.full(count, -1, dtype=np.int64)
+    for number, (start, offset) in enumerate(zip(starts, offsets)):
+        if number + 1 == len(offsets) or offsets[number + 1] == offset:
+            index[start:start + window] = offset + np.arange(start, min(count, start + window))
+    return index
+
+
+def read_samples(path: str | Path) -> RecordedSamples:
+    """The output samples of any bag holding the simulator's topics: its own bags, ``simulate`` bags
+    and ``drill_sim_record`` bags of a live rig (where every topic has its own receive time).
+
+    The samples are the simulated times stamped on /clock, bit/wrench and bit/twist; T, W, Omega and
+    V come from the stamped messages, every other Float64 topic is lined up with them by
+    ``align_topic`` (what cannot be placed is left missing). The interaction mode is not a topic; it is
+    inferred: stick where the bit speed is 0, off bottom where d < 0, contact lost where W is the
+    cutting force alone, else cutting.
     """
     with BagReader(path) as reader:
         params = {**defaults(), **decode_parameters(reader.metadata.get(PARAMETERS_METADATA, {}))}
-        _, namespace = _torque_topic(reader)
-        # bit/rpm repeats bit/angular_velocity
+        namespace = _simulator_namespace(reader)
+        stamped_fields = {BIT_WRENCH: ("weight", "torque"), BIT_TWIST: ("rate_of_penetration", "angular_velocity")}
         fields = {topic.in_namespace(namespace): spec for topic, spec in FLOAT64_FIELDS.items() if topic != BIT_RPM}
-        columns: dict[str, dict[int, float]] = {}
+        stamped = {topic.in_namespace(namespace): pair for topic, pair in stamped_fields.items()}
+        clock_topic = CLOCK.in_namespace(namespace)
+        vectors = stamped_vectors_dtype(BIT_FRAME)
+        logged: dict[str, list[tuple[int, float]]] = {}
+        stamps: dict[int, int] = {}  # sample stamp -> earliest log time of its stamped messages
+        values: dict[str, dict[int, float]] = {}
         for info, log_time, data in reader.messages():
             spec = fields.get(info.topic)
             if spec is not None:
-                columns.setdefault(spec[0], {})[log_time] = float64_value(data) * spec[1]
-    times = sorted(columns.get("torque", {}))
-    rows = np.zeros(len(times), dtype=SAMPLE_DTYPE)
-    rows["time"] = np.array(times, dtype=np.int64) * 1e-9
-    for name, values in columns.items():
-        rows[name] = [values.get(t, np.nan) for t in times]
+                logged.setdefault(spec[0], []).append((log_time, float64_value(data) * spec[1]))
+                continue
+            if info.topic == clock_topic:
+                stamp = _clock_value(data)
+            elif info.topic in stamped and len(data) == vectors.itemsize:
+                message = np.frombuffer(data, dtype=vectors)[0]
+                stamp = int(message["sec"]) * 1_000_000_000 + int(message["nanosec"])
+                first, second = stamped[info.topic]
+                values.setdefault(first, {})[stamp] = float(message["az"])
+                values.setdefault(second, {})[stamp] = float(message["bz"])
+            else:
+                continue
+            stamps[stamp] = min(log_time, stamps.get(stamp, log_time))
+    if not stamps:  # a bag without stamped topics: bit/torque's log times are the samples
+        for log_time, _ in logged.get("torque", []):
+            stamps[log_time] = log_time
+    order = sorted(stamps)
+    sample_log = np.array([stamps[stamp] for stamp in order], dtype=np.int64)
+    rows = np.zeros(len(order), dtype=SAMPLE_DTYPE)
+    rows["time"] = np.array(order, dtype=np.int64) * 1e-9
+    missing = []
+    for name in SAMPLE_DTYPE.names:
+        if name in ("time", "mode"):
+            continue
+        column = np.full(len(rows), np.nan)
+        if name in values:  # T, W, Omega, V stamped: exact
+            by_stamp = values[name]
+            column = np.array([by_stamp.get(stamp, np.nan) for stamp in order])
+        elif name in logged and len(rows):
+            entries = sorted(logged[name])
+            index = align_topic(sample_log, np.array([log for log, _ in entries], dtype=np.int64))
+            keep = (index >= 0) & (index < len(rows))
+            column[index[keep]] = np.array([value for _, value in entries])[keep]
+        else:
+            missing.append(name)
+        rows[name] = column
     rows["mode"] = infer_modes(rows, params)
-    return rows, params
+    return RecordedSamples(rows, params, missing)
+
+
+def _simulator_namespace(reader: BagReader) -> str:
+    """The namespace of the simulator's topics in a bag; a bag without any exits with one line."""
+    suffixes = [t.name for t in FLOAT64_FIELDS] + [BIT_TORQUE.name]
+    for info in reader.topics.values():
+        for suffix in suffixes:
+            if info.topic.endswith("/" + suffix):
+                return info.topic[: -len(suffix) - 1] or "/"
+    raise BagError(reader.path, "no drill_sim output topics (bit/torque, bit/weight, ...) in this bag")
 
 
 def infer_modes(rows: np.ndarray, params: Mapping[str, Value]) -> np.ndarray:

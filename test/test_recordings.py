@@ -1,0 +1,115 @@
+"""One way to read samples from any bag: a live run recorded by the node and by drill_sim_record gives
+the same samples, the same summary and the same data handed to the plot."""
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from helpers import cli_env
+from ros_helpers import NodeProcess
+
+from drill_sim.bags.simulation_bag import read_samples
+from drill_sim.model.kernel import STICK
+from drill_sim.plots import run_picture_data
+
+
+def tool(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(list(args), capture_output=True, text=True, env=cli_env(), timeout=300)
+
+
+@pytest.fixture(scope="module")
+def both(tmp_path_factory):
+    """A stick-slip run (60 rpm, 80 kN) at real-time factor 2, in the node's bag and in a recorder's."""
+    tmp = tmp_path_factory.mktemp("recordings")
+    recorder = subprocess.Popen(["drill_sim_record", "-o", str(tmp / "record"), "--all"], env=cli_env(),
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(2.0)
+    node = NodeProcess(tmp, "sim.real_time_factor:=2.0", f"record.path:={tmp / 'node'}")
+    time.sleep(14.0)
+    assert node.stop() == 0
+    time.sleep(0.5)
+    recorder.send_signal(signal.SIGINT)
+    assert recorder.wait(timeout=30) == 0
+    return tmp, read_samples(tmp / "node"), read_samples(tmp / "record")
+
+
+STAMPED = ("torque", "weight", "angular_velocity", "rate_of_penetration")  # from bit/wrench and bit/twist
+UNSTAMPED = ("depth_of_cut", "depth", "surface_torque", "surface_speed", "hook_load", "severity", "stick_fraction",
+             "mse", "motor_torque", "hook_velocity")
+
+
+def common(node, record):
+    """The node's rows at the simulated times of the recorder's rows (both hold them)."""
+    times = np.round(record.rows["time"], 6)
+    ours = node.rows[np.isin(np.round(node.rows["time"], 6), times)]
+    return ours, record.rows[np.isin(times, np.round(node.rows["time"], 6))]
+
+
+def test_a_recorder_bag_gives_the_node_bag_samples(both):
+    tmp, node, record = both
+    assert not node.missing and not record.missing
+    ours, theirs = common(node, record)
+    assert len(theirs) == len(record.rows) > 2000  # over 20 s of simulated time, all of them the node's
+    # the recorder starts late (it subscribes as it discovers each topic) and may stop within a sample;
+    # from its first sample on, it holds every sample of the node up to the end, at most the last missing
+    span = node.rows[node.rows["time"] >= theirs["time"][0] - 1e-9]
+    assert len(span) - len(theirs) <= 1
+    # no value is ever placed on the wrong sample
+    for name in STAMPED + UNSTAMPED:
+        known = np.isfinite(theirs[name])
+        np.testing.assert_array_equal(theirs[name][known], ours[name][known], err_msg=name)
+    # the stamped columns are complete but for the first and last sample of each topic
+    for name in STAMPED:
+        assert np.count_nonzero(~np.isfinite(theirs[name][1:-1])) <= 2 * 18, name
+    # an unstamped topic is complete from its first message to its last unless the recorder lost messages
+    for name in UNSTAMPED:
+        known = np.flatnonzero(np.isfinite(theirs[name]))
+        assert len(known) > 0.9 * len(theirs), name
+    assert np.array_equal(theirs["mode"][1:-1], ours["mode"][1:-1]) and (ours["mode"] == STICK).any()
+
+
+def test_summary_and_plot_data_agree(both, tmp_path):
+    bags, node, record = both
+    ours, theirs = common(node, record)
+    until = float(ours["time"][-1]) - 1.0
+    lines = [tool("drill_sim", "summary", str(bags / name), "--until", f"{until:.2f}", "--window", "10").stdout
+             for name in ("node", "record")]
+    assert lines[0] and lines[0].splitlines()[0] == lines[1].splitlines()[0]
+    drawn_ours, drawn_theirs = run_picture_data(ours, node.params), run_picture_data(theirs, record.params)
+    assert set(drawn_ours) == {"speed", "torque", "wob", "depth_of_cut", "mode", "es"} == set(drawn_theirs)
+    for panel, series in drawn_ours.items():
+        for label, values in series.items():
+            known = np.isfinite(drawn_theirs[panel][label])
+            assert known.mean() > 0.9, (panel, label)
+            np.testing.assert_array_equal(drawn_theirs[panel][label][known], values[known], err_msg=f"{panel} {label}")
+    result = tool("drill_sim", "plot", str(bags / "record"), "-o", str(tmp_path / "record.png"))
+    assert result.returncode == 0, result.stderr
+    assert "panels: speed, torque, wob, depth_of_cut, mode, es" in result.stdout
+
+
+def test_a_bag_with_some_topics_leaves_the_others_out_and_one_without_any_exits_2(both, tmp_path):
+    bags, _, record = both
+    partial = tmp_path / "partial"
+    assert tool("drill_sim_record", "-o", str(tmp_path / "empty"), "--topics", "/nothing", "--duration", "1"
+                ).returncode == 0
+    empty = tool("drill_sim", "plot", str(tmp_path / "empty"), "-o", str(tmp_path / "e.png"))
+    assert empty.returncode == 2 and empty.stderr.count("\n") == 1 and "no drill_sim output topics" in empty.stderr
+    from drill_sim.bags.reader import BagReader
+    from drill_sim.bags.writer import BagWriter
+    with BagReader(bags / "record") as reader, BagWriter(partial) as writer:
+        channels = {}
+        for info, log_time, data in reader.messages():
+            if info.topic in ("/clock", "/bit/angular_velocity", "/bit/torque"):
+                if info.topic not in channels:
+                    channels[info.topic] = writer.add_topic(info.topic, info.msgtype)
+                writer.write(channels[info.topic], log_time, data)
+    result = tool("drill_sim", "plot", str(partial), "-o", str(tmp_path / "p.png"))
+    assert result.returncode == 0, result.stderr
+    assert "panels: speed, torque, mode" in result.stdout
+    assert "no topic for weight" in result.stderr and result.stderr.count("\n") == 1
+    rows = read_samples(partial).rows  # on /clock alone: the samples of the whole recording but its first few
+    assert np.isin(np.round(rows["time"], 6), np.round(record.rows["time"], 6)).all()
+    assert len(rows) >= len(record.rows) - 5 and np.isfinite(rows["torque"][1:-1]).mean() > 0.9
