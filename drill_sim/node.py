@@ -71,6 +71,7 @@ from msg_adapters.ros import QOS, diagnostics, message_class
 
 TICK_BUDGET = 0.05  # s of wall time one tick may spend stepping before it lets callbacks run
 TICK_BLOCK = 64     # samples per kernel call within a tick
+CALLBACK_TURN = 0.0005  # s the stepping thread leaves the lock free between ticks
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
 OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
@@ -236,6 +237,9 @@ class DrillSimNode(Node):
                 continue
             with self._lock:
                 self._tick()
+            # Behind (or at factor 0) the next tick is due at once; a lock released and taken again
+            # straight away starves the executor's callbacks (setpoints, services, diagnostics).
+            self._stopping.wait(CALLBACK_TURN)
 
     def _tick(self) -> None:
         started = time.monotonic()

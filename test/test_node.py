@@ -272,3 +272,18 @@ def test_hook_load_setpoint_shows_in_the_very_next_sample(driven):
     hook = {t: v for topic, t, v in messages if topic == "/surface/hook_load"}
     assert hook[applied_at] == pytest.approx(SUBMERGED_WEIGHT - 80000.0)  # the sample before it applied
     assert hook[applied_at + 10_000_000] == pytest.approx(HOOK_LOAD)   # the next sample
+
+
+def test_the_overrun_warning_waits_for_a_sustained_shortfall(tmp_path):
+    """Factor 5 is within reach (no warning, not even while starting); 10000 is not (a warning that says
+    what was achieved). The per-tick overrun count in /diagnostics is kept either way."""
+    easy = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
+    time.sleep(8.0)
+    assert easy.stop() == 0
+    assert "cannot keep up" not in easy.output
+    hard = NodeProcess(tmp_path, "sim.real_time_factor:=10000.0")
+    time.sleep(10.0)
+    assert hard.stop() == 0
+    match = re.search(r"cannot keep up with real-time factor 10000: achieved ([\d.e+]+) for (\d+) s", hard.output)
+    assert match, hard.output
+    assert float(match.group(1)) < 9000 and int(match.group(2)) >= 5
