@@ -202,8 +202,11 @@ def _log_time(time_ns: int) -> str:
 
 
 def cmd_repair(args: argparse.Namespace) -> None:
-    path, count, problem = repair(args.bag)
-    print(f"{problem}; rewrote {path} with {count} messages (the original is kept as {path.name}.damaged)")
+    for path, count, problem in repair(args.bag):
+        if problem:
+            print(f"{problem}; rewrote {path} with {count} messages (the original is kept as {path.name}.damaged)")
+        else:
+            print(f"{path}: the file was already complete ({count} messages)")
 
 
 def cmd_resimulate(args: argparse.Namespace) -> None:

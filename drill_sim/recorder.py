@@ -1,4 +1,5 @@
-"""``drill_sim_record -o BAG [--topics ... | --all] [--duration S]``: record live topics of any type.
+"""``drill_sim_record -o BAG [--topics ... | --all] [--duration S] [--max-bag-size B] [--max-bag-duration S]``:
+record live topics of any type.
 
 Subscriptions are raw (the CDR goes into the bag as it arrived), message definitions
 come from the installed ``.msg`` files, and each channel stores the QoS its
@@ -82,6 +83,10 @@ def build_parser() -> argparse.ArgumentParser:
     which.add_argument("--topics", nargs="+", metavar="TOPIC", help="record these topics")
     which.add_argument("--all", action="store_true", help="record every topic in the graph")
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S wall seconds")
+    parser.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
+                        help="split into a new .mcap file past this size (0 = never)")
+    parser.add_argument("--max-bag-duration", type=float, default=0.0, metavar="S",
+                        help="split into a new .mcap file after S seconds of log time (0 = never)")
     return parser
 
 
@@ -92,8 +97,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.duration is not None and not args.duration > 0:
         print("drill_sim_record: --duration must be > 0", file=sys.stderr)
         return 2
+    if args.max_bag_size < 0 or not args.max_bag_duration >= 0 or args.max_bag_duration == float("inf"):
+        print("drill_sim_record: --max-bag-size and --max-bag-duration must be >= 0 (0 = never split)",
+              file=sys.stderr)
+        return 2
     try:
-        writer = BagWriter(args.output)
+        writer = BagWriter(args.output, max_bag_size=args.max_bag_size, max_bag_duration=args.max_bag_duration)
     except BagError as error:
         print(f"drill_sim_record: {error}", file=sys.stderr)
         return 2
@@ -107,8 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         writer.close()
         counts = ", ".join(f"{topic} {count}" for topic, _, _, count in writer.topic_counts())
-        print(f"drill_sim_record: {writer.path}: {writer.message_count} messages ({counts or 'no topics'})",
-              file=sys.stderr)
+        print(f"drill_sim_record: {writer.path}: {writer.message_count} messages in {len(writer.files)} file(s) "
+              f"({counts or 'no topics'})", file=sys.stderr)
         if recorder is not None:
             recorder.destroy_node()
         rclpy.try_shutdown()

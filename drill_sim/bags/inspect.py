@@ -58,6 +58,6 @@ def summarize_bag(path: str | Path) -> BagSummary:
         for channel_id, info in reader.topics.items():
             by_channel.setdefault(channel_id, TopicSummary(info.topic, info.msgtype))
         params = reader.metadata.get(PARAMETERS_METADATA)
-        return BagSummary(reader.path, reader.path.stat().st_size, reader.complete, reader.problem,
+        return BagSummary(reader.path, sum(file.stat().st_size for file in reader.files), reader.complete, reader.problem,
                           sorted(by_channel.values(), key=lambda t: t.topic),
                           decode_parameters(params) if params else {})

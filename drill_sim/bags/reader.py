@@ -13,6 +13,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO, Iterator
 
+import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
@@ -37,26 +38,103 @@ class TopicInfo:
     count: int = 0
 
 
-def mcap_file(path: str | Path) -> Path:
-    """The MCAP file of a bag directory (or the file itself)."""
+def mcap_files(path: str | Path) -> list[Path]:
+    """The MCAP files of a bag directory in order (as metadata.yaml lists them, else by split number),
+    or the file itself."""
     path = Path(path)
     if not path.exists():
         raise BagError(path, "no such file or directory")
-    if path.is_dir():
-        files = sorted(path.glob("*.mcap"))
-        if not files:
-            raise BagError(path, "not a bag: no .mcap file in the directory")
-        if len(files) > 1:
-            raise BagError(path, f"holds {len(files)} .mcap files; give one of them")
-        return files[0]
-    return path
+    if not path.is_dir():
+        return [path]
+    files = sorted(path.glob("*.mcap"), key=_split_number)
+    if not files:
+        raise BagError(path, "not a bag: no .mcap file in the directory")
+    try:
+        info = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+        listed = [path / name for name in info["rosbag2_bagfile_information"]["relative_file_paths"]]
+    except (OSError, yaml.YAMLError, KeyError, TypeError, UnicodeDecodeError):
+        listed = []
+    if listed and all(file.is_file() for file in listed):
+        return listed + [file for file in files if file not in listed]
+    return files
+
+
+def _split_number(path: Path) -> tuple[int, str]:
+    stem = path.stem
+    number = stem.rsplit("_", 1)[-1]
+    return (int(number), stem) if number.isdigit() else (-1, stem)
 
 
 class BagReader:
-    """Messages, topics and metadata of one bag; use as a context manager."""
+    """Messages, topics and metadata of one bag (all its split files, in order); a context manager.
+
+    Topics are merged over the files by name and type, so a topic keeps one TopicInfo (and one
+    channel id, the first file's) for the whole bag.
+    """
 
     def __init__(self, path: str | Path) -> None:
-        self.path = mcap_file(path)
+        self.files = mcap_files(path)
+        self.path = Path(path) if Path(path).is_dir() and len(self.files) > 1 else self.files[0]
+        self.topics: dict[int, TopicInfo] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.problem = ""
+        self._parts = [_FileReader(file) for file in self.files]
+        self._by_name: dict[tuple[str, str], TopicInfo] = {}
+        for part in self._parts:
+            for info in part.topics.values():
+                self._merge(info).count += info.count
+            for name, data in part.metadata.items():
+                self.metadata.setdefault(name, data)
+        self.problem = "; ".join(f"{p.path.name}: {p.problem}" for p in self._parts if p.problem) if len(
+            self._parts) > 1 else self._parts[0].problem
+
+    @property
+    def complete(self) -> bool:
+        return all(part.complete for part in self._parts)
+
+    def _merge(self, info: TopicInfo) -> TopicInfo:
+        key = (info.topic, info.msgtype)
+        merged = self._by_name.get(key)
+        if merged is None:
+            merged = self._by_name[key] = TopicInfo(info.channel_id, info.topic, info.msgtype, info.definition,
+                                                    info.encoding, dict(info.metadata), 0)
+            while merged.channel_id in self.topics:  # another topic took this id in an earlier file
+                merged.channel_id += 1 << 16
+            self.topics[merged.channel_id] = merged
+        return merged
+
+    def messages(self) -> Iterator[tuple[TopicInfo, int, bytes]]:
+        """(topic, log time in ns, serialized data), file after file, in log-time order within each."""
+        counted: dict[int, int] = {}
+        for part in self._parts:
+            for info, log_time, data in part.messages():
+                merged = self._merge(info)
+                counted[merged.channel_id] = counted.get(merged.channel_id, 0) + 1
+                yield merged, log_time, data
+            for name, data in part.metadata.items():
+                self.metadata.setdefault(name, data)
+        for channel_id, count in counted.items():
+            self.topics[channel_id].count = count
+        self.problem = "; ".join(f"{p.path.name}: {p.problem}" for p in self._parts if p.problem) if len(
+            self._parts) > 1 else self._parts[0].problem
+
+    def close(self) -> None:
+        for part in self._parts:
+            part.close()
+
+    def __enter__(self) -> "BagReader":
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+
+class _FileReader:
+    """One MCAP file, whole or truncated."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
         try:
             self._stream: BinaryIO = self.path.open("rb")
         except OSError as error:
@@ -68,6 +146,7 @@ class BagReader:
         self._summary = None
         magic = self._stream.read(8)
         if magic != b"\x89MCAP0\r\n":
+            self._stream.close()
             raise BagError(self.path, "not an MCAP file (bad magic bytes)")
         try:
             self._stream.seek(0)
@@ -138,10 +217,3 @@ class BagReader:
 
     def close(self) -> None:
         self._stream.close()
-
-    def __enter__(self) -> "BagReader":
-        return self
-
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
-                 traceback: TracebackType | None) -> None:
-        self.close()

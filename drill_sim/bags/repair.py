@@ -1,4 +1,4 @@
-"""Make a bag whole again after its writer was killed: summary, indexes and metadata.yaml."""
+"""Make a bag whole again after its writer was killed: summaries, indexes and metadata.yaml."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,22 +6,19 @@ from pathlib import Path
 import yaml
 
 from .errors import BagError
-from .reader import BagReader, TopicInfo, mcap_file
+from .reader import BagReader, TopicInfo, mcap_files
 from .writer import BagWriter, write_metadata_yaml
 
 
-def repair(path: str | Path) -> tuple[Path, int, str]:
-    """Rewrite the bag with every message that reached the disk; the damaged file is kept beside it.
-
-    Returns the repaired MCAP file, the number of messages kept and what was wrong.
-    """
-    source = mcap_file(path)
-    in_bag_directory = Path(path).is_dir()
-    bag_dir = source.parent
-    work = bag_dir / f".{source.stem}.repairing"
+def repair_file(source: Path) -> tuple[int, str, list[tuple[str, str, list[dict], int]], int, int]:
+    """Rewrite one MCAP file with every message that reached the disk, keeping the damaged one beside it
+    as NAME.mcap.damaged when it was not whole. Returns the messages kept, what was wrong, and the
+    file's topics with counts, start and duration (for metadata.yaml)."""
+    work = source.parent / f".{source.stem}.repairing"
     if work.exists():
         raise BagError(work, "left over from an earlier repair; remove it first")
     with BagReader(source) as reader:
+        whole = reader.complete
         problem = reader.problem
         with BagWriter(work) as writer:
             channels: dict[int, int] = {}
@@ -34,18 +31,38 @@ def repair(path: str | Path) -> tuple[Path, int, str]:
 
             for info, log_time, data in reader.messages():
                 writer.write(channel(info), log_time, data)
+            whole = whole and reader.complete
+            problem = reader.problem or problem
             for info in reader.topics.values():
                 channel(info)
             for name, data in reader.metadata.items():
                 writer.add_metadata(name, data)
-            topics, start, duration, count = (writer.topic_counts(), writer.first_log_time, writer.duration,
-                                              writer.message_count)
-    damaged = source.with_name(source.name + ".damaged")
-    source.replace(damaged)
-    (work / writer.mcap_path.name).replace(source)
+    if not whole:
+        source.replace(source.with_name(source.name + ".damaged"))
+        (work / writer.mcap_path.name).replace(source)
     for leftover in work.iterdir():
         leftover.unlink()
     work.rmdir()
-    if in_bag_directory:
-        write_metadata_yaml(bag_dir, source.name, topics, start, duration)
-    return source, count, problem or "the file was already complete"
+    return (writer.message_count, problem if not whole else "", writer.topic_counts(), writer.first_log_time,
+            writer.duration)
+
+
+def repair(path: str | Path) -> list[tuple[Path, int, str]]:
+    """Repair every damaged MCAP file of a bag (all its split files) and rewrite metadata.yaml from
+    what the files hold. Returns (file, messages, what was wrong or '') for each file."""
+    files = mcap_files(path)
+    results, listing = [], []
+    totals: dict[tuple[str, str], list] = {}
+    for source in files:
+        count, problem, topics, start, duration = repair_file(source)
+        results.append((source, count, problem))
+        listing.append((source.name, start, duration, count))
+        for name, msgtype, qos, topic_count in topics:
+            entry = totals.setdefault((name, msgtype), [name, msgtype, qos, 0])
+            entry[3] += topic_count
+    if Path(path).is_dir():
+        started = [start for _, start, _, count in listing if count]
+        start = min(started, default=0)
+        end = max((s + d for _, s, d, count in listing if count), default=0)
+        write_metadata_yaml(Path(path), listing, [tuple(t) for t in totals.values()], start, end - start)
+    return results

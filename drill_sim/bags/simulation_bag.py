@@ -77,7 +77,8 @@ class SimulationBagWriter:
     """A BagWriter set up with the simulator's topics, in ``namespace``."""
 
     def __init__(self, path: str | Path, params: Mapping[str, Value], namespace: str = "/") -> None:
-        self.bag = BagWriter(path)
+        self.bag = BagWriter(path, max_bag_size=int(params.get("record.max_bag_size", 0)),
+                             max_bag_duration=float(params.get("record.max_bag_duration", 0.0)))
         self.sample_channels = [self.bag.add_topic(t.in_namespace(namespace), t.msgtype) for t in SAMPLE_TOPICS]
         self.setpoint_channels = {kind: self.bag.add_topic(t.in_namespace(namespace), t.msgtype)
                                   for kind, t in SETPOINT_TOPICS.items()}

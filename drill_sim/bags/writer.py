@@ -66,7 +66,8 @@ def _row_dtype(payload_dtypes: tuple[np.dtype, ...]) -> np.dtype:
 class _Channel:
     def __init__(self, channel_id: int, topic: str, msgtype: str, qos: list[dict]) -> None:
         self.id, self.topic, self.msgtype, self.qos = channel_id, topic, msgtype, qos
-        self.count = 0
+        self.count = 0        # in the whole bag
+        self.file_count = 0   # in the MCAP file being written
         # message index of the open chunk: (log time, offset) pairs, as arrays a batch at a time
         self.index: list[np.ndarray] = []
 
@@ -75,7 +76,9 @@ class BagWriter:
     """One rosbag2 bag being written; use as a context manager so that it is always finished."""
 
     def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, compression: str = "zstd",
-                 flush_interval: float = 1.0) -> None:
+                 flush_interval: float = 1.0, max_bag_size: int = 0, max_bag_duration: float = 0.0) -> None:
+        """``max_bag_size`` (bytes) and ``max_bag_duration`` (s of log time) split the bag into
+        NAME_0.mcap, NAME_1.mcap, ... as rosbag2 does; 0 = never."""
         self.path = Path(path)
         if self.path.exists():
             raise BagError(self.path, "already exists; choose another output or remove it")
@@ -83,27 +86,51 @@ class BagWriter:
             self.path.mkdir(parents=True)
         except OSError as error:
             raise BagError(self.path, f"cannot create the bag directory: {error.strerror}") from None
-        self.mcap_path = self.path / f"{self.path.name}_0.mcap"
-        self._file = self.mcap_path.open("wb")
         self._chunk_size = chunk_size
         self._compress = _compressor(compression)
         self._compression = compression if compression != "none" else ""
         self._flush_interval = flush_interval
+        self._max_size = int(max_bag_size)
+        self._max_duration = round(float(max_bag_duration) * 1e9)
         self._last_flush = time.monotonic()
         self._schemas: dict[str, int] = {}
         self._schema_records: list[bytes] = []
         self._channels: list[_Channel] = []
         self._channel_records: list[bytes] = []
+        self._metadata_records: list[tuple[str, bytes]] = []
         self._chunk = bytearray()
         self._chunk_start_time = 2 ** 64 - 1
         self._chunk_end_time = 0
-        self._chunk_indexes: list[bytes] = []
-        self._metadata_indexes: list[bytes] = []
         self.message_count = 0
         self.start_time = 2 ** 64 - 1
         self.end_time = 0
+        self.files: list[tuple[str, int, int, int]] = []  # finished files: name, start, duration, messages
         self._closed = False
+        self._open_file()
+
+    def _open_file(self) -> None:
+        """Start NAME_<k>.mcap with every schema, channel and metadata record known so far."""
+        self.mcap_path = self.path / f"{self.path.name}_{len(self.files)}.mcap"
+        self._file = self.mcap_path.open("wb")
+        self._chunk_indexes: list[bytes] = []
+        self._metadata_indexes: list[bytes] = []
+        self._file_messages, self._file_start, self._file_end = 0, 2 ** 64 - 1, 0
+        for channel in self._channels:
+            channel.file_count = 0
         self._file.write(MAGIC + _record(OP_HEADER, _string("ros2") + _string(LIBRARY)))
+        for record in self._schema_records + self._channel_records:
+            self._file.write(record)
+        for name, record in self._metadata_records:
+            self._index_metadata(name, record, self._write_outside_chunk(record))
+
+    def _split_if_due(self, log_time: int) -> None:
+        if self._max_duration and self._file_messages and log_time - self._file_start >= self._max_duration:
+            self.split()
+
+    def split(self) -> None:
+        """Finish the current MCAP file and go on in the next one."""
+        self._finish_file()
+        self._open_file()
 
     # --- topics and metadata -------------------------------------------------------------
     def add_topic(self, topic: str, msgtype: str, qos: list[dict] | None = None,
@@ -129,16 +156,21 @@ class BagWriter:
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """A named string map in the file (the simulator's parameters live here)."""
         record = _record(OP_METADATA, _string(name) + _string_map(data))
-        offset = self._write_outside_chunk(record)
+        self._metadata_records.append((name, record))
+        self._index_metadata(name, record, self._write_outside_chunk(record))
+
+    def _index_metadata(self, name: str, record: bytes, offset: int) -> None:
         self._metadata_indexes.append(_record(OP_METADATA_INDEX, struct.pack("<QQ", offset, len(record))
                                               + _string(name)))
 
     # --- messages ------------------------------------------------------------------------
     def write(self, channel_id: int, log_time: int, data: bytes, publish_time: int | None = None) -> None:
         """One serialized message."""
+        self._split_if_due(log_time)
         channel = self._channels[channel_id]
         channel.index.append(np.array([[log_time, len(self._chunk)]], dtype="<u8"))
         channel.count += 1
+        channel.file_count += 1
         self._chunk += MESSAGE_PREFIX.pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time,
                                            log_time if publish_time is None else publish_time)
         self._chunk += data
@@ -153,6 +185,15 @@ class BagWriter:
         rows = len(log_times)
         if rows == 0:
             return
+        if self._max_duration:  # rows from the end of this file's span on go to the next file
+            self._split_if_due(int(log_times[0]))
+            start = self._file_start if self._file_messages else int(log_times[0])
+            cut = int(np.searchsorted(np.asarray(log_times), start + self._max_duration))
+            if cut < rows:
+                self.write_fixed(log_times[:cut], channel_ids, [p[:cut] for p in payloads])
+                self.split()
+                self.write_fixed(log_times[cut:], channel_ids, [p[cut:] for p in payloads])
+                return
         row = np.zeros(rows, dtype=_row_dtype(tuple(payload.dtype for payload in payloads)))
         times = np.asarray(log_times, dtype=np.uint64)
         base = len(self._chunk)
@@ -170,15 +211,20 @@ class BagWriter:
             pairs[:, 1] = np.arange(offset, offset + rows * row.dtype.itemsize, row.dtype.itemsize, dtype=np.uint64)
             channel.index.append(pairs)
             channel.count += rows
+            channel.file_count += rows
         self._chunk += row.tobytes()
         self._note_times(int(times.min()), int(times.max()), rows * len(payloads))
 
     def _note_times(self, first: int, last: int, count: int) -> None:
         self.message_count += count
+        self._file_messages += count
+        self._file_start, self._file_end = min(self._file_start, first), max(self._file_end, last)
         self._chunk_start_time = min(self._chunk_start_time, first)
         self._chunk_end_time = max(self._chunk_end_time, last)
         if len(self._chunk) >= self._chunk_size or time.monotonic() - self._last_flush >= self._flush_interval:
             self.flush()
+        if self._max_size and self._file.tell() + len(self._chunk) >= self._max_size:
+            self.split()
 
     # --- chunks, flushing and the summary ------------------------------------------------
     def flush(self) -> None:
@@ -226,10 +272,14 @@ class BagWriter:
         self._chunk_start_time, self._chunk_end_time = 2 ** 64 - 1, 0
 
     def close(self) -> None:
-        """Finish the MCAP summary and footer, then write metadata.yaml."""
+        """Finish the last MCAP file's summary and footer, then write metadata.yaml."""
         if self._closed:
             return
         self._closed = True
+        self._finish_file()
+        write_metadata_yaml(self.path, self.files, self.topic_counts(), self.first_log_time, self.duration)
+
+    def _finish_file(self) -> None:
         self._finish_chunk()
         self._file.write(_record(OP_DATA_END, struct.pack("<I", 0)))
         summary_start = self._file.tell()
@@ -251,7 +301,9 @@ class BagWriter:
         crc = zlib.crc32(bytes(summary) + bytes(offsets) + footer_head)
         self._file.write(bytes(summary) + bytes(offsets) + footer_head + struct.pack("<I", crc) + MAGIC)
         self._file.close()
-        write_metadata_yaml(self.path, self.mcap_path.name, self.topic_counts(), self.first_log_time, self.duration)
+        start = self._file_start if self._file_messages else 0
+        self.files.append((self.mcap_path.name, start, self._file_end - start if self._file_messages else 0,
+                           self._file_messages))
 
     @property
     def first_log_time(self) -> int:
@@ -265,10 +317,12 @@ class BagWriter:
         return [(c.topic, c.msgtype, c.qos, c.count) for c in self._channels]
 
     def _statistics_record(self) -> bytes:
-        counts = b"".join(struct.pack("<HQ", c.id, c.count) for c in self._channels)
-        return _record(OP_STATISTICS, struct.pack("<QHIIIIQQ", self.message_count, len(self._schemas),
+        """The statistics of the file being finished (each split file is a complete MCAP file)."""
+        counts = b"".join(struct.pack("<HQ", c.id, c.file_count) for c in self._channels)
+        start = self._file_start if self._file_messages else 0
+        return _record(OP_STATISTICS, struct.pack("<QHIIIIQQ", self._file_messages, len(self._schemas),
                                                   len(self._channels), 0, len(self._metadata_indexes),
-                                                  len(self._chunk_indexes), self.first_log_time, self.end_time)
+                                                  len(self._chunk_indexes), start, self._file_end)
                        + struct.pack("<I", len(counts)) + counts)
 
     def __enter__(self) -> "BagWriter":
@@ -300,9 +354,10 @@ class _PlainDumper(yaml.SafeDumper):
         return True
 
 
-def write_metadata_yaml(path: Path, mcap_name: str, topics: Sequence[tuple[str, str, list[dict], int]],
-                        start: int, duration: int) -> None:
-    """The rosbag2 metadata.yaml (version 9) that ``ros2 bag`` and ``rosbags`` read first."""
+def write_metadata_yaml(path: Path, files: Sequence[tuple[str, int, int, int]],
+                        topics: Sequence[tuple[str, str, list[dict], int]], start: int, duration: int) -> None:
+    """The rosbag2 metadata.yaml (version 9) that ``ros2 bag`` and ``rosbags`` read first; ``files`` are
+    (name, start, duration, message count) of each MCAP file in order."""
     count = sum(topic[3] for topic in topics)
     info = {
         "version": ROSBAG2_VERSION,
@@ -318,9 +373,10 @@ def write_metadata_yaml(path: Path, mcap_name: str, topics: Sequence[tuple[str, 
         ],
         "compression_format": "",
         "compression_mode": "",
-        "relative_file_paths": [mcap_name],
-        "files": [{"path": mcap_name, "starting_time": {"nanoseconds_since_epoch": start},
-                   "duration": {"nanoseconds": duration}, "message_count": count}],
+        "relative_file_paths": [name for name, _, _, _ in files],
+        "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": file_start},
+                   "duration": {"nanoseconds": file_duration}, "message_count": file_count}
+                  for name, file_start, file_duration, file_count in files],
         "custom_data": {},
         "ros_distro": "jazzy",
     }

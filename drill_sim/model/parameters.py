@@ -129,6 +129,10 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("limits.max_hook_load", 0.0, "N", "hook-load setpoints above this are rejected; 0 = 2 * W_s",
        0.0, 1e9, runtime=True),
     _p("record.path", "", "", "bag directory to record into; empty = no recording"),
+    _p("record.max_bag_size", 0, "B", "split the recording into a new .mcap file past this size; 0 = never",
+       0, 2 ** 53),
+    _p("record.max_bag_duration", 0.0, "s", "split the recording into a new .mcap file after this much "
+       "simulated time; 0 = never", 0.0, 1e9),
     _p("top_drive.model", "ideal", "", "ideal: the surface turns at the setpoint (the paper); pi: a PI speed "
        "loop on the top-drive inertia", choices=("ideal", "pi")),
     _p("top_drive.inertia", 2900.0, "kg*m^2", "top-drive rotating inertia I_TD", 1.0, 1e6),

@@ -1,0 +1,134 @@
+"""Long recordings split like rosbag2 (DESIGN §9): NAME_0.mcap, NAME_1.mcap, ... in one bag directory,
+each a complete MCAP file, all in metadata.yaml, and every tool reads them."""
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+import pytest
+import yaml
+from helpers import cli_env, config
+from mcap.reader import make_reader
+from mcap_ros2.reader import read_ros2_messages
+from ros_helpers import NodeProcess
+from rosbags.highlevel import AnyReader
+
+from drill_sim.bags.reader import BagReader
+from drill_sim.bags.simulation_bag import read_samples
+from drill_sim.topics import SAMPLE_TOPICS
+
+
+def tool(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run(list(args), capture_output=True, text=True, env=cli_env(), timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def by_duration(tmp_path_factory):
+    bag = tmp_path_factory.mktemp("split") / "hour"
+    result = tool("drill_sim", "simulate", "--params", str(config("default.yaml")), "--duration", "35",
+                  "--set", "record.max_bag_duration=10", "-o", str(bag), "--quiet")
+    assert result.returncode == 0, result.stderr
+    return bag
+
+
+def test_a_bag_split_by_duration_is_four_complete_files_listed_in_metadata(by_duration):
+    files = sorted(by_duration.glob("*.mcap"))
+    assert [f.name for f in files] == [f"hour_{k}.mcap" for k in range(4)]
+    info = yaml.safe_load((by_duration / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["relative_file_paths"] == [f.name for f in files]
+    total = 0
+    for file, entry in zip(files, info["files"]):
+        with file.open("rb") as stream:
+            reader = make_reader(stream)
+            summary = reader.get_summary()  # each file has its own summary: a complete MCAP file
+            assert summary is not None and summary.statistics.message_count == entry["message_count"]
+            times = [message.log_time for _, _, message in reader.iter_messages()]
+        # 10 s of simulated time per file (the last one 5 s): 1000 samples x 18 topics and a few setpoints
+        assert (max(times) - min(times)) * 1e-9 < 10.0
+        total += entry["message_count"]
+    assert total == info["message_count"]
+    assert info["files"][0]["message_count"] >= 1000 * len(SAMPLE_TOPICS)
+
+
+def test_independent_readers_read_the_split_bag_whole(by_duration):
+    with AnyReader([by_duration]) as reader:
+        torque = [c for c in reader.connections if c.topic == "/bit/torque"]
+        assert sum(1 for _ in reader.messages(connections=torque)) == 3500
+    counts = 0
+    for file in sorted(by_duration.glob("*.mcap")):
+        counts += sum(1 for m in read_ros2_messages(str(file), topics=["/bit/torque"]))
+    assert counts == 3500
+    with BagReader(by_duration) as reader:
+        stamps = [t for info, t, _ in reader.messages() if info.topic == "/clock"]
+    assert len(stamps) == 3500 and stamps == sorted(stamps)
+
+
+def test_every_tool_reads_a_split_bag(by_duration, tmp_path):
+    again = tmp_path / "again"
+    result = tool("drill_sim", "resimulate", str(by_duration), "-o", str(again))
+    assert result.returncode == 0 and "bit for bit" in result.stdout, result.stderr
+    assert len(list(again.glob("*.mcap"))) == 4  # the stored parameters split the re-run too
+    inspect = tool("drill_sim", "inspect", str(by_duration))
+    assert inspect.returncode == 0 and "complete: yes" in inspect.stdout
+    assert f"messages: {sum(yaml.safe_load((by_duration / 'metadata.yaml').read_text())['rosbag2_bagfile_information']['files'][k]['message_count'] for k in range(4))}" in inspect.stdout  # noqa: E501
+    summary = tool("drill_sim", "summary", str(by_duration))
+    assert summary.returncode == 0 and "whole bag" in summary.stdout
+    plot = tool("drill_sim", "plot", str(by_duration), "-o", str(tmp_path / "p.png"))
+    assert plot.returncode == 0 and "3500 samples" in plot.stdout
+    assert len(read_samples(by_duration).rows) == 3500
+
+
+def test_repair_of_a_split_bag_whose_last_file_was_cut(by_duration, tmp_path):
+    import shutil
+
+    bag = tmp_path / "cut"
+    shutil.copytree(by_duration, bag)
+    last = bag / "hour_3.mcap"
+    data = last.read_bytes()
+    last.write_bytes(data[: len(data) // 4])
+    assert tool("drill_sim", "resimulate", str(bag), "-o", str(tmp_path / "no")).returncode == 2
+    result = tool("drill_sim", "repair", str(bag))
+    assert result.returncode == 0, result.stderr
+    assert "hour_3.mcap" in result.stdout and "already complete" in result.stdout
+    with BagReader(bag) as reader:
+        assert reader.complete
+        count = sum(1 for info, _, _ in reader.messages() if info.topic == "/bit/torque")
+    assert 3000 <= count < 3500  # the first three files whole, of the last what came before the cut
+
+
+def test_a_bag_split_by_size_keeps_each_file_near_the_limit(tmp_path):
+    bag = tmp_path / "sized"
+    result = tool("drill_sim", "simulate", "--duration", "60", "--set", "record.max_bag_size=1500000", "-o", str(bag),
+                  "--quiet")
+    assert result.returncode == 0, result.stderr
+    files = sorted(bag.glob("*.mcap"))
+    assert len(files) >= 2
+    assert all(f.stat().st_size < 1500000 + (1 << 21) for f in files)  # within one chunk of the limit
+    with BagReader(bag) as reader:
+        assert sum(1 for info, _, _ in reader.messages() if info.topic == "/clock") == 6000
+
+
+def test_drill_sim_record_splits_a_live_recording_and_play_plays_it_all(tmp_path):
+    bag = tmp_path / "live"
+    recorder = subprocess.Popen(["drill_sim_record", "-o", str(bag), "--topics", "/clock", "/bit/torque",
+                                 "--max-bag-duration", "1"], env=cli_env(), stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True)
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
+    time.sleep(5.0)
+    recorder.send_signal(signal.SIGINT)
+    _, err = recorder.communicate(timeout=30)
+    assert node.stop() == 0
+    files = sorted(bag.glob("*.mcap"))
+    assert len(files) >= 3, err
+    with BagReader(bag) as reader:
+        total = sum(1 for _ in reader.messages())
+    play = tool("drill_sim_play", str(bag), "--rate", "20")
+    assert play.returncode == 0, play.stderr
+    assert f"published {total} messages" in play.stderr
+
+
+@pytest.mark.parametrize("args", [["--max-bag-size", "-1"], ["--max-bag-duration", "-2"]])
+def test_bad_split_flags_exit_2(tmp_path, args):
+    result = tool("drill_sim_record", "-o", str(tmp_path / "x"), "--all", *args)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1
