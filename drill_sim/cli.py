@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drill_sim.arguments import OneLineParser
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.inspect import summarize_bag
 from drill_sim.bags.reader import BagReader
@@ -386,7 +387,7 @@ def cmd_summary(args: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="drill_sim", description="drill_sim offline tools (RGD drilling model)")
+    parser = OneLineParser(prog="drill_sim", description="drill_sim offline tools (RGD drilling model)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     info = sub.add_parser("info", help="lumped parameters, scales, dimensionless groups and the steady state")

@@ -6,13 +6,14 @@ Every problem is a ConfigError whose one-line message names the file and key.
 """
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import yaml
 
-from drill_sim.model.parameters import ParameterError, Value, resolve, validate_value
+from drill_sim.model.parameters import ParameterError, Value, printable, resolve, validate_value
 from drill_sim.model.scenario import (
     SETPOINT_KINDS,
     ScenarioEntry,
@@ -43,6 +44,8 @@ def _read_yaml(path: str | Path) -> Any:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {error.start})") from None
     except OSError as error:
         raise ConfigError(f"{path}: cannot read: {error.strerror}") from None
     try:
@@ -51,14 +54,21 @@ def _read_yaml(path: str | Path) -> Any:
         mark = getattr(error, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
         raise ConfigError(f"{path}:{where} not valid YAML") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to be a params or scenario file") from None
 
 
-def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+MAX_DEPTH = 8  # groups within groups in a params file (the table's names have two levels)
+
+
+def _flatten(tree: Mapping[str, Any], prefix: str = "", depth: int = 0) -> dict[str, Any]:
     flat: dict[str, Any] = {}
     for key, value in tree.items():
         name = f"{prefix}{key}"
         if isinstance(value, dict):
-            flat.update(_flatten(value, name + "."))
+            if depth >= MAX_DEPTH:
+                raise ConfigError(f"{printable(name)}: nested deeper than {MAX_DEPTH} groups; no parameter is")
+            flat.update(_flatten(value, name + ".", depth + 1))
         else:
             flat[name] = value
     return flat
@@ -74,8 +84,11 @@ def params_from_file(path: str | Path) -> dict[str, Any]:
     flat: dict[str, Any] = {}
     for node_name, section in tree.items():
         if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
-            raise ConfigError(f"{path}: {node_name}: expected a 'ros__parameters:' mapping")
-        flat.update(_flatten(section["ros__parameters"]))
+            raise ConfigError(f"{path}: {printable(node_name)}: expected a 'ros__parameters:' mapping")
+        try:
+            flat.update(_flatten(section["ros__parameters"]))
+        except ConfigError as error:
+            raise ConfigError(f"{path}: {error}") from None
     return flat
 
 
@@ -121,7 +134,7 @@ def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weigh
             raise ConfigError(f"{where}: expected a mapping like {{t: 40, rpm: 180, ramp: 5}}")
         unknown = set(item) - {"t", "ramp", *SETPOINT_KINDS}
         if unknown:
-            raise ConfigError(f"{where}: unknown key {sorted(unknown)[0]!r}; allowed: t, ramp, "
+            raise ConfigError(f"{where}: unknown key {sorted(map(repr, unknown))[0]}; allowed: t, ramp, "
                               + ", ".join(SETPOINT_KINDS))
         time = _number(item.get("t"), f"{where}: t", 0.0)
         if time < previous:
@@ -144,7 +157,13 @@ def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weigh
 
 def _number(value: Any, where: str, minimum: float | None) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{where}: expected a number, got {value!r}")
-    if minimum is not None and value < minimum:
+        raise ConfigError(f"{where}: expected a number, got {value!r:.40}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise ConfigError(f"{where}: expected a finite number, got {value!r:.40}")
+    if minimum is not None and number < minimum:
         raise ConfigError(f"{where}: {value!r} is out of range: expected a number >= {minimum:g}")
-    return float(value)
+    return number

@@ -17,7 +17,6 @@ simulated time whatever the real-time factor.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from typing import Sequence
@@ -30,6 +29,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
+from drill_sim.arguments import OneLineParser
 from drill_sim.config import ConfigError, load_params
 from drill_sim.lifecycle import StopRequest, split_ros_args
 from drill_sim.model.lumped import RPM_TO_RAD_S, characteristic_time, drillstring_from
@@ -144,7 +144,7 @@ class ReferenceController(Node):
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     own, ros = split_ros_args(argv)
-    parser = argparse.ArgumentParser(prog="drill_sim_controller", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="drill_sim_controller", description=__doc__.splitlines()[0])
     parser.add_argument("--mode", choices=MODES, required=True)
     parser.add_argument("--params", default=None, metavar="FILE",
                         help="the simulator's params file (for zeta_p, t*, the publish rate and limits)")

@@ -69,9 +69,10 @@ from drill_sim.topics import (
 from msg_adapters.cdr import multi_array_batch, sample_payloads
 from msg_adapters.ros import QOS, diagnostics, message_class
 
-TICK_BUDGET = 0.05  # s of wall time one tick may spend stepping before it lets callbacks run
-TICK_BLOCK = 64     # samples per kernel call within a tick
-CALLBACK_TURN = 0.0005  # s the stepping thread leaves the lock free between ticks
+TICK_BUDGET = 0.05  # s of backlog (at the target factor) that counts as an overrun
+TICK_BLOCK = 64     # samples computed and published per tick at most
+CALLBACK_TURN = 0.001   # s the stepping thread leaves the lock free between ticks
+GIL_SWITCH_INTERVAL = 0.0005  # s
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
 OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
@@ -140,6 +141,8 @@ class DrillSimNode(Node):
         # model itself. Callbacks and ticks take turns through the lock.
         self._lock = threading.Lock()
         self._stopping = threading.Event()
+        # A short GIL switch interval lets the executor's Python work in while the ticks run flat out.
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL)
         self._ticker = threading.Thread(target=self._run_ticks, name="drill_sim_ticks", daemon=True)
         self._ticker.start()
         self.get_logger().info(
@@ -246,15 +249,12 @@ class DrillSimNode(Node):
         due = self.pacer.samples_due(started, self.rate, self.sim.samples_done)
         if due <= 0:
             return
-        blocks, count = [], 0
-        while count < due:
-            blocks.append(self.sim.run(min(TICK_BLOCK, due - count)))
-            count += len(blocks[-1])
-            if time.monotonic() - started > TICK_BUDGET:
-                break
+        # At most TICK_BLOCK samples a tick, published before the next: stepping is cheap, publishing is
+        # not, and the lock must come free for the callbacks every few milliseconds even when behind.
+        samples = self.sim.run(min(TICK_BLOCK, due))
         if self.pacer.behind(time.monotonic(), self.rate, self.sim.samples_done) > max(1, self.rate * TICK_BUDGET):
             self.overruns += 1  # counted in /diagnostics; the warning waits for a sustained shortfall
-        self._publish(np.concatenate(blocks), self.sim.take_profiles())
+        self._publish(samples, self.sim.take_profiles())
 
     def _publish(self, samples: np.ndarray, profiles: list[tuple[float, np.ndarray]]) -> None:
         applied = self.sim.applied

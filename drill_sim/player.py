@@ -19,6 +19,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from drill_sim.arguments import OneLineParser
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.reader import BagReader, TopicInfo
 from drill_sim.lifecycle import StopRequest, split_ros_args
@@ -152,7 +153,7 @@ def parse_remap(text: str) -> tuple[str, str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="drill_sim_play", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="drill_sim_play", description=__doc__.splitlines()[0])
     parser.add_argument("bag", help="bag directory or .mcap file")
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     parser.add_argument("--loop", action="store_true", help="play again from the start until Ctrl-C")

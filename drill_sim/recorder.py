@@ -16,6 +16,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from drill_sim.arguments import OneLineParser
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.writer import BagWriter
 from drill_sim.lifecycle import StopRequest, split_ros_args
@@ -77,7 +78,7 @@ class Recorder(Node):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="drill_sim_record", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="drill_sim_record", description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", required=True, metavar="BAG", help="bag directory to create")
     which = parser.add_mutually_exclusive_group(required=True)
     which.add_argument("--topics", nargs="+", metavar="TOPIC", help="record these topics")

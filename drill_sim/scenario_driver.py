@@ -7,7 +7,6 @@ simulated time reaches ``--until``.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
@@ -18,6 +17,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
+from drill_sim.arguments import OneLineParser
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.lifecycle import StopRequest, split_ros_args
 from drill_sim.model.lumped import drillstring_from
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     own, ros = split_ros_args(argv)
     ros_args = own
-    parser = argparse.ArgumentParser(prog="drill_sim_scenario", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="drill_sim_scenario", description=__doc__.splitlines()[0])
     parser.add_argument("scenario", help="YAML list of timed setpoints")
     parser.add_argument("--params", default=None, metavar="FILE", help="params file of the simulator (for W_s)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .reader import BagReader
-from .simulation_bag import PARAMETERS_METADATA, decode_parameters
+from .simulation_bag import stored_parameters
 
 
 @dataclass
@@ -57,7 +57,7 @@ def summarize_bag(path: str | Path) -> BagSummary:
             summary.last = max(summary.last, log_time)
         for channel_id, info in reader.topics.items():
             by_channel.setdefault(channel_id, TopicSummary(info.topic, info.msgtype))
-        params = reader.metadata.get(PARAMETERS_METADATA)
+        params = stored_parameters(reader)
         return BagSummary(reader.path, sum(file.stat().st_size for file in reader.files), reader.complete, reader.problem,
                           sorted(by_channel.values(), key=lambda t: t.topic),
-                          decode_parameters(params) if params else {})
+                          params)

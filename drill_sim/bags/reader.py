@@ -18,11 +18,14 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
+from zstandard import ZstdError
 
 from .errors import BagError
 
-# What the mcap reader raises on damaged bytes, wherever in a record the damage falls.
-READ_ERRORS = (McapError, EOFError, ValueError, KeyError, IndexError, OSError, MemoryError, struct.error)
+# What the mcap reader raises on damaged bytes, wherever in a record the damage falls (found by
+# test/test_fuzz.py: a flipped length byte overflows, a flipped chunk byte fails zstd).
+READ_ERRORS = (McapError, EOFError, ValueError, KeyError, IndexError, OSError, MemoryError, struct.error,
+               OverflowError, ZstdError, RuntimeError)
 
 
 @dataclass

@@ -68,6 +68,14 @@ def decode_parameters(data: Mapping[str, str]) -> dict[str, Value]:
     return {name: json.loads(text) for name, text in data.items()}
 
 
+def stored_parameters(reader: BagReader) -> dict[str, Value]:
+    """The parameters a simulator bag stores ({} for other bags); damaged ones are a BagError."""
+    try:
+        return decode_parameters(reader.metadata.get(PARAMETERS_METADATA, {}))
+    except ValueError:
+        raise BagError(reader.path, "the stored parameters are damaged (not JSON)") from None
+
+
 def profile_label(params: Mapping[str, Value]) -> str:
     """The dimension label of the string profiles: where along the pipe the points lie."""
     return f"depth_from_top_0_to_{float(params['string.pipe_length']):g}_m_evenly_spaced"
@@ -163,7 +171,7 @@ def read_run(path: str | Path) -> RecordedRun:
     with BagReader(path) as reader:
         if PARAMETERS_METADATA not in reader.metadata:
             raise BagError(reader.path, "not a drill_sim simulator bag: no stored parameters")
-        params = decode_parameters(reader.metadata[PARAMETERS_METADATA])
+        params = stored_parameters(reader)
         torque_topic, namespace = _torque_topic(reader)
         kinds = {t.in_namespace(namespace): kind for kind, t in SETPOINT_TOPICS.items()}
         changes_topic = PARAMETER_CHANGES.in_namespace(namespace)
@@ -263,7 +271,7 @@ def read_samples(path: str | Path) -> RecordedSamples:
     cutting force alone, else cutting.
     """
     with BagReader(path) as reader:
-        params = {**defaults(), **decode_parameters(reader.metadata.get(PARAMETERS_METADATA, {}))}
+        params = {**defaults(), **stored_parameters(reader)}
         namespace = _simulator_namespace(reader)
         stamped_fields = {BIT_WRENCH: ("weight", "torque"), BIT_TWIST: ("rate_of_penetration", "angular_velocity")}
         fields = {topic.in_namespace(namespace): spec for topic, spec in FLOAT64_FIELDS.items() if topic != BIT_RPM}

@@ -14,11 +14,17 @@ from typing import Union
 Value = Union[float, int, str]
 
 
+def printable(name: object) -> str:
+    """A key as a message shows it: as written, or quoted with escapes if it holds control characters."""
+    text = str(name)
+    return text if text.isprintable() else repr(text)
+
+
 class ParameterError(ValueError):
-    """A parameter value or name that cannot be used; the message names the key."""
+    """A parameter value or name that cannot be used; the one-line message names the key."""
 
     def __init__(self, name: str, reason: str) -> None:
-        super().__init__(f"{name}: {reason}")
+        super().__init__(f"{printable(name)}: {' '.join(reason.split())}")
         self.name = name
         self.reason = reason
 
@@ -59,12 +65,15 @@ class ParameterSpec:
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
-        if self.kind is int:
-            if float(value) != int(value):
-                raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
-            value = int(value)
-        else:
-            value = float(value)
+        try:
+            if self.kind is int:
+                if float(value) != int(value):
+                    raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
+                value = int(value)
+            else:
+                value = float(value)
+        except (OverflowError, ValueError):  # an integer too large for a float, or NaN as an integer
+            raise ParameterError(self.name, f"{value!r:.40} is out of range: expected {self.range_text()}") from None
         if not math.isfinite(value):
             raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
         if (self.minimum is not None and value < self.minimum) or (
