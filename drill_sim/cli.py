@@ -233,8 +233,8 @@ def cmd_resimulate(args: argparse.Namespace) -> None:
             if same != total:
                 extra = f", largest difference {largest:.6g}" if largest is not None else ""
                 print(f"  {topic}: {total - same} of {total} samples differ{extra}")
-    radius = float(params["bit.radius"])
-    print(summary_line("resimulated", rows, radius))
+    if len(rows):
+        print(summary_line("resimulated", rows, float(params["bit.radius"])))
     if not identical and not changed:
         raise Mismatch("the re-run does not reproduce the recorded outputs")
 

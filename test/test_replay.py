@@ -319,6 +319,16 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
     assert (bag / "killed_0.mcap.damaged").exists()
 
 
+@pytest.mark.parametrize("delay", [0.3, 1.7, 4.1])
+def test_a_node_killed_at_any_moment_leaves_a_bag_that_repairs_and_resimulates(tmp_path, delay):
+    """DESIGN §4 and §9: after SIGKILL and repair the bag holds every sample up to 1 s before the
+    kill and re-runs bit for bit up to its end (bench/kills.py does 10 random moments)."""
+    from kill_targets import kill_and_repair
+
+    result = kill_and_repair(tmp_path, delay, f"killed_after_{delay}")
+    assert result["kept"] >= result["older_than_1s"]
+
+
 # --- bad input ------------------------------------------------------------------------------
 def truncated_copy(bag: Path, tmp_path: Path, fraction: float) -> Path:
     copy = tmp_path / f"cut_{int(fraction * 100)}"

@@ -116,6 +116,8 @@ class BagReader:
                 yield merged, log_time, data
             for name, data in part.metadata.items():
                 self.metadata.setdefault(name, data)
+            for info in part.topics.values():  # channels a scan found, messages or not
+                self._merge(info)
         for channel_id, count in counted.items():
             self.topics[channel_id].count = count
         self.problem = "; ".join(f"{p.path.name}: {p.problem}" for p in self._parts if p.problem) if len(

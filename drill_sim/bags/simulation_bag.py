@@ -98,6 +98,7 @@ class SimulationBagWriter:
         if params.get("string.model") == "distributed":
             self.profile_channels = [self.bag.add_topic(t.in_namespace(namespace), t.msgtype) for t in PROFILE_TOPICS]
             self.profile_label = profile_label(params)
+        self.bag.flush()  # the parameters reach the disk first: a bag killed at once still resimulates
 
     @property
     def path(self) -> Path:
