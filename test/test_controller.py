@@ -30,7 +30,8 @@ def controller(*args: str, namespace: str = "") -> subprocess.Popen:
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=cli_env())
 
 
-def run_rigs(tmp_path, rigs: dict[str, tuple[list[str], list[str]]]) -> dict[str, np.ndarray]:
+def run_rigs(tmp_path, rigs: dict[str, tuple[list[str], list[str]]], extra: tuple[str, ...] = ()
+             ) -> dict[str, np.ndarray]:
     """Run one simulator per namespace ('' = root) with its controller arguments until t = END."""
     nodes, controllers = {}, {}
     client = Client("closed_loop")
@@ -39,10 +40,10 @@ def run_rigs(tmp_path, rigs: dict[str, tuple[list[str], list[str]]]) -> dict[str
         for namespace, (node_overrides, controller_args) in rigs.items():
             clock_topic = f"{namespace}/clock" if namespace else "/clock"
             clocks[namespace] = client.subscribe(clock_topic, Clock)
-            extra = ("-r", f"/clock:={clock_topic}") if namespace else ()
+            ros_args = extra + (("-r", f"/clock:={clock_topic}") if namespace else ())
             nodes[namespace] = NodeProcess(tmp_path, f"sim.real_time_factor:={FACTOR}",
                                            f"record.path:={tmp_path / (namespace.strip('/') or 'root')}",
-                                           *node_overrides, namespace=namespace, extra_ros_args=extra)
+                                           *node_overrides, namespace=namespace, extra_ros_args=ros_args)
             if controller_args:
                 controllers[namespace] = controller(*controller_args, namespace=namespace)
         for namespace, clock in clocks.items():
@@ -80,8 +81,9 @@ def test_torque_feedback_removes_stick_slip(tmp_path, top_drive):
     before, after = phases(bags[""])
     stick_before, severity_before = stats(before)
     stick_after, severity_after = stats(after)
-    assert stick_before > 0.1 and severity_before > 1.0  # open loop: stick-slip
-    assert stick_after == 0.0 and severity_after < 0.3    # closed loop: none
+    # README: open loop stick 0.16-0.19, severity 1.21-1.22; closed loop stick 0, severity 0.09-0.10
+    assert stick_before > 0.14 and severity_before > 1.1
+    assert stick_after == 0.0 and severity_after < 0.15
     setpoints = [float64_value(d) for _, d in bag_messages(bags[""])["/surface/rpm_setpoint"]]
     assert len(setpoints) > 5000 and min(setpoints) >= 0.0
 
@@ -89,7 +91,20 @@ def test_torque_feedback_removes_stick_slip(tmp_path, top_drive):
 def test_a_quarter_of_the_pipe_impedance_destabilises_the_loop(tmp_path):
     bags = run_rigs(tmp_path, {"": ([], FEEDBACK + ["-p", f"impedance:={ZETA_P / 4!r}"])})
     before, after = phases(bags[""])
-    assert stats(after)[0] > stats(before)[0] + 0.1  # more sticking than without the controller
+    # README: stick 0.19 -> 0.60, severity 1.21 -> 2.16: far more sticking than without the controller
+    assert stats(after)[0] > stats(before)[0] + 0.25 and stats(after)[1] > stats(before)[1] + 0.5
+
+
+def test_the_soft_top_drive_alone_leaves_the_stick_slip(tmp_path):
+    """The README's soft top-drive row: stick 0.14 -> 0.17, severity 1.20 -> 1.25, through topics."""
+    soft = ("--params-file", str(config("top_drive_soft.yaml")))
+    bags = run_rigs(tmp_path, {"": ([], [])}, extra=soft)
+    before, after = phases(bags[""])
+    for phase in (before, after):
+        stick, severity = stats(phase)
+        assert stick > 0.1 and severity > 1.1
+    rows = read_samples(bags[""]).rows
+    assert np.std(rows["surface_speed"][rows["time"] > 10]) > 0.05 * np.mean(rows["surface_speed"])
 
 
 def test_two_rigs_in_their_own_namespaces_do_not_cross_talk(tmp_path):

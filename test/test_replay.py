@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -23,6 +24,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 
 from drill_sim.bags.reader import BagReader
+from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.topics import SAMPLE_TOPICS
 from msg_adapters.cdr import float64_value
 
@@ -276,7 +278,12 @@ def test_resimulate_what_if_reports_the_differences(node_bag, tmp_path):
                   "--set", "rock.contact_stress=90e6")
     assert result.returncode == 0, result.stderr
     assert "what-if: rock.contact_stress = 90000000.0 (was 60000000.0)" in result.stdout
-    assert "/bit/torque:" in result.stdout and "samples differ" in result.stdout
+    original, harder = read_samples(node_bag).rows, read_samples(tmp_path / "harder").rows
+    match = re.search(r"/bit/torque: (\d+) of (\d+) samples differ", result.stdout)
+    assert match and int(match.group(2)) == len(original) == len(harder) and int(match.group(1)) > 0.9 * len(original)
+    # the wear flats carry a l sigma = 0.108 * 6 * 1.2e-3 * 90e6 = 69 984 N instead of 46 656 N: less is cut
+    late = original["time"] > 5.0
+    assert np.mean(harder["depth_of_cut"][late]) < 0.6 * np.mean(original["depth_of_cut"][late])
 
 
 # --- SIGKILL and repair --------------------------------------------------------------------
@@ -351,6 +358,11 @@ def unknown_type_bag(tmp_path: Path) -> Path:
     return bag
 
 
+# resimulate needs a whole simulator bag: what it says where play and inspect say something else
+RESIMULATE_WORDS = {"truncated": "incomplete (", "unknown_type": "not a drill_sim simulator bag: no stored parameters",
+                    "header_only": "truncated before its first topic"}
+
+
 @pytest.mark.parametrize("case", ["missing", "empty_dir", "random_bytes", "header_only", "truncated",
                                   "unknown_type"])
 def test_bad_bags_give_one_line_and_exit_2(case, short_bag, tmp_path):
@@ -380,8 +392,8 @@ def test_bad_bags_give_one_line_and_exit_2(case, short_bag, tmp_path):
             assert result.returncode == 0, (command, result.stderr)
         else:
             assert result.returncode == 2, (command, result.stdout, result.stderr)
-            assert len(lines) == 1 and (words in lines[0] or "not a drill_sim simulator bag" in lines[0]), \
-                (command, lines)
+            expected = RESIMULATE_WORDS.get(case, words) if command[1] == "resimulate" else words
+            assert len(lines) == 1 and expected in lines[0], (command, lines)
 
 
 def test_play_and_inspect_use_what_a_truncated_bag_holds(node_bag, tmp_path):

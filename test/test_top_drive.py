@@ -77,10 +77,28 @@ def test_torsional_damping_removes_the_oscillation_left_after_the_rpm_step():
         window(undamped, 30, 40)["angular_velocity"])
 
 
-def test_zero_damping_is_the_paper_model_exactly():
-    plain = rpm_step()
-    zero = rpm_step("string.torsional_damping=0", "string.axial_damping=0")
-    for name in plain.dtype.names:
-        np.testing.assert_array_equal(plain[name], zero[name])
+def free_oscillation(*overrides: str) -> np.ndarray:
+    """The bit on the rock with no weight (no bit torque): the spring and the BHA alone, 1 % fast at start."""
+    _, rows = simulate("default.yaml", "surface.wob=0", "sim.perturbation=0.01", *overrides, duration=60.0)
+    return rows
+
+
+def envelope(rows: np.ndarray, start: float, end: float) -> float:
+    omega = rows["angular_velocity"][(rows["time"] >= start) & (rows["time"] < end)]
+    return float(omega.max() - omega.min()) / 2
+
+
+def test_zero_damping_is_the_paper_model_and_damping_decays_as_exp_minus_c_t_over_2_i():
+    """c_t = 0 (as config/default.yaml sets it) keeps the free torsional oscillation of the paper's
+    undamped spring-mass; c_t = 2 N m s/rad makes it decay as exp(-c_t t / (2 I)), I = 129.18 kg m^2:
+    exp(-2 * 50 / 258.35) = 0.6791 between the first and the last 5 s (50 s apart)."""
+    undamped = free_oscillation()
+    explicit = free_oscillation("string.torsional_damping=0.0", "string.axial_damping=0.0")
+    for name in undamped.dtype.names:
+        np.testing.assert_array_equal(undamped[name], explicit[name])
+    assert np.all(undamped["torque"] == 0.0)
+    assert envelope(undamped, 55, 60) / envelope(undamped, 5, 10) == pytest.approx(1.0, abs=0.005)
+    damped = free_oscillation("string.torsional_damping=2.0")
+    assert envelope(damped, 55, 60) / envelope(damped, 5, 10) == pytest.approx(0.6791, rel=0.01)
     axial = rpm_step("string.axial_damping=5e5")
-    assert not np.array_equal(axial["rate_of_penetration"], plain["rate_of_penetration"])
+    assert not np.array_equal(axial["rate_of_penetration"], rpm_step()["rate_of_penetration"])

@@ -168,27 +168,34 @@ def _torque_topic(reader: BagReader) -> tuple[str, str]:
 
 
 def read_run(path: str | Path) -> RecordedRun:
-    """Parameters, applied setpoints (with their steps) and the sample count of a simulator bag."""
+    """Parameters, applied setpoints (with their steps) and the sample count of a whole simulator bag."""
     with BagReader(path) as reader:
+        suffixes = {"/" + t.name: kind for kind, t in SETPOINT_TOPICS.items()}
+        counts: dict[str, int] = {}
+        logged = []  # (topic, log time, kind, value); the namespace is known once the topics are
+        for info, log_time, data in reader.messages():
+            if info.topic.endswith("/" + BIT_TORQUE.name):
+                counts[info.topic] = counts.get(info.topic, 0) + 1
+            elif info.topic.endswith("/" + PARAMETER_CHANGES.name):
+                name, _, value = string_value(data).partition("=")
+                logged.append((info.topic, log_time, name, float(value)))
+            else:
+                kind = next((k for suffix, k in suffixes.items() if info.topic.endswith(suffix)), None)
+                if kind is not None:
+                    logged.append((info.topic, log_time, kind, float64_value(data)))
+        # what a damaged bag lacks is said before what it is not: a cut simulator bag needs repair
+        if not reader.complete:
+            raise BagError(reader.path, f"incomplete ({reader.problem}); run 'drill_sim repair' on it first")
         if PARAMETERS_METADATA not in reader.metadata:
             raise BagError(reader.path, "not a drill_sim simulator bag: no stored parameters")
         params = stored_parameters(reader)
         torque_topic, namespace = _torque_topic(reader)
-        kinds = {t.in_namespace(namespace): kind for kind, t in SETPOINT_TOPICS.items()}
-        changes_topic = PARAMETER_CHANGES.in_namespace(namespace)
-        dt = Simulation(params).stepper.dt
-        setpoints, samples = [], 0
-        for info, log_time, data in reader.messages():
-            if info.topic == torque_topic:
-                samples += 1
-            elif info.topic in kinds:
-                setpoints.append(AppliedSetpoint(round(log_time * 1e-9 / dt), log_time * 1e-9, kinds[info.topic],
-                                                 float64_value(data)))
-            elif info.topic == changes_topic:
-                name, _, value = string_value(data).partition("=")
-                setpoints.append(AppliedSetpoint(round(log_time * 1e-9 / dt), log_time * 1e-9, name, float(value)))
-        if not reader.complete:
-            raise BagError(reader.path, f"incomplete ({reader.problem}); run 'drill_sim repair' on it first")
+    wanted = {t.in_namespace(namespace) for t in (*SETPOINT_TOPICS.values(), PARAMETER_CHANGES)}
+    logged = [(log_time, kind, value) for topic, log_time, kind, value in logged if topic in wanted]
+    samples = counts.get(torque_topic, 0)
+    dt = Simulation(params).stepper.dt
+    setpoints = [AppliedSetpoint(round(log_time * 1e-9 / dt), log_time * 1e-9, kind, value)
+                 for log_time, kind, value in logged]
     return RecordedRun(params, setpoints, samples, namespace)
 
 
