@@ -129,3 +129,4 @@ def test_feedback_needs_an_impedance_when_the_geometry_is_overridden():
     assert result.returncode == 2
     assert "impedance" in result.stderr and "string.torsional_stiffness" in result.stderr
     assert "Traceback" not in result.stderr
+
