@@ -69,11 +69,13 @@ p.publish(Float64(data=120.0)); time.sleep(1)\""; \
 test: install
 	$(PY) -m pytest -q test
 
+# Every benchmark, its output kept in bench/results/ and quoted into the README (bench/quote.py);
+# about 25 minutes, 10 of them the soak.
+BENCHES := simulate_speed sweep_speed node_timing bag_throughput play_timing fuzz kills soak
 bench: install
-	$(PY) bench/simulate_speed.py
-	$(PY) bench/sweep_speed.py
-	$(PY) bench/node_timing.py
-	$(PY) bench/bag_throughput.py
+	mkdir -p bench/results
+	set -o pipefail; for b in $(BENCHES); do $(PY) bench/$$b.py | tee bench/results/$$b.txt || exit 1; done
+	$(PY) bench/quote.py
 
 # Regenerates docs/figures/ (the paper's Figs. 12-15 from the model, the field case).
 figures: install

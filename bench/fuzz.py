@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
+import io
 import sys
 import tempfile
 import time
@@ -67,7 +69,8 @@ def main() -> None:
         counter = iter(range(10 ** 9))
         run("command lines", args.cases, command_lines(),
             lambda argv: check_command_line(argv, Path(tempfile.mkdtemp(dir=work, prefix=f"c{next(counter)}"))))
-        assert cli.main(["simulate", "--duration", "2", "-o", str(work / "bag"), "--quiet"]) == 0
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert cli.main(["simulate", "--duration", "2", "-o", str(work / "bag"), "--quiet"]) == 0
         source = next((work / "bag").glob("*.mcap")).read_bytes()
         run("damaged bags", args.cases, st.integers(0, 2 ** 32),
             lambda seed: check_bag_bytes(work / "d.mcap", damaged_copies(source, seed)))

@@ -88,8 +88,8 @@ def main() -> None:
             log.close()
         text = (Path(tmp) / "node.log").read_text()
         published = int(re.search(r"published (\d+) samples", text).group(1))
-        with BagReader(bag) as reader:
-            recorded = sum(1 for info, _, _ in reader.messages() if info.topic == "/clock")
+        with BagReader(bag) as reader:  # the count from the files' summaries, without reading every message
+            recorded = next(info.count for info in reader.topics.values() if info.topic == "/clock")
         first = next((rss for t, rss, _ in samples if t >= 60), samples[0][1])
         print(f"RSS growth after the first minute: {samples[-1][1] - first:+.1f} MB "
               f"({first:.1f} -> {samples[-1][1]:.1f} MB)")

@@ -79,3 +79,27 @@ def test_no_unused_imports_or_undefined_names():
                              "drill_sim", "msg_adapters", "test", "bench", "docs"],
                             cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_readme_figures_are_the_benchmarks_output():
+    """Every quoted benchmark block of the README is the latest output of its script (bench/results),
+    its words are the script's own, and every topic count is the number of output topics."""
+    import re
+
+    from drill_sim.topics import SAMPLE_TOPICS
+
+    readme = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```text\n\$ \.venv/bin/python (bench/(\w+)\.py)\n(.*?)```", readme, re.S)
+    assert {name for _, name, _ in blocks} >= {"simulate_speed", "sweep_speed", "node_timing", "bag_throughput",
+                                               "play_timing", "fuzz", "kills", "soak"}
+    helpers = "".join((ROOT / "test" / name).read_text() for name in ("fuzz_targets.py", "kill_targets.py"))
+    for script, name, body in blocks:
+        results = (ROOT / "bench" / "results" / f"{name}.txt").read_text().splitlines()
+        source = (ROOT / script).read_text() + helpers
+        lines = body.strip("\n").splitlines()
+        assert lines and lines == [line for line in results if line.strip()], name
+        for line in lines:
+            for word in re.findall(r"[A-Za-z_]{4,}", line):
+                assert word in source, (name, word, line)
+            for count in re.findall(r"(\d+) (?:output )?topics", line):
+                assert int(count) in (len(SAMPLE_TOPICS), 5), (name, line)  # 5: bag_throughput's load topics
