@@ -72,7 +72,6 @@ from msg_adapters.ros import QOS, diagnostics, message_class
 TICK_BUDGET = 0.05  # s of backlog (at the target factor) that counts as an overrun
 TICK_BLOCK = 64     # samples computed and published per tick at most
 CALLBACK_TURN = 0.001   # s the stepping thread leaves the lock free between ticks
-GIL_SWITCH_INTERVAL = 0.0005  # s
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
 OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
@@ -141,8 +140,6 @@ class DrillSimNode(Node):
         # model itself. Callbacks and ticks take turns through the lock.
         self._lock = threading.Lock()
         self._stopping = threading.Event()
-        # A short GIL switch interval lets the executor's Python work in while the ticks run flat out.
-        sys.setswitchinterval(GIL_SWITCH_INTERVAL)
         self._ticker = threading.Thread(target=self._run_ticks, name="drill_sim_ticks", daemon=True)
         self._ticker.start()
         self.get_logger().info(

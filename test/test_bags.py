@@ -44,9 +44,20 @@ def simulated(tmp_path_factory):
 
 
 def test_summary_is_printed(simulated):
-    _, _, _, stdout = simulated
-    assert "whole run: bit" in stdout and "stick fraction" in stdout and "m/h" in stdout
-    assert "bag:" in stdout
+    """The printed numbers against the in-memory run, computed here from its samples."""
+    import re
+
+    bag, rows, _, stdout = simulated
+    match = re.search(r"whole run: bit ([\d.]+) rpm, severity ([\d.]+), stick fraction ([\d.]+), ROP ([\d.]+) m/h, "
+                      r"WOB ([\d.]+) kN, torque ([\d.]+) kN m", stdout)
+    assert match, stdout
+    omega = rows["angular_velocity"]
+    expected = (np.mean(omega) * 60 / (2 * np.pi), (omega.max() - omega.min()) / (2 * np.mean(omega)),
+                np.mean(rows["mode"] == 1), np.mean(rows["rate_of_penetration"]) * 3600,
+                np.mean(rows["weight"]) / 1e3, np.mean(rows["torque"]) / 1e3)
+    for printed, value, digits in zip(match.groups(), expected, (1, 2, 2, 1, 1, 2)):
+        assert float(printed) == pytest.approx(value, abs=0.51 * 10 ** -digits)
+    assert f"bag: {bag}" in stdout
 
 
 def test_rosbags_reads_topics_types_counts_times_and_values(simulated):
