@@ -237,9 +237,11 @@ class DrillSimNode(Node):
                 continue
             with self._lock:
                 self._tick()
+                behind = self.pacer.samples_due(time.monotonic(), self.rate, self.sim.samples_done) > 0
             # Behind (or at factor 0) the next tick is due at once; a lock released and taken again
             # straight away starves the executor's callbacks (setpoints, services, diagnostics).
-            self._stopping.wait(CALLBACK_TURN)
+            if behind:
+                self._stopping.wait(CALLBACK_TURN)
 
     def _tick(self) -> None:
         started = time.monotonic()
