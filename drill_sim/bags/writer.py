@@ -69,7 +69,10 @@ class _Channel:
         self.count = 0        # in the whole bag
         self.file_count = 0   # in the MCAP file being written
         # message index of the open chunk: (log time, offset) pairs, as arrays a batch at a time
+        # (write_fixed) and as plain lists one message at a time (write: a recorder's path)
         self.index: list[np.ndarray] = []
+        self.single_times: list[int] = []
+        self.single_offsets: list[int] = []
 
 
 class BagWriter:
@@ -168,7 +171,8 @@ class BagWriter:
         """One serialized message."""
         self._split_if_due(log_time)
         channel = self._channels[channel_id]
-        channel.index.append(np.array([[log_time, len(self._chunk)]], dtype="<u8"))
+        channel.single_times.append(log_time)
+        channel.single_offsets.append(len(self._chunk))
         channel.count += 1
         channel.file_count += 1
         self._chunk += MESSAGE_PREFIX.pack(OP_MESSAGE, 22 + len(data), channel_id, 0, log_time,
@@ -252,9 +256,13 @@ class BagWriter:
         index_offsets = []
         index_start = self._file.tell()
         for channel in self._channels:
+            if channel.single_times:
+                channel.index.append(np.array([channel.single_times, channel.single_offsets], dtype="<u8").T)
+                channel.single_times, channel.single_offsets = [], []
             if not channel.index:
                 continue
             pairs = np.concatenate(channel.index)
+            pairs = pairs[np.argsort(pairs[:, 1], kind="stable")]  # in the order the records are in the chunk
             index_offsets.append(struct.pack("<HQ", channel.id, self._file.tell()))
             body = pairs.tobytes()
             self._file.write(_record(OP_MESSAGE_INDEX, struct.pack("<HI", channel.id, len(body)) + body))
