@@ -91,7 +91,8 @@ def test_readme_figures_are_the_benchmarks_output():
     readme = (ROOT / "README.md").read_text()
     blocks = re.findall(r"```text\n\$ \.venv/bin/python (bench/(\w+)\.py)\n(.*?)```", readme, re.S)
     assert {name for _, name, _ in blocks} >= {"simulate_speed", "sweep_speed", "node_timing", "bag_throughput",
-                                               "play_timing", "fuzz", "kills", "soak", "string_models"}
+                                               "play_timing", "fuzz", "kills", "soak", "string_models",
+                                               "controller"}
     helpers = "".join((ROOT / "test" / name).read_text() for name in ("fuzz_targets.py", "kill_targets.py"))
     for script, name, body in blocks:
         results = (ROOT / "bench" / "results" / f"{name}.txt").read_text().splitlines()
