@@ -6,18 +6,13 @@ before the kill and resimulate bit for bit. Prints what each kept.
 from __future__ import annotations
 
 import argparse
-import os
 import random
-import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "test"))
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-os.environ["PATH"] = str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")
+from harness import use_test_helpers
+
+use_test_helpers()
 
 from kill_targets import kill_and_repair  # noqa: E402
 
