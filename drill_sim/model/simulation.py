@@ -70,15 +70,18 @@ class Simulation:
     def time(self) -> float:
         return self.stepper.time
 
+    def window_metrics(self) -> tuple[float, float, float]:
+        """(severity, stick fraction, MSE) over the sliding window, as the last sample published them."""
+        return kernel.metrics_values(self.metrics_state, self.metrics_window, self.metrics_queues,
+                                     self.stepper.p[kernel.P_AREA])
+
     @property
     def severity(self) -> float:
-        return kernel.metrics_values(self.metrics_state, self.metrics_window, self.metrics_queues,
-                                     self.stepper.p[kernel.P_AREA])[0]
+        return self.window_metrics()[0]
 
     @property
     def stick_fraction(self) -> float:
-        return kernel.metrics_values(self.metrics_state, self.metrics_window, self.metrics_queues,
-                                     self.stepper.p[kernel.P_AREA])[1]
+        return self.window_metrics()[1]
 
     def apply(self, kind: str, value: float) -> None:
         """Apply a checked setpoint (rpm, wob, hook_load) or rock parameter from the next step on, and log it."""
