@@ -1,6 +1,11 @@
 # 3000 m of the same 5" drill pipe as a wave-carrying body (DESIGN 1b) on the default collars and bit,
 # at 120 rpm and 80 kN: the pipe's inertia (280 kg m^2) is twice the BHA's, the first torsional mode is
-# 0.21 Hz, and the ideal drive sticks. config/scenarios/controller_3000m.yaml drives the controller test.
+# 0.21 Hz. The mud damps the pipe lightly (0.01 N m s/rad per m: a torsional wave keeps
+# exp(-0.01 * 3000 / (2 * 295.94)) = 95 % of its amplitude over one travel), and the string starts
+# from rest, as a connection does: under the ideal drive it then sticks and keeps sticking (a limit
+# cycle; from the steady start this damped string drills smoothly). A lossless pipe defeats any
+# torque feedback that lags its measurement (README, "The 3000 m string under torque feedback").
+# config/scenarios/controller_3000m.yaml drives the controller test.
 /**:
   ros__parameters:
     bit:
@@ -31,7 +36,7 @@
       axial_damping: 0.0
       model: distributed
       youngs_modulus: 207.0e9
-      pipe_torsional_damping: 0.0
+      pipe_torsional_damping: 0.01
       pipe_axial_damping: 0.0
     surface:
       rpm: 120.0
@@ -40,7 +45,7 @@
       time_step: 0.0
       publish_rate: 100.0
       real_time_factor: 1.0
-      initial_state: steady
+      initial_state: rest
       perturbation: 1.0e-3
     limits:
       max_rpm: 400.0

@@ -6,10 +6,13 @@ writes ``surface/rpm_setpoint``.
 
 - ``passthrough`` forwards the reference rpm.
 - ``torque_feedback`` is the impedance-matching idea behind Z-Torque and SoftTorque:
-  setpoint = reference - (surface torque - its low-passed value) / Z, so that the top
-  drive gives way to a torque wave instead of reflecting it back down the string.
+  setpoint = reference - B(surface torque) / Z, so that the top drive gives way to a
+  torque wave instead of reflecting it back down the string. B is a band-pass centred
+  on the string's first torsional mode (quality factor 0.7): the setpoint reaches the
+  drive a sample or more after the torque it answers, and a delayed feedback of the
+  whole band reflects the pipe's higher modes with more than their energy (README).
   Z defaults to the pipe's torsional impedance zeta_p = J_p sqrt(G rho) from the
-  simulator's params file; the low-pass time constant to 20 t*.
+  simulator's params file, the centre to the first mode of its string.
 
 It runs on the simulator's samples: each surface-torque sample updates the filter,
 and one setpoint goes out every (sim.publish_rate / rate) samples, so its rate is in
@@ -32,8 +35,10 @@ from std_msgs.msg import Float64
 from drill_sim.arguments import OneLineParser
 from drill_sim.config import ConfigError, load_params
 from drill_sim.lifecycle import StopRequest, split_ros_args
-from drill_sim.model.lumped import RPM_TO_RAD_S, characteristic_time, drillstring_from
+from drill_sim.model.distributed import first_torsional_frequency
+from drill_sim.model.lumped import RPM_TO_RAD_S, drillstring_from
 from drill_sim.model.parameters import Value
+from drill_sim.model.stepper import Stepper
 from drill_sim.topics import (
     CLOCK,
     RPM_REFERENCE,
@@ -45,6 +50,27 @@ from msg_adapters.ros import QOS
 
 MODES = ("passthrough", "torque_feedback")
 GEOMETRY_OVERRIDES = ("string.torsional_stiffness", "string.inertia")
+
+
+class BandPass:
+    """A second-order band-pass of unit gain at its centre (the bilinear 'constant peak gain' biquad of
+    R. Bristow-Johnson's Audio EQ Cookbook), one update per sample; it starts from the first input."""
+
+    def __init__(self, centre: float, quality: float, sample_interval: float) -> None:
+        w0 = 2.0 * math.pi * centre * sample_interval
+        alpha = math.sin(w0) / (2.0 * quality)
+        a0 = 1.0 + alpha
+        self.b0, self.a1, self.a2 = alpha / a0, -2.0 * math.cos(w0) / a0, (1.0 - alpha) / a0
+        self.start: float | None = None
+        self.x1 = self.x2 = self.y1 = self.y2 = 0.0
+
+    def __call__(self, value: float) -> float:
+        if self.start is None:
+            self.start = value
+        x = value - self.start
+        y = self.b0 * (x - self.x2) - self.a1 * self.y1 - self.a2 * self.y2
+        self.x2, self.x1, self.y2, self.y1 = self.x1, x, self.y1, y
+        return y
 
 
 class ReferenceController(Node):
@@ -61,8 +87,10 @@ class ReferenceController(Node):
             description="reference surface speed [rev/min]; also set by controller/rpm_reference"))
         self.declare_parameter("impedance", 0.0, ParameterDescriptor(
             description="Z [N*m*s/rad]; 0 = the pipe impedance zeta_p of the params file"))
-        self.declare_parameter("filter_time_constant", 0.0, ParameterDescriptor(
-            description="low-pass time constant of the surface torque [s]; 0 = 20 t*"))
+        self.declare_parameter("band_centre", 0.0, ParameterDescriptor(
+            description="centre of the band-pass on the surface torque [Hz]; 0 = the string's first torsional mode"))
+        self.declare_parameter("band_quality", 0.7, ParameterDescriptor(
+            description="quality factor of that band-pass (centre / bandwidth)"))
         self.declare_parameter("rate", 100.0, ParameterDescriptor(description="setpoints per simulated second [Hz]"))
         self.declare_parameter("enable_at_time", -1.0, ParameterDescriptor(
             description="off until the simulator's /clock reaches this, then on [s]; -1 = use enabled"))
@@ -72,10 +100,15 @@ class ReferenceController(Node):
                 raise ConfigError(f"impedance: the params file overrides {overridden[0]}, so zeta_p does not "
                                   "describe this string; give -p impedance:=Z (N*m*s/rad)")
             impedance = string.pipe_impedance
-        time_constant = float(self.get_parameter("filter_time_constant").value) or 20.0 * characteristic_time(string)
+        stepper = Stepper(sim_params)
+        centre = float(self.get_parameter("band_centre").value) or first_torsional_frequency(stepper.string,
+                                                                                          stepper.pipe_grid)
+        quality = float(self.get_parameter("band_quality").value)
+        if not (0.0 < centre < 0.5 * float(sim_params["sim.publish_rate"]) and 0.0 < quality <= 100.0):
+            raise ConfigError(f"band_centre: expected a number in (0, {0.5 * float(sim_params['sim.publish_rate']):g}) "
+                              "Hz and band_quality one in (0, 100]")
         self.impedance = impedance
-        self.sample_interval = 1.0 / float(sim_params["sim.publish_rate"])
-        self.alpha = 1.0 - math.exp(-self.sample_interval / time_constant)
+        self.band = BandPass(centre, quality, 1.0 / float(sim_params["sim.publish_rate"]))
         self.every = max(1, round(float(sim_params["sim.publish_rate"]) / float(self.get_parameter("rate").value)))
         self.max_rpm = float(sim_params["limits.max_rpm"])
         self.reference = float(self.get_parameter("rpm_reference").value)
@@ -84,7 +117,6 @@ class ReferenceController(Node):
         self.enabled = bool(self.get_parameter("enabled").value) and self.enable_at < 0
         if self.enable_at >= 0:
             self.set_parameters([Parameter("enabled", value=False)])
-        self.filtered: float | None = None
         self.samples = 0
         self.surface_rpm = math.nan
         self.publisher = self.create_publisher(Float64, RPM_SETPOINT.name, QOS)
@@ -94,7 +126,7 @@ class ReferenceController(Node):
         if self.enable_at >= 0:
             self.create_subscription(Clock, CLOCK.name, self._on_clock, QOS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.get_logger().info(f"{mode}: Z = {impedance:.6g} N m s/rad, low-pass {time_constant:.4g} s, "
+        self.get_logger().info(f"{mode}: Z = {impedance:.6g} N m s/rad, band-pass {centre:.4g} Hz (Q {quality:g}), "
                                f"one setpoint every {self.every} samples, "
                                f"{'on' if self.enabled else 'off'}")
 
@@ -130,14 +162,13 @@ class ReferenceController(Node):
             self.reference = msg.data
 
     def _on_torque(self, msg: Float64) -> None:
-        torque = msg.data
-        self.filtered = torque if self.filtered is None else self.filtered + self.alpha * (torque - self.filtered)
+        wave = self.band(msg.data)  # every sample goes through the filter, whatever the rate
         self.samples += 1
         if not self.enabled or self.samples % self.every:
             return
         rpm = self.reference
         if self.mode == "torque_feedback":
-            rpm -= (torque - self.filtered) / self.impedance / RPM_TO_RAD_S
+            rpm -= wave / self.impedance / RPM_TO_RAD_S
         self.publisher.publish(Float64(data=min(self.max_rpm, max(0.0, rpm))))
 
 

@@ -3,6 +3,7 @@ node per namespace and a reference controller in separate processes, run to a si
 from __future__ import annotations
 
 import subprocess
+from dataclasses import dataclass
 
 import numpy as np
 from helpers import cli_env, config
@@ -15,22 +16,41 @@ from drill_sim.model.lumped import drillstring_from
 from drill_sim.model.metrics import stick_fraction, stick_slip_severity
 from drill_sim.model.stepper import STICK
 
-FACTOR = 6.0  # a Python controller keeps up with every sample here (at 15 it sees about half)
-SWITCH_ON = 30.0
-END = 90.0
+
+@dataclass(frozen=True)
+class Loop:
+    """One closed-loop experiment: the params file of node and controller, the real-time factor, when the
+    controller comes on and when the run ends (simulated s); statistics over ``window`` s before each."""
+    params: str
+    factor: float
+    switch_on: float
+    end: float
+    window: float
+
+    @property
+    def feedback(self) -> list[str]:
+        return ["--mode", "torque_feedback", "-p", f"enable_at_time:={self.switch_on}"]
+
+
+# The default field case: a Python controller keeps up with every sample at 6x (at 15 it sees about half).
+DEFAULT = Loop("default.yaml", factor=6.0, switch_on=30.0, end=90.0, window=20.0)
+# The 3000 m distributed string (README "The 3000 m string under torque feedback"): at 3x the setpoint
+# lags its torque sample by one or two samples, which the pipe's damping per metre tolerates.
+FIELD_3000M = Loop("field_3000m_distributed.yaml", factor=3.0, switch_on=60.0, end=150.0, window=30.0)
+FEEDBACK = DEFAULT.feedback
 ZETA_P = drillstring_from(load_params(config("default.yaml"))).pipe_impedance
 
 
-def controller(*args: str, namespace: str = "") -> subprocess.Popen:
-    command = ["drill_sim_controller", *args[:2], "--params", str(config("default.yaml")), "--ros-args", *args[2:]]
+def controller(*args: str, namespace: str = "", params: str = "default.yaml") -> subprocess.Popen:
+    command = ["drill_sim_controller", *args[:2], "--params", str(config(params)), "--ros-args", *args[2:]]
     if namespace:
         command += ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=cli_env())
 
 
-def run_rigs(tmp_path, rigs: dict[str, tuple[list[str], list[str]]], extra: tuple[str, ...] = ()
-             ) -> dict[str, np.ndarray]:
-    """Run one simulator per namespace ('' = root) with its controller arguments until t = END."""
+def run_rigs(tmp_path, rigs: dict[str, tuple[list[str], list[str]]], extra: tuple[str, ...] = (),
+             loop: Loop = DEFAULT) -> dict[str, np.ndarray]:
+    """Run one simulator per namespace ('' = root) with its controller arguments until t = loop.end."""
     nodes, controllers = {}, {}
     client = Client("closed_loop")
     clocks = {}
@@ -39,14 +59,15 @@ def run_rigs(tmp_path, rigs: dict[str, tuple[list[str], list[str]]], extra: tupl
             clock_topic = f"{namespace}/clock" if namespace else "/clock"
             clocks[namespace] = client.subscribe(clock_topic, Clock)
             ros_args = extra + (("-r", f"/clock:={clock_topic}") if namespace else ())
-            nodes[namespace] = NodeProcess(tmp_path, f"sim.real_time_factor:={FACTOR}",
+            nodes[namespace] = NodeProcess(tmp_path, f"sim.real_time_factor:={loop.factor}",
                                            f"record.path:={tmp_path / (namespace.strip('/') or 'root')}",
-                                           *node_overrides, namespace=namespace, extra_ros_args=ros_args)
+                                           *node_overrides, namespace=namespace, params=loop.params,
+                                           extra_ros_args=ros_args)
             if controller_args:
-                controllers[namespace] = controller(*controller_args, namespace=namespace)
+                controllers[namespace] = controller(*controller_args, namespace=namespace, params=loop.params)
         for namespace, clock in clocks.items():
-            client.wait_for(lambda: clock and clock[-1][1].clock.sec >= END + 1, 3 * END / FACTOR + 30,
-                            f"t = {END} s on {namespace or '/'}")
+            client.wait_for(lambda: clock and clock[-1][1].clock.sec >= loop.end + 1, 3 * loop.end / loop.factor + 30,
+                            f"t = {loop.end} s on {namespace or '/'}")
     finally:
         for process in controllers.values():
             process.terminate()
@@ -57,17 +78,16 @@ def run_rigs(tmp_path, rigs: dict[str, tuple[list[str], list[str]]], extra: tupl
     return {namespace: tmp_path / (namespace.strip("/") or "root") for namespace in rigs}
 
 
-def phases(bag) -> tuple[np.ndarray, np.ndarray]:
+def phases(bag, loop: Loop = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of the window before the controller comes on and of the window before the end."""
     rows = read_samples(bag).rows
     t = np.round(rows["time"], 6)  # sample times are whole multiples of 10 ms, up to round-off
-    before = rows[(t > SWITCH_ON - 20) & (t <= SWITCH_ON)]
-    after = rows[(t > END - 20) & (t <= END)]
-    assert len(before) == len(after) == 2000
+    before = rows[(t > loop.switch_on - loop.window) & (t <= loop.switch_on)]
+    after = rows[(t > loop.end - loop.window) & (t <= loop.end)]
+    assert len(before) == len(after) == round(loop.window * 100)
     return before, after
 
 
 def stats(rows: np.ndarray) -> tuple[float, float]:
     return stick_fraction(rows["mode"] == STICK), stick_slip_severity(rows["angular_velocity"])
 
-
-FEEDBACK = ["--mode", "torque_feedback", "-p", f"enable_at_time:={SWITCH_ON}"]

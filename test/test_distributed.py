@@ -201,6 +201,39 @@ def test_d6_means_follow_the_paper():
     assert means[60][0] > 1.03 * steady_torque and means[240][0] == pytest.approx(steady_torque, rel=1e-3)
 
 
+def d8_statistics(dt: float) -> tuple[float, float, float]:
+    """Period of the strongest line of the members' mean bit-speed spectrum (s), mean torque (N m) and mean
+    stick fraction of eight 600 s runs (after 100 s) at 60 rpm / 80 kN, perturbations 0.8e-3 .. 1.2e-3."""
+    spectra, torques, sticks = [], [], []
+    for perturbation in np.linspace(0.8e-3, 1.2e-3, 8):
+        sim = distributed("surface.rpm=60", "surface.wob=80000", f"sim.time_step={dt!r}",
+                          f"sim.perturbation={float(perturbation)!r}")
+        tail = last(sim.run(round(700 * sim.publish_rate)), 600.0)
+        x = tail["angular_velocity"] - np.mean(tail["angular_velocity"])
+        spectra.append(np.abs(np.fft.rfft(x * np.hanning(len(x)))) ** 2)
+        torques.append(np.mean(tail["torque"]))
+        sticks.append(stick_fraction(tail["mode"] == STICK))
+    power = np.mean(spectra, axis=0)
+    peak = int(np.argmax(power[1:])) + 1
+    a, b, c = np.log(power[peak - 1:peak + 2])
+    period = len(x) * 0.01 / (peak + 0.5 * (a - c) / (a - 2 * b + c))
+    return period, float(np.mean(torques)), float(np.mean(sticks))
+
+
+def test_d8_halving_dt_keeps_period_torque_and_stick_fraction():
+    """D8 on statistics: one 600 s run of this irregular stick-slip moves its stick fraction by more than
+    0.03 when only the perturbation changes by 10 % (README), so each dt is judged by eight runs."""
+    dt = Stepper(load_params(config("default.yaml"), [DISTRIBUTED])).dt
+    coarse, fine, finest = (d8_statistics(dt / k) for k in (1, 2, 4))
+    first_mode = 1 / 0.3837  # s, D3: the stick-slip cycle rides on the first torsional mode
+    assert coarse[0] == pytest.approx(first_mode, rel=0.03)
+    assert coarse[2] > 0.03  # a stick-slip case, so the comparison means something
+    for a, b in ((coarse, fine), (fine, finest)):
+        assert b[0] == pytest.approx(a[0], rel=0.01)
+        assert b[1] == pytest.approx(a[1], rel=0.01)
+        assert abs(b[2] - a[2]) < 0.03
+
+
 def test_distributed_overrides_of_the_lumped_spring_are_refused():
     from drill_sim.config import ConfigError
 

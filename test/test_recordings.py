@@ -53,10 +53,13 @@ def test_a_recorder_bag_gives_the_node_bag_samples(both):
     assert not node.missing and not record.missing
     ours, theirs = common(node, record)
     assert len(theirs) == len(record.rows) > 2000  # over 20 s of simulated time, all of them the node's
-    # the recorder starts late (it subscribes as it discovers each topic) and may stop within a sample;
-    # from its first sample on, it holds every sample of the node up to the end, at most the last missing
-    span = node.rows[node.rows["time"] >= theirs["time"][0] - 1e-9]
-    assert len(span) - len(theirs) <= 1
+    # the recorder starts late: it subscribes as it discovers each topic, and while it is creating those
+    # subscriptions the node's publishers (KEEP_LAST 10) can overwrite a few samples it has not taken yet
+    # (0.46-0.49 s lost in one run). From a second after its first sample on, it holds every sample of
+    # the node up to the end, at most the last missing (it may stop within a sample).
+    settled = theirs["time"][0] + 1.0
+    span = node.rows[node.rows["time"] >= settled - 1e-9]
+    assert len(span) - np.count_nonzero(theirs["time"] >= settled - 1e-9) <= 1
     # no value is ever placed on the wrong sample
     for name in STAMPED + UNSTAMPED:
         known = np.isfinite(theirs[name])
@@ -78,13 +81,17 @@ def test_summary_and_plot_data_agree(both, tmp_path):
     lines = [tool("drill_sim", "summary", str(bags / name), "--until", f"{until:.2f}", "--window", "10").stdout
              for name in ("node", "record")]
     assert lines[0] and lines[0].splitlines()[0] == lines[1].splitlines()[0]
-    drawn_ours, drawn_theirs = run_picture_data(ours, node.params), run_picture_data(theirs, record.params)
+    # where the recorder's bag holds every column of a sample (unstamped values it cannot place are left
+    # out), the plot is handed exactly the node bag's numbers, E-S points and inferred modes included
+    columns = [name for name in theirs.dtype.names if name != "mode"]
+    complete = np.all([np.isfinite(theirs[name]) for name in columns], axis=0)
+    assert complete.mean() > 0.5
+    drawn_ours = run_picture_data(ours[complete], node.params)
+    drawn_theirs = run_picture_data(theirs[complete], record.params)
     assert set(drawn_ours) == {"speed", "torque", "wob", "depth_of_cut", "mode", "es"} == set(drawn_theirs)
     for panel, series in drawn_ours.items():
         for label, values in series.items():
-            known = np.isfinite(drawn_theirs[panel][label])
-            assert known.mean() > 0.5, (panel, label)
-            np.testing.assert_array_equal(drawn_theirs[panel][label][known], values[known], err_msg=f"{panel} {label}")
+            np.testing.assert_array_equal(drawn_theirs[panel][label], values, err_msg=f"{panel} {label}")
     result = tool("drill_sim", "plot", str(bags / "record"), "-o", str(tmp_path / "record.png"))
     assert result.returncode == 0, result.stderr
     assert "panels: speed, torque, wob, depth_of_cut, mode, es" in result.stdout
@@ -115,3 +122,21 @@ def test_a_bag_with_some_topics_leaves_the_others_out_and_one_without_any_exits_
     # bit/torque is unstamped here and /clock alone gives the samples: lined up by its gaps (where the
     # recorder also lost /clock messages a stretch can land a sample off: see the README)
     assert len(rows) >= len(record.rows) - 5 and np.isfinite(rows["torque"][1:-1]).mean() > 0.25
+
+
+def test_a_lost_message_never_shifts_the_messages_around_it():
+    """align_topic on a synthetic recorder log: samples 1 ms apart with the node's pauses every few
+    samples, each message logged 0-3 ms late; messages 40 and 700 lost. Before this rule the first
+    window took the offset of its majority (after the loss) and put messages 0-39 one sample late."""
+    from drill_sim.bags.simulation_bag import align_topic
+
+    rng = np.random.default_rng(7)
+    gaps = np.where(rng.random(2000) < 0.2, rng.integers(5_000_000, 40_000_000, 2000), 1_000_000)
+    sample_log = np.cumsum(gaps).astype(np.int64)
+    received = np.delete(np.arange(2000), [40, 700])  # the sample each kept message belongs to
+    message_log = sample_log[received] + rng.integers(0, 3_000_000, len(received))
+    message_log = np.maximum.accumulate(message_log)  # logged in order
+    index = align_topic(sample_log, message_log)
+    placed = index >= 0
+    np.testing.assert_array_equal(index[placed], received[placed])
+    assert placed.mean() > 0.5 and placed[-1]

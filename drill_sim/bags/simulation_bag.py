@@ -213,6 +213,9 @@ def _clock_value(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
+RECEIVE_LAG = 500_000_000  # ns: a recorder logs a message within this of the sample it belongs to
+
+
 def sample_offset(sample_log: np.ndarray, message_log: np.ndarray) -> int:
     """The sample number of a topic's first message, counted from the first /clock sample.
 
@@ -222,14 +225,16 @@ def sample_offset(sample_log: np.ndarray, message_log: np.ndarray) -> int:
     callback runs, a few milliseconds late and not by the same amount for every topic, so log times
     alone can be off by a sample or two; the gaps between messages are not: every topic shows the node's
     pauses between the same two samples. The offset is the one whose gaps match the samples' best, and
-    among equals (a bag of the node itself, evenly spaced) the one whose log times match.
+    among equals (a bag of the node itself, evenly spaced) the one whose log times match. Only samples
+    logged within RECEIVE_LAG of the first message are candidates.
     """
     samples, messages = len(sample_log), len(message_log)
     first = int(np.searchsorted(sample_log, message_log[0]))  # the first sample at or after the first message
-    spread = abs(messages - samples) + 5
+    low = int(np.searchsorted(sample_log, message_log[0] - RECEIVE_LAG)) - 1
+    high = int(np.searchsorted(sample_log, message_log[0] + RECEIVE_LAG)) + 1
     gaps, sample_gaps = np.diff(message_log), np.diff(sample_log)
     scored = []
-    for offset in range(first - spread, first + spread + 1):
+    for offset in range(low, high + 1):
         lo, hi = max(0, -offset), min(messages, samples - offset)
         if hi - lo < max(2, min(messages, samples) // 2):
             continue
@@ -243,28 +248,32 @@ def sample_offset(sample_log: np.ndarray, message_log: np.ndarray) -> int:
 
 
 ALIGN_WINDOW = 256  # messages of an unstamped topic lined up with the samples at once
+ALIGN_EDGE = 32     # messages at each end of a topic checked on their own
 
 
 def align_topic(sample_log: np.ndarray, message_log: np.ndarray) -> np.ndarray:
     """The sample index of each message of an unstamped topic, or -1 where it cannot be told.
 
-    With no message lost between its first and its last (the offsets of its first and last windows
-    agree, see ``sample_offset``) the whole topic takes one offset. A recorder that fell behind loses
-    messages: then each window takes its own offset, and a window after which the offset changes
-    (the loss is inside it) is left out rather than placed wrong.
+    The topic is cut into windows of about ALIGN_WINDOW messages, each fitted by ``sample_offset``. A
+    message the recorder lost raises the offset by one from there on; a window that holds the loss
+    takes the offset of its majority, so it would place the messages on the loss's other side wrong.
+    A window is therefore kept only when its neighbours (at the ends: the first and last ALIGN_EDGE
+    messages fitted alone) have its offset; the rest is left missing rather than placed wrong.
     """
     count = len(message_log)
-    window = min(ALIGN_WINDOW, count)
-    first = sample_offset(sample_log, message_log[:window])
-    last = sample_offset(sample_log, message_log[count - window:]) - (count - window)
-    if first == last:
-        return first + np.arange(count)
-    starts = list(range(0, count, window))
-    offsets = [sample_offset(sample_log, message_log[s:s + window]) - s for s in starts]
+    bounds = np.linspace(0, count, max(1, round(count / ALIGN_WINDOW)) + 1).astype(int)
+
+    def fitted(start: int, stop: int) -> int:
+        return sample_offset(sample_log, message_log[start:stop]) - start
+
+    offsets = [fitted(start, stop) for start, stop in zip(bounds[:-1], bounds[1:])]
+    edge = min(ALIGN_EDGE, count)
+    before = [fitted(0, edge), *offsets[:-1]]
+    after = [*offsets[1:], fitted(count - edge, count)]
     index = np.full(count, -1, dtype=np.int64)
-    for number, (start, offset) in enumerate(zip(starts, offsets)):
-        if number + 1 == len(offsets) or offsets[number + 1] == offset:
-            index[start:start + window] = offset + np.arange(start, min(count, start + window))
+    for start, stop, previous, offset, following in zip(bounds[:-1], bounds[1:], before, offsets, after):
+        if previous == offset == following:
+            index[start:stop] = offset + np.arange(start, stop)
     return index
 
 

@@ -10,7 +10,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from .lumped import GRAVITY, polar_moment, tube_area
+from .lumped import GRAVITY, Drillstring, polar_moment, tube_area
 from .parameters import Value
 
 
@@ -101,3 +101,11 @@ def torsional_frequencies(pipe_inertia: float, bha_inertia: float, length: float
                 high = middle
         frequencies.append(0.5 * (low + high) * wave_speed / (2.0 * math.pi * length))
     return frequencies
+
+
+def first_torsional_frequency(string: Drillstring, grid: PipeGrid | None) -> float:
+    """Hz: the string's first torsional mode, driven at a fixed speed at the top: the first root of the
+    frequency equation for a pipe on its grid, sqrt(C / I) / 2 pi for the lumped spring."""
+    if grid is None:
+        return math.sqrt(string.torsional_stiffness / string.bha_inertia) / (2.0 * math.pi)
+    return torsional_frequencies(grid.pipe_inertia, string.bha_inertia, grid.length, grid.torsional_wave_speed, 1)[0]
