@@ -14,22 +14,20 @@ import os
 import platform
 import sys
 import time
-from collections import deque
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from drill_sim.config import load_params  # noqa: E402
-from drill_sim.controller import BandPass  # noqa: E402
-from drill_sim.model.distributed import first_torsional_frequency  # noqa: E402
-from drill_sim.model.kernel import STICK  # noqa: E402
-from drill_sim.model.lumped import RPM_TO_RAD_S  # noqa: E402
-from drill_sim.model.metrics import stick_fraction, stick_slip_severity  # noqa: E402
-from drill_sim.model.simulation import Simulation  # noqa: E402
+from drill_sim.config import load_params
+from drill_sim.feedback import BandPass, TorqueFeedback, run_closed_loop
+from drill_sim.model.distributed import first_torsional_frequency
+from drill_sim.model.kernel import STICK
+from drill_sim.model.metrics import stick_fraction, stick_slip_severity
+from drill_sim.model.simulation import Simulation
 
 SWITCH_ON, END, WINDOW, RPM = 60.0, 150.0, 30.0, 120.0
 
@@ -50,22 +48,14 @@ def closed_loop(damping: float, make_filter: Callable[[Simulation], Callable[[fl
                 ) -> tuple[tuple[float, float], tuple[float, float]]:
     sim = Simulation(load_params(ROOT / "config" / "field_3000m_distributed.yaml",
                                  [f"string.pipe_torsional_damping={damping}"]))
-    impedance, feedback, pending, rows = sim.stepper.pipe_grid.torsional_impedance, make_filter(sim), deque(), []
-    for _ in range(round(END * sim.publish_rate)):
-        row = sim.run(1)[0]
-        rows.append(row)
-        wave = feedback(float(row["surface_torque"]))
-        if row["time"] >= SWITCH_ON:
-            pending.append(RPM - wave / impedance / RPM_TO_RAD_S)
-            if len(pending) >= lag:
-                sim.apply("rpm", min(400.0, max(0.0, pending.popleft())))
-    samples = np.array(rows)
+    law = TorqueFeedback(sim.stepper.pipe_grid.torsional_impedance, make_filter(sim))
+    samples = run_closed_loop(sim, law, RPM, round(END * sim.publish_rate), SWITCH_ON, lag)
     t = np.round(samples["time"], 6)
 
     def stats(window: np.ndarray) -> tuple[float, float]:
         return stick_fraction(window["mode"] == STICK), stick_slip_severity(window["angular_velocity"])
 
-    return (stats(samples[(t > SWITCH_ON - WINDOW) & (t <= SWITCH_ON)]), stats(samples[t > END - WINDOW]))
+    return stats(samples[(t > SWITCH_ON - WINDOW) & (t <= SWITCH_ON)]), stats(samples[t > END - WINDOW])
 
 
 def main() -> None:

@@ -15,9 +15,13 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from drill_sim.bags.simulation_bag import SimulationBagWriter, read_samples  # noqa: E402
+from drill_sim.bags.simulation_bag import SimulationBagWriter, read_samples, read_torque_profiles  # noqa: E402
 from drill_sim.config import load_params, load_scenario  # noqa: E402
+from drill_sim.feedback import BandPass, TorqueFeedback, run_closed_loop  # noqa: E402
+from drill_sim.model.distributed import first_torsional_frequency, torsional_frequencies  # noqa: E402
+from drill_sim.model.kernel import STICK  # noqa: E402
 from drill_sim.model.lumped import characteristic_length  # noqa: E402
+from drill_sim.model.metrics import stick_fraction  # noqa: E402
 from drill_sim.model.scenario import Scenario  # noqa: E402
 from drill_sim.model.simulation import Simulation  # noqa: E402
 from drill_sim.plots import es_diagram, plot_run, plot_sweep, run_picture_data  # noqa: E402
@@ -118,9 +122,79 @@ def field_stability_map() -> None:
     plot_sweep([rpm, wob], table, critical_rpm(params), OUT / "field_stability_map.png")
 
 
+def distributed_spectrum() -> None:
+    """Off bottom (W_o = 0) the default distributed string rings at the roots of k L tan(k L) = I_pipe/I."""
+    sim, rows = run("default_distributed.yaml", "surface.wob=0", "sim.perturbation=0.01", "sim.publish_rate=200",
+                    duration=400.0)
+    grid, string = sim.stepper.pipe_grid, sim.stepper.string
+    omega = rows["angular_velocity"] - np.mean(rows["angular_velocity"])
+    spectrum = np.abs(np.fft.rfft(omega * np.hanning(len(omega))))
+    frequencies = np.fft.rfftfreq(len(omega), 1 / 200)
+    roots = torsional_frequencies(grid.pipe_inertia, string.bha_inertia, grid.length, grid.torsional_wave_speed)
+    lumped = math.sqrt(string.torsional_stiffness / string.bha_inertia) / (2 * math.pi)
+    figure, axis = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
+    band = (frequencies > 0.05) & (frequencies < 6.0)
+    axis.semilogy(frequencies[band], spectrum[band] / spectrum[band].max(), lw=0.8, label="bit speed, simulated")
+    for number, root in enumerate(roots):
+        axis.axvline(root, color="#d62728", ls="--", lw=0.8,
+                     label="roots of k·L·tan(k·L) = I_pipe/I" if number == 0 else None)
+        axis.annotate(f"{root:.3f} Hz", (root, 1.2), ha="center", fontsize="x-small", color="#d62728")
+    axis.axvline(lumped, color="#7f7f7f", ls=":", lw=1.0, label=f"lumped spring √(C/I)/2π = {lumped:.3f} Hz")
+    axis.set_xlabel("frequency, Hz")
+    axis.set_ylabel("amplitude (peak = 1)")
+    axis.set_ylim(1e-5, 3)
+    axis.legend(loc="upper right", fontsize="small")
+    axis.set_title("default string, distributed: free torsional vibration off bottom, 400 s")
+    figure.savefig(OUT / "distributed_spectrum.png", dpi=100)
+    plt.close(figure)
+
+
+def distributed_controller() -> None:
+    """The 3000 m string from rest at 120 rpm: the ideal drive alone, and torque feedback from 60 s on."""
+    params = load_params(CONFIG / "field_3000m_distributed.yaml")
+    alone = Simulation(params).run(15000)
+    sim = Simulation(params)
+    law = TorqueFeedback(sim.stepper.pipe_grid.torsional_impedance,
+                         BandPass(first_torsional_frequency(sim.stepper.string, sim.stepper.pipe_grid), 0.7,
+                                  1 / sim.publish_rate))
+    controlled = run_closed_loop(sim, law, 120.0, 15000, 60.0, lag=1)
+    figure, axes = plt.subplots(2, 1, figsize=(12, 6), sharex=True, sharey=True, constrained_layout=True)
+    for axis, rows, label in ((axes[0], alone, "ideal drive alone"),
+                              (axes[1], controlled, "torque_feedback (Z = ζ_p, band-pass on 0.21 Hz) from 60 s")):
+        late = rows[rows["time"] > 120.0]
+        axis.plot(rows["time"], rows["angular_velocity"] * 30 / math.pi, lw=0.6, label="bit")
+        axis.plot(rows["time"], rows["surface_speed"] * 30 / math.pi, lw=0.8, label="surface")
+        axis.set_ylabel("rpm")
+        axis.set_title(f"{label}: stick fraction over 120-150 s {stick_fraction(late['mode'] == STICK):.2f}",
+                       fontsize="medium")
+        axis.legend(loc="upper right", fontsize="x-small")
+        axis.grid(alpha=0.3)
+    axes[1].axvline(60.0, color="#7f7f7f", ls="--", lw=0.8)
+    axes[1].set_xlabel("simulated time, s")
+    figure.suptitle("3000 m distributed string from rest, 120 rpm / 80 kN (offline, setpoint one sample late)")
+    figure.savefig(OUT / "distributed_3000m_controller.png", dpi=100)
+    plt.close(figure)
+
+
+def distributed_run_plot() -> None:
+    """`drill_sim plot` of a 3000 m distributed run: the space-time panel shows the torque waves."""
+    params = load_params(CONFIG / "field_3000m_distributed.yaml")
+    sim = Simulation(params)
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "field_3000m"
+        with SimulationBagWriter(bag, params) as writer:
+            writer.write(sim.run(4000))
+            writer.write_profiles(sim.take_profiles())
+        recorded, profiles = read_samples(bag), read_torque_profiles(bag)
+    rows = recorded.rows[recorded.rows["time"] >= 20.0]
+    plot_run(rows, recorded.params, OUT / "distributed_3000m_plot.png", (1600, 1000), profiles=profiles,
+             title="drill_sim plot: 3000 m distributed string from rest, 120 rpm / 80 kN, 20-40 s")
+
+
 def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
-    for make in (fig12, fig13, fig14, fig15, field_rpm_step, field_stability_map):
+    for make in (fig12, fig13, fig14, fig15, field_rpm_step, field_stability_map, distributed_spectrum,
+                 distributed_controller, distributed_run_plot):
         make()
         print(f"{make.__name__}: done")
 

@@ -19,7 +19,7 @@ from drill_sim.bags.errors import BagError
 from drill_sim.bags.inspect import summarize_bag
 from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
-from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples
+from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples, read_torque_profiles
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.model.distributed import torsional_frequencies
 from drill_sim.model.lumped import (
@@ -292,7 +292,9 @@ def cmd_plot(args: argparse.Namespace) -> None:
         keep &= relative <= args.end
     if not keep.any():
         raise UsageError(f"{args.bag}: no output samples between --start and --end")
-    drawn = plot_run(rows[keep], params, Path(args.output), size, args.topics or PANELS, title=str(args.bag))
+    panels = args.topics or PANELS
+    profiles = read_torque_profiles(args.bag) if "string" in panels else None
+    drawn = plot_run(rows[keep], params, Path(args.output), size, panels, title=str(args.bag), profiles=profiles)
     print(f"wrote {args.output} ({size[0]}x{size[1]} px, {int(keep.sum())} samples; panels: {', '.join(drawn)})")
 
 
@@ -426,13 +428,14 @@ def build_parser() -> argparse.ArgumentParser:
                          help="summarise the last S seconds of each phase (default 20)")
     summary.set_defaults(func=cmd_summary)
 
-    plot = sub.add_parser("plot", help="speeds, torques, WOB, depth of cut, mode and the E-S diagram of a bag")
+    plot = sub.add_parser("plot", help="speeds, torques, WOB, depth of cut, mode, the torque along the pipe "
+                                        "(distributed string) and the E-S diagram of a bag")
     plot.add_argument("bag", help="bag from simulate, the node or drill_sim_record (with the bit topics)")
     plot.add_argument("-o", "--output", required=True, metavar="PNG")
     plot.add_argument("--start", type=float, default=None, metavar="S", help="crop: from S seconds")
     plot.add_argument("--end", type=float, default=None, metavar="S", help="crop: up to S seconds")
     plot.add_argument("--topics", nargs="+", default=[], metavar="PANEL",
-                      help="panels to draw: speed torque wob depth_of_cut mode es (default all)")
+                      help="panels to draw: speed torque wob depth_of_cut mode string es (default all with data)")
     plot.add_argument("--size", default="1600x900", metavar="WxH", help="pixels (default 1600x900)")
     plot.set_defaults(func=cmd_plot)
 

@@ -34,9 +34,10 @@ from std_msgs.msg import Float64
 
 from drill_sim.arguments import OneLineParser
 from drill_sim.config import ConfigError, load_params
+from drill_sim.feedback import BandPass, TorqueFeedback
 from drill_sim.lifecycle import StopRequest, split_ros_args
 from drill_sim.model.distributed import first_torsional_frequency
-from drill_sim.model.lumped import RPM_TO_RAD_S, drillstring_from
+from drill_sim.model.lumped import drillstring_from
 from drill_sim.model.parameters import Value
 from drill_sim.model.stepper import Stepper
 from drill_sim.topics import (
@@ -50,27 +51,6 @@ from msg_adapters.ros import QOS
 
 MODES = ("passthrough", "torque_feedback")
 GEOMETRY_OVERRIDES = ("string.torsional_stiffness", "string.inertia")
-
-
-class BandPass:
-    """A second-order band-pass of unit gain at its centre (the bilinear 'constant peak gain' biquad of
-    R. Bristow-Johnson's Audio EQ Cookbook), one update per sample; it starts from the first input."""
-
-    def __init__(self, centre: float, quality: float, sample_interval: float) -> None:
-        w0 = 2.0 * math.pi * centre * sample_interval
-        alpha = math.sin(w0) / (2.0 * quality)
-        a0 = 1.0 + alpha
-        self.b0, self.a1, self.a2 = alpha / a0, -2.0 * math.cos(w0) / a0, (1.0 - alpha) / a0
-        self.start: float | None = None
-        self.x1 = self.x2 = self.y1 = self.y2 = 0.0
-
-    def __call__(self, value: float) -> float:
-        if self.start is None:
-            self.start = value
-        x = value - self.start
-        y = self.b0 * (x - self.x2) - self.a1 * self.y1 - self.a2 * self.y2
-        self.x2, self.x1, self.y2, self.y1 = self.x1, x, self.y1, y
-        return y
 
 
 class ReferenceController(Node):
@@ -107,8 +87,7 @@ class ReferenceController(Node):
         if not (0.0 < centre < 0.5 * float(sim_params["sim.publish_rate"]) and 0.0 < quality <= 100.0):
             raise ConfigError(f"band_centre: expected a number in (0, {0.5 * float(sim_params['sim.publish_rate']):g}) "
                               "Hz and band_quality one in (0, 100]")
-        self.impedance = impedance
-        self.band = BandPass(centre, quality, 1.0 / float(sim_params["sim.publish_rate"]))
+        self.law = TorqueFeedback(impedance, BandPass(centre, quality, 1.0 / float(sim_params["sim.publish_rate"])))
         self.every = max(1, round(float(sim_params["sim.publish_rate"]) / float(self.get_parameter("rate").value)))
         self.max_rpm = float(sim_params["limits.max_rpm"])
         self.reference = float(self.get_parameter("rpm_reference").value)
@@ -162,13 +141,11 @@ class ReferenceController(Node):
             self.reference = msg.data
 
     def _on_torque(self, msg: Float64) -> None:
-        wave = self.band(msg.data)  # every sample goes through the filter, whatever the rate
+        feedback = self.law(self.reference, msg.data)  # every sample goes through the filter, whatever the rate
         self.samples += 1
         if not self.enabled or self.samples % self.every:
             return
-        rpm = self.reference
-        if self.mode == "torque_feedback":
-            rpm -= wave / self.impedance / RPM_TO_RAD_S
+        rpm = feedback if self.mode == "torque_feedback" else self.reference
         self.publisher.publish(Float64(data=min(self.max_rpm, max(0.0, rpm))))
 
 

@@ -7,36 +7,43 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.patches import Patch
 
-from drill_sim.model.lumped import RPM_TO_RAD_S, bit_rock_from  # noqa: E402
-from drill_sim.model.parameters import Value  # noqa: E402
-from drill_sim.model.stepper import MODE_NAMES  # noqa: E402
+from drill_sim.bags.simulation_bag import TorqueProfiles
+from drill_sim.model.lumped import RPM_TO_RAD_S, bit_rock_from
+from drill_sim.model.parameters import Value
+from drill_sim.model.stepper import MODE_NAMES
 
-PANELS = ("speed", "torque", "wob", "depth_of_cut", "mode", "es")
+PANELS = ("speed", "torque", "wob", "depth_of_cut", "mode", "string", "es")
 MODE_COLOURS = ("#4c9a2a", "#d62728", "#ff7f0e", "#7f7f7f")  # cutting, stick, contact lost, off bottom
 DPI = 100
 
 
 PANEL_COLUMNS = {"speed": ("angular_velocity",), "torque": ("torque",), "wob": ("weight",),
                  "depth_of_cut": ("depth_of_cut",), "mode": ("angular_velocity",),
-                 "es": ("weight", "torque", "depth_of_cut")}
+                 "string": (), "es": ("weight", "torque", "depth_of_cut")}
 
 
-def run_picture_data(rows: np.ndarray, params: Mapping[str, Value],
-                     panels: Sequence[str] = PANELS) -> dict[str, dict[str, np.ndarray]]:
+def run_picture_data(rows: np.ndarray, params: Mapping[str, Value], panels: Sequence[str] = PANELS,
+                     profiles: TorqueProfiles | None = None) -> dict[str, dict[str, np.ndarray]]:
     """What ``plot_run`` draws, panel by panel, in the units of the axes. A panel whose columns the
-    bag does not hold (all NaN) is left out, never drawn empty."""
+    bag does not hold (all NaN) is left out, never drawn empty; so is the space-time picture of the
+    torque along the pipe ("string") without profiles in the time span of ``rows``."""
     have = {name: bool(np.isfinite(rows[name]).any()) if name != "mode" else True for name in rows.dtype.names}
     t = rows["time"]
     data: dict[str, dict[str, np.ndarray]] = {}
     for panel in panels:
         if not all(have[column] for column in PANEL_COLUMNS[panel]):
             continue
-        if panel == "speed":
+        if panel == "string":
+            inside = (profiles.time >= t[0] - 1e-9) & (profiles.time <= t[-1] + 1e-9) if profiles and len(t) else []
+            if np.count_nonzero(inside) >= 2:
+                data[panel] = {"time": profiles.time[inside], "depth": profiles.depth,
+                               "torque": profiles.torque[inside] / 1e3}
+        elif panel == "speed":
             data[panel] = {"time": t, "bit": rows["angular_velocity"] / RPM_TO_RAD_S}
             if have["surface_speed"]:
                 data[panel]["surface"] = rows["surface_speed"] / RPM_TO_RAD_S
@@ -60,10 +67,10 @@ def run_picture_data(rows: np.ndarray, params: Mapping[str, Value],
 
 
 def plot_run(rows: np.ndarray, params: Mapping[str, Value], path: Path, size: tuple[int, int],
-             panels: Sequence[str] = PANELS, title: str = "") -> list[str]:
-    """Time traces on a shared axis (speeds, torques, WOB, depth of cut, mode band) and the E-S diagram;
-    returns the panels drawn."""
-    data = run_picture_data(rows, params, panels)
+             panels: Sequence[str] = PANELS, title: str = "", profiles: TorqueProfiles | None = None) -> list[str]:
+    """Time traces on a shared axis (speeds, torques, WOB, depth of cut, mode band, the torque along
+    the pipe) and the E-S diagram; returns the panels drawn."""
+    data = run_picture_data(rows, params, panels, profiles)
     time_panels = [p for p in PANELS[:-1] if p in data]
     with_es = "es" in data
     figure = plt.figure(figsize=(size[0] / DPI, size[1] / DPI), dpi=DPI)
@@ -83,6 +90,13 @@ def plot_run(rows: np.ndarray, params: Mapping[str, Value], path: Path, size: tu
             axis.set_ylabel("mode")
             axis.legend(handles=[Patch(color=c, label=n.replace("_", " ")) for c, n in zip(MODE_COLOURS, MODE_NAMES)],
                         loc="upper right", ncol=4, fontsize="x-small")
+        elif panel == "string":
+            mesh = axis.pcolormesh(t, series["depth"], series["torque"].T, shading="nearest", cmap="viridis")
+            axis.set_ylim(series["depth"][-1], series["depth"][0])  # the top of the pipe at the top
+            axis.set_ylabel("depth, m")
+            bar = figure.colorbar(mesh, cax=axis.inset_axes((1.005, 0.0, 0.012, 1.0)))
+            bar.set_label("torque, kN m", fontsize="x-small")
+            bar.ax.tick_params(labelsize="x-small")
         else:
             for label, values in series.items():
                 if label != "time":

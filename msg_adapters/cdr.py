@@ -153,6 +153,21 @@ def multi_array_dtype(label: str, size: int) -> np.dtype:
     return np.dtype(fields)
 
 
+def multi_array_values(data: bytes) -> tuple[str, np.ndarray]:
+    """(label, values) of a Float64MultiArray with one dimension, as ``multi_array_batch`` writes it
+    and rclpy serializes it; ValueError for any other layout."""
+    dims, length = struct.unpack_from("<II", data, 4) if len(data) >= 12 else (0, 0)
+    if dims != 1 or not 0 < length <= len(data) - 12:
+        raise ValueError("not a one-dimension Float64MultiArray")
+    label = data[12:12 + length - 1].decode("utf-8", errors="replace")
+    size_at = 12 + length + (-(12 + length - 4) % 4)  # aligned from the end of the encapsulation
+    (size,) = struct.unpack_from("<I", data, size_at)
+    layout = multi_array_dtype(label, size)
+    if layout.itemsize != len(data):
+        raise ValueError("not a one-dimension Float64MultiArray")
+    return label, np.frombuffer(data, dtype=layout)[0]["data"].copy()
+
+
 def multi_array_batch(label: str, values: np.ndarray) -> np.ndarray:
     """One Float64MultiArray per row of ``values`` (rows x size), dimension ``label``."""
     rows, size = values.shape

@@ -89,7 +89,7 @@ def test_torque_feedback_removes_stick_slip_on_the_3000m_distributed_string(tmp_
 
 def test_the_band_pass_passes_its_centre_and_follows_the_analog_response():
     """The controller's filter against |H| = 1 / sqrt(1 + Q^2 (f/f0 - f0/f)^2) of the analog band-pass."""
-    from drill_sim.controller import BandPass
+    from drill_sim.feedback import BandPass
 
     centre, quality, interval = 0.21, 0.7, 0.01
     for ratio in (1.0, 0.2, 5.0):

@@ -279,6 +279,11 @@ def test_d7_the_node_publishes_waves_and_its_bag_resimulates_bit_for_bit(tmp_pat
         for info, _, _ in reader.messages():
             counts[info.topic] = counts.get(info.topic, 0) + 1
     assert counts["/string/torque_profile"] == counts["/surface/hook_velocity"] // 10
+    from drill_sim.bags.simulation_bag import read_torque_profiles
+
+    profiles = read_torque_profiles(bag)  # what `drill_sim plot` draws along the pipe: every 0.1 s
+    assert len(profiles.time) == counts["/string/torque_profile"] and profiles.torque.shape[1] == 64
+    np.testing.assert_allclose(np.diff(profiles.time), 0.1, atol=1e-9)
     with AnyReader([bag]) as reader:  # rosbags decodes the profiles
         connection = next(c for c in reader.connections if c.topic == "/string/speed_profile")
         _, _, raw = next(reader.messages(connections=[connection]))
@@ -287,3 +292,40 @@ def test_d7_the_node_publishes_waves_and_its_bag_resimulates_bit_for_bit(tmp_pat
                             text=True, env=cli_env(), timeout=300)
     assert result.returncode == 0, result.stderr
     assert "bit for bit" in result.stdout
+
+
+def test_plot_draws_the_front_of_an_rpm_step_travelling_down_the_pipe(tmp_path):
+    """The space-time picture's data: 0.1 s and 0.2 s after a 150 -> 160 rpm step at the top, the pipe
+    above v_T (t - t_0) carries Z_T * 10 rpm more torque and the pipe below still T_o."""
+    import subprocess
+
+    from helpers import cli_env
+
+    from drill_sim.bags.simulation_bag import read_samples, read_torque_profiles
+    from drill_sim.plots import run_picture_data
+
+    scenario = tmp_path / "step.yaml"
+    scenario.write_text("- {t: 0, rpm: 150, wob: 80000}\n- {t: 1.0, rpm: 160}\n")
+    bag, png = tmp_path / "step", tmp_path / "step.png"
+    common = {"capture_output": True, "text": True, "env": cli_env(), "timeout": 300, "check": False}
+    simulated = subprocess.run(["drill_sim", "simulate", "--params", str(config("default_distributed.yaml")),
+                                "--set", "sim.perturbation=0", "--set", "surface.rpm=150", "--scenario", str(scenario), "--duration", "1.5",
+                                "-o", str(bag), "--quiet"], **common)
+    assert simulated.returncode == 0, simulated.stderr
+    plotted = subprocess.run(["drill_sim", "plot", str(bag), "-o", str(png)], **common)
+    assert plotted.returncode == 0 and "mode, string, es" in plotted.stdout, plotted.stdout + plotted.stderr
+    recorded = read_samples(bag)
+    picture = run_picture_data(recorded.rows, recorded.params, profiles=read_torque_profiles(bag))["string"]
+    depth, spacing = picture["depth"], 1000.0 / 63
+    assert depth[0] == 0.0 and depth[-1] == 1000.0 and len(depth) == 64
+    np.testing.assert_allclose(picture["time"], np.arange(1, 16) / 10, atol=1e-9)
+    wave_speed = math.sqrt(79e9 / 7850)                            # 3172.3 m/s
+    impedance = math.pi / 32 * (0.127 ** 4 - 0.1086 ** 4) * math.sqrt(79e9 * 7850)  # J_p sqrt(G rho) = 295.94
+    steady, jump = 4512.6, impedance * 10 * 2 * math.pi / 60       # T_o by hand (test_d6), Z_T dOmega = 309.9
+    for after in (0.1, 0.2):
+        torque = picture["torque"][round((1.0 + after) * 10) - 1] * 1e3
+        front = wave_speed * after
+        above, below = depth < front - 2 * spacing, depth > front + 2 * spacing
+        assert above.sum() >= 10 and below.sum() >= 10
+        np.testing.assert_allclose(torque[above], steady + jump, rtol=2e-4)
+        np.testing.assert_allclose(torque[below], steady, rtol=2e-4)

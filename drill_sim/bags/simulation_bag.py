@@ -36,6 +36,7 @@ from drill_sim.topics import (
     PROFILE_TOPICS,
     RPM_SETPOINT,
     SAMPLE_TOPICS,
+    TORQUE_PROFILE,
     WOB_SETPOINT,
     Topic,
 )
@@ -44,6 +45,7 @@ from msg_adapters.cdr import (
     float64_cdr,
     float64_value,
     multi_array_batch,
+    multi_array_values,
     sample_payloads,
     stamped_vectors_dtype,
     stamps_ns,
@@ -339,6 +341,56 @@ def read_samples(path: str | Path) -> RecordedSamples:
         rows[name] = column
     rows["mode"] = infer_modes(rows, params)
     return RecordedSamples(rows, params, missing)
+
+
+@dataclass
+class TorqueProfiles:
+    """The distributed string's torque along the pipe over time, as a bag holds it."""
+
+    time: np.ndarray    # s, simulated
+    depth: np.ndarray   # m from the top, the points of each profile
+    torque: np.ndarray  # N m, time x depth
+
+
+def read_torque_profiles(path: str | Path) -> TorqueProfiles | None:
+    """The string/torque_profile messages of a bag, or None if it has none.
+
+    Profiles carry no stamp: in the simulator's own bags their log time is the simulated time; in a
+    recorder's bag it is the wall clock, put onto simulated time through /clock's log times (to within
+    the recorder's delay, a sample or two; a picture at 10 per second does not show it).
+    """
+    with BagReader(path) as reader:
+        namespace = _simulator_namespace(reader)
+        profile_topic, clock_topic = TORQUE_PROFILE.in_namespace(namespace), CLOCK.in_namespace(namespace)
+        clock: list[tuple[int, int]] = []
+        found: list[tuple[int, np.ndarray]] = []
+        label = ""
+        for info, log_time, data in reader.messages():
+            if info.topic == clock_topic:
+                clock.append((log_time, _clock_value(data)))
+            elif info.topic == profile_topic:
+                try:
+                    label, values = multi_array_values(data)
+                except ValueError:
+                    continue
+                found.append((log_time, values))
+        params = {**defaults(), **stored_parameters(reader)}
+    found = [(log, values) for log, values in found if len(values) == len(found[-1][1])] if found else []
+    if not found:
+        return None
+    times = np.array([log for log, _ in found], dtype=np.float64)
+    if clock:
+        clock.sort()
+        times = np.interp(times, [log for log, _ in clock], [stamp for _, stamp in clock])
+    length = float(params["string.pipe_length"])
+    prefix, suffix = "depth_from_top_0_to_", "_m_evenly_spaced"
+    if label.startswith(prefix) and label.endswith(suffix):
+        try:
+            length = float(label[len(prefix):-len(suffix)])
+        except ValueError:
+            pass
+    return TorqueProfiles(times * 1e-9, np.linspace(0.0, length, len(found[0][1])),
+                          np.stack([values for _, values in found]))
 
 
 def _simulator_namespace(reader: BagReader) -> str:
