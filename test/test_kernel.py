@@ -14,7 +14,8 @@ from helpers import ROOT, cli_env, config
 from drill_sim.config import load_params
 from drill_sim.model.simulation import Simulation
 
-CASES = (["surface.rpm=60"], ["string.model=distributed", "string.pipe_torsional_damping=1", "surface.rpm=90"],
+CASES = (["surface.rpm=60"], ["string.model=distributed", "string.pipe_torsional_damping=1", "string.pipe_axial_damping=20",
+         "surface.rpm=90"],
          ["top_drive.model=pi", "sim.initial_state=rest"])
 SCRIPT = """
 import sys

@@ -222,11 +222,17 @@ def pipe_losses(pipe, row_down, row_up, nodes, mask, step, loss, impedance, offs
     shifted by the buoyant weight picked up on the way (see ``distributed_step``): ``offset``
     = N_A w dx is added to D_a - U_a at every node.
     """
-    for node in range(nodes + 1):
+    downs, ups, scale = pipe[row_down], pipe[row_up], loss / (2.0 * impedance)
+    node = 0
+    while node <= nodes:  # in runs of nodes whose slots are contiguous in both rings, so the loop vectorises
         down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
-        change = loss * (pipe[row_down, down] - pipe[row_up, up] + offset) / (2.0 * impedance)
-        pipe[row_down, down] -= change
-        pipe[row_up, up] += change
+        run = min(nodes + 1 - node, mask + 1 - down, mask + 1 - up)
+        going_down, going_up = downs[down:down + run], ups[up:up + run]
+        for k in range(run):
+            change = scale * (going_down[k] - going_up[k] + offset)
+            going_down[k] -= change
+            going_up[k] += change
+        node += run
 
 
 @njit(**JIT)
