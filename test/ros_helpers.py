@@ -67,8 +67,13 @@ class Client:
         self.node = rclpy.create_node(f"{name}_{os.getpid()}", namespace=namespace or None)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._spinning = True
+        self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
+
+    def _spin(self) -> None:
+        while self._spinning:
+            self.executor.spin_once(timeout_sec=0.05)
 
     def subscribe(self, topic: str, msg_type: Any) -> list[tuple[float, Any]]:
         """Messages received on ``topic`` as (monotonic receive time, message)."""
@@ -109,6 +114,11 @@ class Client:
         return response.results[0]
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self._thread.join(timeout=5)
+        """Stop the spinning thread first, then tear down from this one: destroying a node while another
+        thread spins it can segfault (ros2/rclpy#663, worked around the same way in #674); it crashed a
+        fresh-clone run of the suite in Client.close once."""
+        self._spinning = False
+        self._thread.join()
+        self.executor.remove_node(self.node)
         self.node.destroy_node()
+        self.executor.shutdown()
