@@ -9,7 +9,8 @@ statistics and a summary, and is checked in the tests with ``rosbags``,
 ``mcap-ros2-support`` and the ``mcap`` reader.
 
 A chunk is closed and the file flushed at least every ``flush_interval`` wall
-seconds, so a killed writer loses at most that much; ``drill_sim repair``
+seconds (half a second: a killed writer keeps everything older than a second with
+room for a late tick), so a killed writer loses at most that much; ``drill_sim repair``
 rebuilds the summary and ``metadata.yaml`` of such a file.
 """
 from __future__ import annotations
@@ -79,7 +80,7 @@ class BagWriter:
     """One rosbag2 bag being written; use as a context manager so that it is always finished."""
 
     def __init__(self, path: str | Path, *, chunk_size: int = 1 << 20, compression: str = "zstd",
-                 flush_interval: float = 1.0, max_bag_size: int = 0, max_bag_duration: float = 0.0) -> None:
+                 flush_interval: float = 0.5, max_bag_size: int = 0, max_bag_duration: float = 0.0) -> None:
         """``max_bag_size`` (bytes) and ``max_bag_duration`` (s of log time) split the bag into
         NAME_0.mcap, NAME_1.mcap, ... as rosbag2 does; 0 = never."""
         self.path = Path(path)
