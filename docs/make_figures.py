@@ -131,7 +131,7 @@ def distributed_spectrum() -> None:
     spectrum = np.abs(np.fft.rfft(omega * np.hanning(len(omega))))
     frequencies = np.fft.rfftfreq(len(omega), 1 / 200)
     roots = torsional_frequencies(grid.pipe_inertia, string.bha_inertia, grid.length, grid.torsional_wave_speed)
-    lumped = math.sqrt(string.torsional_stiffness / string.bha_inertia) / (2 * math.pi)
+    lumped = first_torsional_frequency(string, None)
     figure, axis = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
     band = (frequencies > 0.05) & (frequencies < 6.0)
     axis.semilogy(frequencies[band], spectrum[band] / spectrum[band].max(), lw=0.8, label="bit speed, simulated")

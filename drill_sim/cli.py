@@ -21,7 +21,7 @@ from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
 from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples, read_torque_profiles
 from drill_sim.config import ConfigError, load_params, load_scenario
-from drill_sim.model.distributed import torsional_frequencies
+from drill_sim.model.distributed import first_torsional_frequency, torsional_frequencies
 from drill_sim.model.lumped import (
     RPM_TO_RAD_S,
     axial_critical_speed,
@@ -97,7 +97,7 @@ def distributed_info(stepper) -> list[str]:
     """The distributed string: waves, grids and the rounding of the pipe length, natural frequencies."""
     grid, string = stepper.pipe_grid, stepper.string
     frequencies = torsional_frequencies(grid.pipe_inertia, string.bha_inertia, grid.length, grid.torsional_wave_speed)
-    lumped = math.sqrt(string.torsional_stiffness / string.bha_inertia) / (2 * math.pi)
+    lumped = first_torsional_frequency(string, None)  # the equivalent lumped spring's sqrt(C/I)/2pi
     return [
         "distributed string (string.model: distributed; the lumped values above are its equivalent spring)",
         f"  torsional waves v_T = {grid.torsional_wave_speed:.6g} m/s, Z_T = {grid.torsional_impedance:.6g} N m s/rad, "

@@ -131,12 +131,7 @@ FLOAT64_FIELDS = {
 def sample_payloads(samples: np.ndarray) -> list[np.ndarray]:
     """CDR payloads of every sample topic, in the order of ``SAMPLE_TOPICS``."""
     stamps = stamps_ns(samples["time"])
-    # every Float64 topic in one array, a contiguous row per topic: few numpy calls for a tick's one sample
-    floats = np.empty((len(FLOAT64_FIELDS), len(samples)), dtype=FLOAT64)
-    floats["cdr"] = ENCAPSULATION
-    for row, (field, divisor) in enumerate(FLOAT64_FIELDS.values()):
-        floats["data"][row] = samples[field] if divisor == 1.0 else samples[field] / divisor
-    by_topic = dict(zip(FLOAT64_FIELDS, floats))
+    by_topic = {topic: float64_batch(samples[field] / divisor) for topic, (field, divisor) in FLOAT64_FIELDS.items()}
     by_topic[BIT_WRENCH] = stamped_z_batch(stamps, samples["weight"], samples["torque"])
     by_topic[BIT_TWIST] = stamped_z_batch(stamps, samples["rate_of_penetration"], samples["angular_velocity"])
     by_topic[CLOCK] = clock_batch(stamps)

@@ -78,9 +78,24 @@ def stored_parameters(reader: BagReader) -> dict[str, Value]:
         raise BagError(reader.path, "the stored parameters are damaged (not JSON)") from None
 
 
+PROFILE_LABEL = ("depth_from_top_0_to_", "_m_evenly_spaced")  # around the pipe length in m
+
+
 def profile_label(params: Mapping[str, Value]) -> str:
     """The dimension label of the string profiles: where along the pipe the points lie."""
-    return f"depth_from_top_0_to_{float(params['string.pipe_length']):g}_m_evenly_spaced"
+    prefix, suffix = PROFILE_LABEL
+    return f"{prefix}{float(params['string.pipe_length']):g}{suffix}"
+
+
+def profile_length(label: str) -> float | None:
+    """The pipe length (m) a ``profile_label`` names, or None for any other label."""
+    prefix, suffix = PROFILE_LABEL
+    if not (label.startswith(prefix) and label.endswith(suffix)):
+        return None
+    try:
+        return float(label[len(prefix):-len(suffix)])
+    except ValueError:
+        return None
 
 
 class SimulationBagWriter:
@@ -382,13 +397,7 @@ def read_torque_profiles(path: str | Path) -> TorqueProfiles | None:
     if clock:
         clock.sort()
         times = np.interp(times, [log for log, _ in clock], [stamp for _, stamp in clock])
-    length = float(params["string.pipe_length"])
-    prefix, suffix = "depth_from_top_0_to_", "_m_evenly_spaced"
-    if label.startswith(prefix) and label.endswith(suffix):
-        try:
-            length = float(label[len(prefix):-len(suffix)])
-        except ValueError:
-            pass
+    length = profile_length(label) or float(params["string.pipe_length"])
     return TorqueProfiles(times * 1e-9, np.linspace(0.0, length, len(found[0][1])),
                           np.stack([values for _, values in found]))
 
