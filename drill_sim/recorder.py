@@ -23,7 +23,7 @@ from drill_sim.lifecycle import StopRequest, split_ros_args
 from msg_adapters.definitions import UnknownMessageType
 from msg_adapters.ros import QOS, message_class, qos_for_profiles, qos_to_dict
 
-DISCOVERY_PERIOD = 0.5  # s between looks at the graph for new topics
+DISCOVERY_PERIOD = 0.1  # s between looks at the graph for new topics (rosbag2's default polling interval)
 RECORD_DEPTH = 1000     # subscriber history: room for bursts while the writer works
 
 

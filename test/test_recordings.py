@@ -64,9 +64,10 @@ def test_a_recorder_bag_gives_the_node_bag_samples(both):
     for name in STAMPED + UNSTAMPED:
         known = np.isfinite(theirs[name])
         np.testing.assert_array_equal(theirs[name][known], ours[name][known], err_msg=name)
-    # the stamped columns are complete but for the first and last sample of each topic
+    # the stamped columns are complete from a second after the first sample on, but for the last sample
+    # of each topic (one topic can be discovered a few tenths of a second after another: 0.44 s in one run)
     for name in STAMPED:
-        assert np.count_nonzero(~np.isfinite(theirs[name][1:-1])) <= 2 * 18, name
+        assert np.count_nonzero(~np.isfinite(theirs[name][theirs["time"] >= settled - 1e-9][:-1])) <= 18, name
     # an unstamped topic is complete from its first message to its last unless the recorder lost messages
     for name in UNSTAMPED:
         known = np.flatnonzero(np.isfinite(theirs[name]))
@@ -117,11 +118,13 @@ def test_a_bag_with_some_topics_leaves_the_others_out_and_one_without_any_exits_
     assert result.returncode == 0, result.stderr
     assert "panels: speed, torque, mode" in result.stdout
     assert "no topic for weight" in result.stderr and result.stderr.count("\n") == 1
-    rows = read_samples(partial).rows  # on /clock alone: the samples of the whole recording but its first few
+    rows = read_samples(partial).rows  # on /clock alone: the samples from the recorder's first /clock on
     assert np.isin(np.round(rows["time"], 6), np.round(record.rows["time"], 6)).all()
+    assert rows["time"][0] <= record.rows["time"][0] + 1.0  # /clock found within the recorder's start-up
     # bit/torque is unstamped here and /clock alone gives the samples: lined up by its gaps (where the
     # recorder also lost /clock messages a stretch can land a sample off: see the README)
-    assert len(rows) >= len(record.rows) - 5 and np.isfinite(rows["torque"][1:-1]).mean() > 0.25
+    later = np.count_nonzero(record.rows["time"] >= rows["time"][0] - 1e-9)
+    assert len(rows) >= later - 5 and np.isfinite(rows["torque"][1:-1]).mean() > 0.25
 
 
 def test_a_lost_message_never_shifts_the_messages_around_it():

@@ -412,6 +412,7 @@ def test_play_and_inspect_use_what_a_truncated_bag_holds(node_bag, tmp_path):
     result = tool("drill_sim_play", str(cut), "--rate", "8", "--delay", "3")
     time.sleep(0.3)
     client.close()
-    assert result.returncode == 0 and "incomplete" in result.stderr
-    assert 0 < len(rpm) < len(full["/bit/rpm"])
-    assert [m.data for _, m in rpm] == [float64_value(d) for _, d in full["/bit/rpm"][:len(rpm)]]
+    assert result.returncode == 0 and "incomplete" in result.stderr, result.stderr
+    assert 0 < len(rpm) < len(full["/bit/rpm"]), (len(rpm), result.stderr)
+    received = [m.data for _, m in rpm]
+    assert received == [float64_value(d) for _, d in full["/bit/rpm"][:len(rpm)]], (received[:5], result.stderr)
