@@ -33,8 +33,9 @@ def test_torque_feedback_removes_stick_slip(tmp_path, top_drive):
 def test_a_quarter_of_the_pipe_impedance_does_not_remove_the_sticking(tmp_path):
     bags = run_rigs(tmp_path, {"": ([], FEEDBACK + ["-p", f"impedance:={ZETA_P / 4!r}"])})
     before, after = phases(bags[""])
-    # bench/controller.py: a mismatched Z, four times the gain, leaves the bit sticking
-    assert stats(before)[0] > 0.1 and stats(after)[0] > 0.05 and stats(after)[1] > 1.0
+    # bench/controller.py: a mismatched Z, four times the gain, leaves the bit sticking (after: stick 0.10-0.16,
+    # severity 0.96-1.32 over runs, with the timing of the topics; the matched Z gives 0.00 and below 0.4)
+    assert stats(before)[0] > 0.1 and stats(after)[0] > 0.05 and stats(after)[1] > 0.6
 
 
 def test_the_soft_top_drive_alone_leaves_the_stick_slip(tmp_path):
