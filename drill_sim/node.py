@@ -66,7 +66,7 @@ from drill_sim.topics import (
     SAMPLE_TOPICS,
     WOB_SETPOINT,
 )
-from msg_adapters.cdr import multi_array_batch, sample_payloads
+from msg_adapters.cdr import SampleEncoder, multi_array_batch
 from msg_adapters.ros import QOS, diagnostics, message_class
 
 TICK_BUDGET = 0.05  # s of backlog (at the target factor) that counts as an overrun
@@ -109,6 +109,7 @@ class DrillSimNode(Node):
         # No QoS-event handlers: each would add a waitable to every executor iteration, and at
         # 100 ticks a second those iterations are most of the node's CPU.
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        self.encoder = SampleEncoder(SAMPLE_DTYPE.names)
         self.sample_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS, event_callbacks=quiet)
                                   for t in SAMPLE_TOPICS]
         self.profile_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS, event_callbacks=quiet)
@@ -258,12 +259,10 @@ class DrillSimNode(Node):
     def _publish(self, samples: np.ndarray, profiles: list[tuple[float, np.ndarray]]) -> None:
         applied = self.sim.applied
         self.sim.applied = []
-        payloads = [payload.tobytes() for payload in sample_payloads(samples)]
-        sizes = [len(data) // len(samples) for data in payloads]
         publishers = self.sample_publishers
-        for i in range(len(samples)):
-            for publisher, data, size in zip(publishers, payloads, sizes):
-                publisher.publish(data[i * size:(i + 1) * size])
+        for messages in self.encoder.messages(samples):
+            for publisher, data in zip(publishers, messages):
+                publisher.publish(data)
         self.published += len(samples)
         if profiles:
             label = profile_label(self.params)

@@ -7,6 +7,7 @@ samples becomes bag payloads without a per-message Python call.
 from __future__ import annotations
 
 import struct
+from collections.abc import Iterator
 from functools import lru_cache
 
 import numpy as np
@@ -128,14 +129,83 @@ FLOAT64_FIELDS = {
 }
 
 
+# Stamped sample topics: the SAMPLE_DTYPE fields their two z components carry, (force, torque) or (linear, angular).
+STAMPED_FIELDS = {
+    BIT_WRENCH: ("weight", "torque"),
+    BIT_TWIST: ("rate_of_penetration", "angular_velocity"),
+}
+
+
 def sample_payloads(samples: np.ndarray) -> list[np.ndarray]:
     """CDR payloads of every sample topic, in the order of ``SAMPLE_TOPICS``."""
     stamps = stamps_ns(samples["time"])
     by_topic = {topic: float64_batch(samples[field] / divisor) for topic, (field, divisor) in FLOAT64_FIELDS.items()}
-    by_topic[BIT_WRENCH] = stamped_z_batch(stamps, samples["weight"], samples["torque"])
-    by_topic[BIT_TWIST] = stamped_z_batch(stamps, samples["rate_of_penetration"], samples["angular_velocity"])
+    for topic, (first, second) in STAMPED_FIELDS.items():
+        by_topic[topic] = stamped_z_batch(stamps, samples[first], samples[second])
     by_topic[CLOCK] = clock_batch(stamps)
     return [by_topic[topic] for topic in SAMPLE_TOPICS]
+
+
+_STRUCT_CODES = {("u", 4): "I", ("i", 4): "i", ("f", 8): "d"}
+
+
+class SampleEncoder:
+    """The payloads of ``sample_payloads`` one sample at a time, as one ``struct.pack`` per sample.
+
+    The numpy batch costs some eighty array operations however few the samples; the node publishes
+    one sample per tick at real-time factor 1, where this costs a fifth of it. The layouts and
+    constant bytes are taken from ``sample_payloads`` itself, so the two cannot drift apart.
+    """
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        """``names``: the fields of the sample rows, in order (SAMPLE_DTYPE's)."""
+        position = {name: i for i, name in enumerate(names)}
+        templates = sample_payloads(np.zeros(1, dtype=[(name, "f8") for name in names]))
+        self._time = position["time"]
+        self._sources: list[tuple[int, float]] = []  # (row position, divisor) of each value computed per sample
+        constants: list[object] = []
+        picks: list[tuple[str, int]] = []  # per packed field: a computed value, a stamp part or a constant
+        formats = ["<"]
+        self._bounds: list[tuple[int, int]] = []
+        offset = 0
+        for topic, template in zip(SAMPLE_TOPICS, templates):
+            layout = template.dtype
+            variable = {"data": FLOAT64_FIELDS[topic]} if topic in FLOAT64_FIELDS else {}
+            if topic in STAMPED_FIELDS:
+                variable = {"az": (STAMPED_FIELDS[topic][0], 1.0), "bz": (STAMPED_FIELDS[topic][1], 1.0)}
+            for name in layout.names:
+                kind, size = layout.fields[name][0].kind, layout.fields[name][0].itemsize
+                if kind == "V":
+                    formats.append(f"{size}x")
+                    continue
+                formats.append(f"{size}s" if kind == "S" else _STRUCT_CODES[kind, size])
+                if name in variable:
+                    field, divisor = variable[name]
+                    picks.append(("value", len(self._sources)))
+                    self._sources.append((position[field], divisor))
+                elif name in ("sec", "nanosec"):
+                    picks.append((name, 0))
+                else:
+                    picks.append(("constant", len(constants)))
+                    constants.append(template[0][name].item())
+            self._bounds.append((offset, offset + layout.itemsize))
+            offset += layout.itemsize
+        self._struct = struct.Struct("".join(formats))
+        assert self._struct.size == offset
+        values, stamps = len(self._sources), len(self._sources) + 2
+        where = {"value": lambda k: k, "sec": lambda k: values, "nanosec": lambda k: values + 1,
+                 "constant": lambda k: stamps + k}
+        self._order = [where[source](k) for source, k in picks]
+        self._constants = constants
+
+    def messages(self, samples: np.ndarray) -> Iterator[list[bytes]]:
+        """For each sample, the payloads of ``SAMPLE_TOPICS`` in order."""
+        pack, order, sources, constants = self._struct.pack, self._order, self._sources, self._constants
+        for row in samples.tolist():
+            second, nanosecond = divmod(round(row[self._time] * 1e9), 1_000_000_000)  # = stamps_ns: half to even
+            arguments = [row[k] / divisor for k, divisor in sources] + [second, nanosecond] + constants
+            payload = pack(*[arguments[k] for k in order])
+            yield [payload[start:end] for start, end in self._bounds]
 
 
 def multi_array_dtype(label: str, size: int) -> np.dtype:

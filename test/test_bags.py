@@ -151,6 +151,62 @@ def test_cdr_templates_equal_rclpy_serialization(msgtype):
         assert ours == theirs
 
 
+def test_the_node_encoder_gives_what_rclpy_serializes_and_the_bag_batch():
+    """The node publishes one sample at a time through SampleEncoder: each topic's bytes are those of the
+    rclpy message built from the sample as DESIGN §3 describes the topic, and those of the bag's batch."""
+    from geometry_msgs.msg import TwistStamped, WrenchStamped
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+
+    from drill_sim.model.simulation import SAMPLE_DTYPE
+
+    rng = np.random.default_rng(3)
+    rows = np.zeros(40, dtype=SAMPLE_DTYPE)
+    for name in SAMPLE_DTYPE.names:
+        rows[name] = rng.integers(0, 3, len(rows)) if name == "mode" else rng.normal(0.0, 1e4, len(rows))
+    rows["time"] = np.arange(len(rows)) * 0.01 + rng.integers(0, 4, len(rows)) * 0.25e-9
+    rows["time"][:2] = [0.0, 86_400.123456789]
+
+    def expected(row) -> dict[str, bytes]:
+        rpm = 60.0 / (2.0 * np.pi)
+        plain = {"bit/torque": row["torque"], "bit/weight": row["weight"],
+                 "bit/angular_velocity": row["angular_velocity"], "bit/rpm": row["angular_velocity"] * rpm,
+                 "bit/depth_of_cut": row["depth_of_cut"], "bit/rate_of_penetration": row["rate_of_penetration"],
+                 "bit/depth": row["depth"], "surface/torque": row["surface_torque"],
+                 "surface/rpm": row["surface_speed"] * rpm, "surface/hook_load": row["hook_load"],
+                 "bit/stick_slip_severity": row["severity"], "metrics/stick_fraction": row["stick_fraction"],
+                 "metrics/mse": row["mse"], "surface/motor_torque": row["motor_torque"],
+                 "surface/hook_velocity": row["hook_velocity"]}
+        out = {name: serialize_message(Float64(data=float(value))) for name, value in plain.items()}
+        stamp = int(np.rint(row["time"] * 1e9))
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = stamp // 10 ** 9, stamp % 10 ** 9
+        wrench, twist = WrenchStamped(), TwistStamped()
+        for msg in (wrench, twist):
+            msg.header.stamp, msg.header.frame_id = clock.clock, "bit"
+        wrench.wrench.force.z, wrench.wrench.torque.z = float(row["weight"]), float(row["torque"])
+        twist.twist.linear.z, twist.twist.angular.z = float(row["rate_of_penetration"]), float(row["angular_velocity"])
+        out.update({"bit/wrench": serialize_message(wrench), "bit/twist": serialize_message(twist),
+                    "/clock": serialize_message(clock)})
+        return out
+
+    encoder = cdr.SampleEncoder(SAMPLE_DTYPE.names)
+    batch = [payload.tobytes() for payload in cdr.sample_payloads(rows)]
+    for i, messages in enumerate(encoder.messages(rows)):
+        assert len(messages) == len(SAMPLE_TOPICS)
+        hand = expected(rows[i])
+        for topic, data, payloads in zip(SAMPLE_TOPICS, messages, batch):
+            size = len(payloads) // len(rows)
+            assert data == payloads[i * size:(i + 1) * size], topic.name
+            # rclpy's float64 of the rpm topics may round the product differently from our division
+            if topic.name.endswith("rpm"):
+                assert abs(cdr.float64_value(data) - cdr.float64_value(hand[topic.name])) <= 1e-12 * abs(
+                    cdr.float64_value(hand[topic.name])), topic.name
+            else:
+                assert data == hand[topic.name], topic.name
+
+
 def test_writer_flushes_at_least_once_a_second(tmp_path):
     writer = BagWriter(tmp_path / "flushing", flush_interval=1.0)
     channel = writer.add_topic("/x", FLOAT64)

@@ -25,6 +25,7 @@ SAMPLE_DTYPE = np.dtype([
     ("motor_torque", "f8"), ("hook_velocity", "f8"),
 ])
 assert SAMPLE_DTYPE.names == kernel.SAMPLE_FIELDS
+KERNEL_ROW = np.dtype([(name, "f8") for name in SAMPLE_DTYPE.names])  # a row of the kernel's output array
 PROFILE_RATE = 10.0  # string profiles per simulated second (distributed string)
 
 
@@ -112,10 +113,7 @@ class Simulation:
         if filled:
             numbers = [n for n in range(first + 1, first + count + 1) if n % self.profile_every == 0]
             self.profiles += [(out[n - first - 1, 0], profiles[i]) for i, n in enumerate(numbers)]
-        rows = np.empty(count, dtype=SAMPLE_DTYPE)
-        for column, name in enumerate(SAMPLE_DTYPE.names):
-            rows[name] = out[:, column]
-        return rows
+        return out.view(KERNEL_ROW).reshape(count).astype(SAMPLE_DTYPE)  # one cast, not a copy per column
 
     def run(self, samples: int, scenario: Scenario | None = None) -> np.ndarray:
         """``samples`` output samples; a scenario's setpoints take effect at the sample boundaries."""
