@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from drill_sim.bags.simulation_bag import SimulationBagWriter, read_samples, read_torque_profiles  # noqa: E402
+from drill_sim.bags.simulation_bag import SimulationBagWriter, read_samples  # noqa: E402
 from drill_sim.config import load_params, load_scenario  # noqa: E402
 from drill_sim.feedback import BandPass, TorqueFeedback, run_closed_loop  # noqa: E402
 from drill_sim.model.distributed import first_torsional_frequency, torsional_frequencies  # noqa: E402
@@ -185,9 +185,9 @@ def distributed_run_plot() -> None:
         with SimulationBagWriter(bag, params) as writer:
             writer.write(sim.run(4000))
             writer.write_profiles(sim.take_profiles())
-        recorded, profiles = read_samples(bag), read_torque_profiles(bag)
+        recorded = read_samples(bag)
     rows = recorded.rows[recorded.rows["time"] >= 20.0]
-    plot_run(rows, recorded.params, OUT / "distributed_3000m_plot.png", (1600, 1000), profiles=profiles,
+    plot_run(rows, recorded.params, OUT / "distributed_3000m_plot.png", (1600, 1000), profiles=recorded.profiles,
              title="drill_sim plot: 3000 m distributed string from rest, 120 rpm / 80 kN, 20-40 s")
 
 

@@ -19,7 +19,7 @@ from drill_sim.bags.errors import BagError
 from drill_sim.bags.inspect import summarize_bag
 from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
-from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples, read_torque_profiles
+from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.model.distributed import first_torsional_frequency, torsional_frequencies
 from drill_sim.model.lumped import (
@@ -293,7 +293,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
     if not keep.any():
         raise UsageError(f"{args.bag}: no output samples between --start and --end")
     panels = args.topics or PANELS
-    profiles = read_torque_profiles(args.bag) if "string" in panels else None
+    profiles = recorded.profiles if "string" in panels else None
     drawn = plot_run(rows[keep], params, Path(args.output), size, panels, title=str(args.bag), profiles=profiles)
     print(f"wrote {args.output} ({size[0]}x{size[1]} px, {int(keep.sum())} samples; panels: {', '.join(drawn)})")
 

@@ -279,9 +279,9 @@ def test_d7_the_node_publishes_waves_and_its_bag_resimulates_bit_for_bit(tmp_pat
         for info, _, _ in reader.messages():
             counts[info.topic] = counts.get(info.topic, 0) + 1
     assert counts["/string/torque_profile"] == counts["/surface/hook_velocity"] // 10
-    from drill_sim.bags.simulation_bag import read_torque_profiles
+    from drill_sim.bags.simulation_bag import read_samples
 
-    profiles = read_torque_profiles(bag)  # what `drill_sim plot` draws along the pipe: every 0.1 s
+    profiles = read_samples(bag).profiles  # what `drill_sim plot` draws along the pipe: every 0.1 s
     assert len(profiles.time) == counts["/string/torque_profile"] and profiles.torque.shape[1] == 64
     np.testing.assert_allclose(np.diff(profiles.time), 0.1, atol=1e-9)
     with AnyReader([bag]) as reader:  # rosbags decodes the profiles
@@ -301,7 +301,7 @@ def test_plot_draws_the_front_of_an_rpm_step_travelling_down_the_pipe(tmp_path):
 
     from helpers import cli_env
 
-    from drill_sim.bags.simulation_bag import read_samples, read_torque_profiles
+    from drill_sim.bags.simulation_bag import read_samples
     from drill_sim.plots import run_picture_data
 
     scenario = tmp_path / "step.yaml"
@@ -315,7 +315,7 @@ def test_plot_draws_the_front_of_an_rpm_step_travelling_down_the_pipe(tmp_path):
     plotted = subprocess.run(["drill_sim", "plot", str(bag), "-o", str(png)], **common)
     assert plotted.returncode == 0 and "mode, string, es" in plotted.stdout, plotted.stdout + plotted.stderr
     recorded = read_samples(bag)
-    picture = run_picture_data(recorded.rows, recorded.params, profiles=read_torque_profiles(bag))["string"]
+    picture = run_picture_data(recorded.rows, recorded.params, profiles=recorded.profiles)["string"]
     depth, spacing = picture["depth"], 1000.0 / 63
     assert depth[0] == 0.0 and depth[-1] == 1000.0 and len(depth) == 64
     np.testing.assert_allclose(picture["time"], np.arange(1, 16) / 10, atol=1e-9)

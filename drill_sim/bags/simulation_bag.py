@@ -28,8 +28,6 @@ from drill_sim.topics import (
     BIT_FRAME,
     BIT_RPM,
     BIT_TORQUE,
-    BIT_TWIST,
-    BIT_WRENCH,
     CLOCK,
     HOOK_LOAD_SETPOINT,
     PARAMETER_CHANGES,
@@ -42,6 +40,7 @@ from drill_sim.topics import (
 )
 from msg_adapters.cdr import (
     FLOAT64_FIELDS,
+    STAMPED_FIELDS,
     float64_cdr,
     float64_value,
     multi_array_batch,
@@ -217,12 +216,22 @@ def read_run(path: str | Path) -> RecordedRun:
 
 
 @dataclass
+class TorqueProfiles:
+    """The distributed string's torque along the pipe over time, as a bag holds it."""
+
+    time: np.ndarray    # s, simulated
+    depth: np.ndarray   # m from the top, the points of each profile
+    torque: np.ndarray  # N m, time x depth
+
+
+@dataclass
 class RecordedSamples:
     """The output samples found in a bag, on the simulated-time axis, and what was not there."""
 
     rows: np.ndarray                 # SAMPLE_DTYPE; a missing column is NaN
     params: dict[str, Value]         # stored parameters over the defaults
     missing: list[str]               # SAMPLE_DTYPE fields no topic of the bag gave
+    profiles: TorqueProfiles | None = None  # string/torque_profile (distributed string), None without
 
 
 def _clock_value(data: bytes) -> int:
@@ -307,21 +316,26 @@ def read_samples(path: str | Path) -> RecordedSamples:
     with BagReader(path) as reader:
         params = {**defaults(), **stored_parameters(reader)}
         namespace = _simulator_namespace(reader)
-        stamped_fields = {BIT_WRENCH: ("weight", "torque"), BIT_TWIST: ("rate_of_penetration", "angular_velocity")}
         fields = {topic.in_namespace(namespace): spec for topic, spec in FLOAT64_FIELDS.items() if topic != BIT_RPM}
-        stamped = {topic.in_namespace(namespace): pair for topic, pair in stamped_fields.items()}
-        clock_topic = CLOCK.in_namespace(namespace)
+        stamped = {topic.in_namespace(namespace): pair for topic, pair in STAMPED_FIELDS.items()}
+        clock_topic, profile_topic = CLOCK.in_namespace(namespace), TORQUE_PROFILE.in_namespace(namespace)
         vectors = stamped_vectors_dtype(BIT_FRAME)
         logged: dict[str, list[tuple[int, float]]] = {}
         stamps: dict[int, int] = {}  # sample stamp -> earliest log time of its stamped messages
         values: dict[str, dict[int, float]] = {}
+        clock: list[tuple[int, int]] = []  # (log time, stamp) of /clock
+        profiles: list[tuple[int, bytes]] = []
         for info, log_time, data in reader.messages():
             spec = fields.get(info.topic)
             if spec is not None:
                 logged.setdefault(spec[0], []).append((log_time, float64_value(data) * spec[1]))
                 continue
+            if info.topic == profile_topic:
+                profiles.append((log_time, data))
+                continue
             if info.topic == clock_topic:
                 stamp = _clock_value(data)
+                clock.append((log_time, stamp))
             elif info.topic in stamped and len(data) == vectors.itemsize:
                 message = np.frombuffer(data, dtype=vectors)[0]
                 stamp = int(message["sec"]) * 1_000_000_000 + int(message["nanosec"])
@@ -355,47 +369,31 @@ def read_samples(path: str | Path) -> RecordedSamples:
             missing.append(name)
         rows[name] = column
     rows["mode"] = infer_modes(rows, params)
-    return RecordedSamples(rows, params, missing)
+    return RecordedSamples(rows, params, missing, torque_profiles(profiles, clock, params))
 
 
-@dataclass
-class TorqueProfiles:
-    """The distributed string's torque along the pipe over time, as a bag holds it."""
-
-    time: np.ndarray    # s, simulated
-    depth: np.ndarray   # m from the top, the points of each profile
-    torque: np.ndarray  # N m, time x depth
-
-
-def read_torque_profiles(path: str | Path) -> TorqueProfiles | None:
-    """The string/torque_profile messages of a bag, or None if it has none.
+def torque_profiles(messages: list[tuple[int, bytes]], clock: list[tuple[int, int]],
+                    params: Mapping[str, Value]) -> TorqueProfiles | None:
+    """The string/torque_profile messages (log time, CDR) of a bag on simulated time, or None if none.
 
     Profiles carry no stamp: in the simulator's own bags their log time is the simulated time; in a
     recorder's bag it is the wall clock, put onto simulated time through /clock's log times (to within
     the recorder's delay, a sample or two; a picture at 10 per second does not show it).
     """
-    with BagReader(path) as reader:
-        namespace = _simulator_namespace(reader)
-        profile_topic, clock_topic = TORQUE_PROFILE.in_namespace(namespace), CLOCK.in_namespace(namespace)
-        clock: list[tuple[int, int]] = []
-        found: list[tuple[int, np.ndarray]] = []
-        label = ""
-        for info, log_time, data in reader.messages():
-            if info.topic == clock_topic:
-                clock.append((log_time, _clock_value(data)))
-            elif info.topic == profile_topic:
-                try:
-                    label, values = multi_array_values(data)
-                except ValueError:
-                    continue
-                found.append((log_time, values))
-        params = {**defaults(), **stored_parameters(reader)}
+    found: list[tuple[int, np.ndarray]] = []
+    label = ""
+    for log_time, data in messages:
+        try:
+            label, values = multi_array_values(data)
+        except ValueError:
+            continue
+        found.append((log_time, values))
     found = [(log, values) for log, values in found if len(values) == len(found[-1][1])] if found else []
     if not found:
         return None
     times = np.array([log for log, _ in found], dtype=np.float64)
     if clock:
-        clock.sort()
+        clock = sorted(clock)
         times = np.interp(times, [log for log, _ in clock], [stamp for _, stamp in clock])
     length = profile_length(label) or float(params["string.pipe_length"])
     return TorqueProfiles(times * 1e-9, np.linspace(0.0, length, len(found[0][1])),
