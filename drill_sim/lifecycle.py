@@ -27,10 +27,12 @@ class StopRequest:
     def _request(self, signum: int, frame: object) -> None:
         self.requested = True
 
-    def spin(self, executor: Executor, until: float | None = None, done=lambda: False) -> None:
-        """Spin until a stop request, ``done()``, or the monotonic time ``until``."""
+    def spin(self, executor: Executor, until: float | None = None, done=lambda: False,
+             period: float = SPIN_TIMEOUT) -> None:
+        """Spin until a stop request, ``done()``, or the monotonic time ``until``, looking every ``period`` s
+        when nothing arrives (a callback ends the wait at once; only the stop flag waits for it)."""
         while not self.requested and not done() and (until is None or time.monotonic() < until):
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+            executor.spin_once(timeout_sec=period)
 
 
 def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:

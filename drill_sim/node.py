@@ -73,6 +73,7 @@ TICK_BUDGET = 0.05  # s of backlog (at the target factor) that counts as an over
 TICK_BLOCK = 64     # samples computed and published per tick at most
 CALLBACK_TURN = 0.001   # s the stepping thread leaves the lock free between ticks
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
+NODE_SPIN_PERIOD = 0.25  # s: an idle executor's wake-ups cost ~0.8 % of a core at 20 a second; Ctrl-C waits this long
 OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
 
@@ -359,7 +360,7 @@ def main(args: list[str] | None = None) -> int:
         node = DrillSimNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        stop.spin(executor)
+        stop.spin(executor, period=NODE_SPIN_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as error:
