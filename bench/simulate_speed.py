@@ -1,11 +1,13 @@
 """Speed of the compiled stepper and of `drill_sim simulate` (prints ratios, never asserts).
 
-    .venv/bin/python bench/simulate_speed.py [--duration 600]
+    .venv/bin/python bench/simulate_speed.py [--duration 600] [--long 3600]
 
 Stepper alone: the kernel's advance, warm, for the lumped and the distributed string (default
 config at 60 rpm / 80 kN: stick-slip; lossless, and the 3000 m string with damping per metre).
 End to end: `drill_sim simulate` as a new process (compile cache warm), every output topic at
-100 Hz into a bag. The old pure-Python stepper measured 915 ns/step on this machine.
+100 Hz into a bag, for --duration and for --long simulated seconds (the fixed costs of a process,
+~0.6 s of start, imports and loading the cached kernel, weigh less in a long run). The old pure-Python
+stepper measured 915 ns/step on this machine.
 """
 from __future__ import annotations
 
@@ -49,6 +51,7 @@ def simulate(config: str, overrides: list[str], duration: float) -> tuple[float,
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--duration", type=float, default=600.0, help="simulated seconds")
+    parser.add_argument("--long", type=float, default=3600.0, help="simulated seconds of the long end-to-end runs")
     args = parser.parse_args()
     for name, (config, overrides) in CASES.items():
         stepper = Stepper(load_params(ROOT / "config" / config, overrides))
@@ -59,12 +62,13 @@ def main() -> None:
         elapsed = time.perf_counter() - started
         print(f"stepper, {name}: {elapsed / steps * 1e9:6.1f} ns per step, {args.duration / elapsed:8.0f}x real time "
               f"({1 / stepper.dt:.0f} steps per simulated s)")
-    for name, (config, overrides) in CASES.items():
-        elapsed, size = simulate(config, overrides, args.duration)
-        messages = round(args.duration * 100) * len(SAMPLE_TOPICS)
-        print(f"simulate end to end, {name} ({len(SAMPLE_TOPICS)} topics at 100 Hz into the bag, process start "
-              f"included): {args.duration / elapsed:7.0f}x real time, {messages / elapsed:9.0f} messages per wall s, "
-              f"bag {size / 1e6:.1f} MB")
+    for duration in (args.duration, args.long):
+        for name, (config, overrides) in CASES.items():
+            elapsed, size = simulate(config, overrides, duration)
+            messages = round(duration * 100) * len(SAMPLE_TOPICS)
+            print(f"simulate {duration:g} s end to end, {name} ({len(SAMPLE_TOPICS)} topics at 100 Hz into the bag, "
+                  f"process start included): {duration / elapsed:7.0f}x real time, {messages / elapsed:9.0f} messages "
+                  f"per wall s, bag {size / 1e6:.1f} MB")
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"{time.strftime('%Y-%m-%d')}")
 

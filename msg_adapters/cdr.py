@@ -192,10 +192,10 @@ class SampleEncoder:
             offset += layout.itemsize
         self._struct = struct.Struct("".join(formats))
         assert self._struct.size == offset
-        values, stamps = len(self._sources), len(self._sources) + 2
-        where = {"value": lambda k: k, "sec": lambda k: values, "nanosec": lambda k: values + 1,
-                 "constant": lambda k: stamps + k}
-        self._order = [where[source](k) for source, k in picks]
+        # the arguments of a sample are [computed values..., sec, nanosec, constants...]
+        first = {"value": 0, "sec": len(self._sources), "nanosec": len(self._sources) + 1,
+                 "constant": len(self._sources) + 2}
+        self._order = [first[source] + k for source, k in picks]
         self._constants = constants
 
     def messages(self, samples: np.ndarray) -> Iterator[list[bytes]]:

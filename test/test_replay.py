@@ -51,6 +51,17 @@ def finish(process: subprocess.Popen, signum: int | None = signal.SIGINT, timeou
     return process.returncode, out + err
 
 
+def play_to(name: str, topics: dict[str, type], *args: str) -> tuple[subprocess.CompletedProcess, list[list]]:
+    """``drill_sim_play ARGS`` to the end, heard by a client subscribed to ``topics`` (name: message class)
+    from before it starts; the messages each subscription received."""
+    client = Client(name)
+    received = [client.subscribe(topic, kind) for topic, kind in topics.items()]
+    result = tool("drill_sim_play", *args)
+    time.sleep(0.3)  # the last messages reach the client's callbacks
+    client.close()
+    return result, received
+
+
 def bag_messages(path) -> dict[str, list[tuple[int, bytes]]]:
     topics: dict[str, list[tuple[int, bytes]]] = {}
     with BagReader(path) as reader:
@@ -158,15 +169,10 @@ def test_play_loop_repeats(short_bag):
 
 def test_play_topics_and_remap_select_and_rename(short_bag):
     recorded = bag_messages(short_bag)
-    client = Client("play_remap")
-    replayed = client.subscribe("/replay/rpm", Float64)
-    original = client.subscribe("/bit/rpm", Float64)
-    clock = client.subscribe("/clock", Clock)
     mcap = next(short_bag.glob("*.mcap"))  # a single .mcap file plays as well as the bag directory
-    result = tool("drill_sim_play", str(mcap), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm",
-                  "--rate", "2", "--delay", "1.5")
-    time.sleep(0.3)
-    client.close()
+    result, (replayed, original, clock) = play_to(
+        "play_remap", {"/replay/rpm": Float64, "/bit/rpm": Float64, "/clock": Clock},
+        str(mcap), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm", "--rate", "2", "--delay", "1.5")
     assert result.returncode == 0, result.stderr
     assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/rpm"]]
     assert not original and not clock
@@ -174,12 +180,8 @@ def test_play_topics_and_remap_select_and_rename(short_bag):
 
 def test_play_resolves_relative_topic_names_as_ros_does(short_bag):
     recorded = bag_messages(short_bag)
-    client = Client("play_relative")
-    replayed = client.subscribe("/replay/torque", Float64)
-    result = tool("drill_sim_play", str(short_bag), "--topics", "bit/torque", "--remap", "bit/torque:=replay/torque",
-                  "--rate", "4", "--delay", "1.5")
-    time.sleep(0.3)
-    client.close()
+    result, (replayed,) = play_to("play_relative", {"/replay/torque": Float64}, str(short_bag), "--topics",
+                                  "bit/torque", "--remap", "bit/torque:=replay/torque", "--rate", "4", "--delay", "1.5")
     assert result.returncode == 0, result.stderr
     assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/torque"]]
     assert f"published {len(recorded['/bit/torque'])} messages" in result.stderr
@@ -225,11 +227,7 @@ def test_play_a_bag_written_by_another_tool(tmp_path):
                        angular_velocity=Vector3(x=0.0, y=0.0, z=float(i)), angular_velocity_covariance=np.zeros(9),
                        linear_acceleration=Vector3(x=0.0, y=0.0, z=9.81), linear_acceleration_covariance=np.zeros(9))
             writer.write(connection, i * 20_000_000, TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
-    client = Client("imu_client")
-    imu = client.subscribe("/imu", Imu)
-    result = tool("drill_sim_play", str(bag), "--delay", "1.5")
-    time.sleep(0.3)
-    client.close()
+    result, (imu,) = play_to("imu_client", {"/imu": Imu}, str(bag), "--delay", "1.5")
     assert result.returncode == 0, result.stderr
     assert [m.angular_velocity.z for _, m in imu] == [float(i) for i in range(50)]
     assert imu[-1][1].header.frame_id == "imu"
@@ -407,12 +405,15 @@ def test_play_and_inspect_use_what_a_truncated_bag_holds(node_bag, tmp_path):
     assert "complete: NO" in inspected.stdout
     count = int(next(line for line in inspected.stdout.splitlines() if line.startswith("messages:")).split()[1])
     assert 0 < count < sum(len(messages) for messages in full.values())
-    client = Client("truncated_client")
-    rpm = client.subscribe("/bit/rpm", Float64)
-    result = tool("drill_sim_play", str(cut), "--rate", "8", "--delay", "3")
-    time.sleep(0.3)
-    client.close()
+    with BagReader(cut) as reader:
+        readable = [float64_value(data) for info, _, data in reader.messages() if info.topic == "/bit/rpm"]
+    assert 0 < len(readable) < len(full["/bit/rpm"])
+    assert readable == [float64_value(d) for _, d in full["/bit/rpm"][:len(readable)]]  # the start of the bag
+    result, (rpm,) = play_to("truncated_client", {"/bit/rpm": Float64}, str(cut), "--rate", "8", "--delay", "3")
     assert result.returncode == 0 and "incomplete" in result.stderr, result.stderr
-    assert 0 < len(rpm) < len(full["/bit/rpm"]), (len(rpm), result.stderr)
-    received = [m.data for _, m in rpm]
-    assert received == [float64_value(d) for _, d in full["/bit/rpm"][:len(rpm)]], (received[:5], result.stderr)
+    assert f"published {count} messages" in result.stderr  # all that inspect found readable, and no more
+    # The client hears those messages in order. A Python client can miss a few (reliable, keep-last 10, at
+    # 800 messages a second: one fresh-clone run lost the first four, before its first callback ran).
+    received, remaining = [m.data for _, m in rpm], iter(readable)
+    assert all(any(value == candidate for candidate in remaining) for value in received), received[:5]
+    assert len(received) >= 0.9 * len(readable), (len(received), len(readable))
