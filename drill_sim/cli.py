@@ -9,6 +9,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -151,21 +152,30 @@ def cmd_simulate(args: argparse.Namespace) -> None:
                             stepper.string.submerged_weight)
     total = max(1, round(args.duration * sim.publish_rate))
     batch = max(1, round(10 * sim.publish_rate))  # 10 simulated s a call: the kernel and the bag writer work on arrays
+    counts = [min(batch, total - done) for done in range(0, total, batch)]
+
+    def block(count: int) -> tuple[np.ndarray, list, list]:
+        applied_before = len(sim.applied)
+        rows = sim.run(count, scenario)
+        return rows, sim.applied[applied_before:], sim.take_profiles()
+
     started = time.monotonic()
     progress = None if args.quiet else Progress()
     chunks = []
-    with SimulationBagWriter(args.output, params) as bag:
-        done = 0
-        while done < total:
-            count = min(batch, total - done)
-            applied_before = len(sim.applied)
-            rows = sim.run(count, scenario)
-            bag.write(rows, sim.applied[applied_before:])
-            bag.write_profiles(sim.take_profiles())
+    # The next block is computed in a thread while this one goes into the bag: the kernel runs without
+    # the GIL (nogil) and so does zstd, so on two cores the stepping is mostly hidden. One worker keeps
+    # the blocks in order and the run identical to a loop.
+    with SimulationBagWriter(args.output, params) as bag, ThreadPoolExecutor(max_workers=1) as ahead:
+        pending = ahead.submit(block, counts[0])
+        for index in range(len(counts)):
+            rows, applied, profiles = pending.result()
+            if index + 1 < len(counts):
+                pending = ahead.submit(block, counts[index + 1])
+            bag.write(rows, applied)
+            bag.write_profiles(profiles)
             chunks.append(rows)
-            done += count
             if progress is not None:
-                progress(done / total)
+                progress(sum(counts[:index + 1]) / total)
     elapsed = time.monotonic() - started
     samples = np.concatenate(chunks)
     changes = [entry.time for entry in scenario.entries] if scenario else []
