@@ -27,7 +27,7 @@ def kill_and_repair(tmp_path: Path, delay: float, name: str) -> dict:
         node.process.wait(timeout=10)
     finally:
         node.stop()
-        client.close()
+        client.close(destroy=False)  # its peer was SIGKILLed (see Client.close)
     repaired = subprocess.run(["drill_sim", "repair", str(bag)], capture_output=True, text=True, env=cli_env(),
                               timeout=120)
     assert repaired.returncode == 0, repaired.stderr

@@ -113,12 +113,18 @@ class Client:
         response = self.call(SetParameters, f"{node_name}/set_parameters", request)
         return response.results[0]
 
-    def close(self) -> None:
+    def close(self, destroy: bool = True) -> None:
         """Stop the spinning thread first, then tear down from this one: destroying a node while another
         thread spins it can segfault (ros2/rclpy#663, worked around the same way in #674); it crashed a
-        fresh-clone run of the suite in Client.close once."""
+        fresh-clone run of the suite in Client.close once.
+
+        ``destroy=False`` after a peer was SIGKILLed: its endpoints stay matched to this node until Fast
+        DDS drops the dead participant (its lease, seconds later), and destroying the node meanwhile
+        crashed a fresh-clone run in destroy_node although nothing spun it; the node is left, unspun,
+        to the end of the process."""
         self._spinning = False
         self._thread.join()
         self.executor.remove_node(self.node)
-        self.node.destroy_node()
+        if destroy:
+            self.node.destroy_node()
         self.executor.shutdown()

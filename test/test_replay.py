@@ -308,7 +308,7 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
     finally:
         if source is not None:
             source.stop()
-        client.close()
+        client.close(destroy=False)  # a peer was SIGKILLed (see Client.close)
     before = BagReader(bag)
     assert not before.complete
     before.close()
