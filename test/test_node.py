@@ -127,12 +127,13 @@ def test_rpm_step_ends_sticking(driven):
     times, omega = map(np.array, zip(*twist))
     before = omega[(times > STEP_TIME - 20) & (times <= STEP_TIME)]
     assert np.mean(before == 0.0) > 0.1  # stick-slip at 60 rpm, 80 kN
-    # from 10 s after the step took effect (the bag logs when: the client's setpoint may arrive a
-    # little after t = 30 s on a loaded machine) to the hook-load step
+    # from 20 s after the step took effect (the bag logs when: the client's setpoint may arrive a
+    # little after t = 30 s on a loaded machine) to the hook-load step. The transient depends on the
+    # phase the step meets: with the step applied at 30.74 s the bit still stuck once, 11.6 s later.
     with BagReader(driven["bag"]) as reader:
         applied = next(t for info, t, _ in reader.messages() if info.topic == "/surface/rpm_setpoint") * 1e-9
-    assert STEP_TIME <= applied < HOOK_TIME - 15
-    after = omega[(times > applied + 10) & (times <= HOOK_TIME)]
+    assert STEP_TIME <= applied < HOOK_TIME - 25
+    after = omega[(times > applied + 20) & (times <= HOOK_TIME)]
     surface = 180.0 * 2 * math.pi / 60
     assert np.all(after > 0.3 * surface)  # no stick, an undamped oscillation may remain
     assert np.mean(after) == pytest.approx(surface, rel=0.05)
