@@ -166,7 +166,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     # the GIL (nogil) and so does zstd, so on two cores the stepping is mostly hidden. One worker keeps
     # the blocks in order and the run identical to a loop.
     with SimulationBagWriter(args.output, params) as bag, ThreadPoolExecutor(max_workers=1) as ahead:
-        pending = ahead.submit(block, counts[0])
+        pending, done = ahead.submit(block, counts[0]), 0
         for index in range(len(counts)):
             rows, applied, profiles = pending.result()
             if index + 1 < len(counts):
@@ -174,8 +174,9 @@ def cmd_simulate(args: argparse.Namespace) -> None:
             bag.write(rows, applied)
             bag.write_profiles(profiles)
             chunks.append(rows)
+            done += len(rows)
             if progress is not None:
-                progress(sum(counts[:index + 1]) / total)
+                progress(done / total)
     elapsed = time.monotonic() - started
     samples = np.concatenate(chunks)
     changes = [entry.time for entry in scenario.entries] if scenario else []
