@@ -6,8 +6,7 @@ import time
 from pathlib import Path
 
 from helpers import cli_env
-from ros_helpers import Client, NodeProcess
-from rosgraph_msgs.msg import Clock
+from ros_helpers import ClockObserverProcess, NodeProcess
 
 from drill_sim.bags.reader import BagReader
 
@@ -16,18 +15,17 @@ def kill_and_repair(tmp_path: Path, delay: float, name: str) -> dict:
     """Kill a node recording at real-time factor 5 ``delay`` s after its first sample; repair the bag.
     Returns what was seen and kept; raises AssertionError where the contract does not hold."""
     bag = tmp_path / name
-    client = Client("kill_" + "".join(ch if ch.isalnum() else "_" for ch in name))
-    clock = client.subscribe("/clock", Clock)
+    observer = ClockObserverProcess(tmp_path, name)
     node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}")
     try:
-        client.wait_for(lambda: len(clock) > 0, 30.0, "the first /clock")
+        observer.wait_for(1, 30.0)
         time.sleep(delay)
         node.process.kill()
         killed_at = time.monotonic()
         node.process.wait(timeout=10)
     finally:
         node.stop()
-        client.close(destroy=False)  # its peer was SIGKILLed (see Client.close)
+        clock = observer.stop()
     repaired = subprocess.run(["drill_sim", "repair", str(bag)], capture_output=True, text=True, env=cli_env(),
                               timeout=120)
     assert repaired.returncode == 0, repaired.stderr
@@ -35,7 +33,7 @@ def kill_and_repair(tmp_path: Path, delay: float, name: str) -> dict:
         stored = {int.from_bytes(data[4:8], "little", signed=True) * 10 ** 9 + int.from_bytes(data[8:12], "little")
                   for info, _, data in reader.messages() if info.topic == "/clock"}
         assert reader.complete
-    old = {m.clock.sec * 10 ** 9 + m.clock.nanosec for received, m in clock if received < killed_at - 1.0}
+    old = {stamp for received, stamp in clock if received < killed_at - 1.0}
     missing = old - stored
     assert not missing, f"{len(missing)} samples older than 1 s before the kill are not in the repaired bag"
     again = subprocess.run(["drill_sim", "resimulate", str(bag), "-o", str(tmp_path / f"{name}_again")],

@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -16,6 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+HERE = Path(__file__).resolve().parent
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.VOLATILE)
 
@@ -56,6 +58,44 @@ class NodeProcess:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+class ClockObserverProcess:
+    """`clock_observer.py` as a subprocess: the /clock messages another process received, for tests
+    that SIGKILL a peer (see that file for why not a Client)."""
+
+    def __init__(self, tmp_path: Path, name: str) -> None:
+        self.path = tmp_path / f"{name}_clock.txt"
+        self._log = (tmp_path / f"{name}_clock.log").open("w")
+        self.process = subprocess.Popen([sys.executable, str(HERE / "clock_observer.py"), str(self.path)],
+                                        stdout=self._log, stderr=subprocess.STDOUT, env=cli_env())
+
+    def received(self) -> list[tuple[float, int]]:
+        """(monotonic receive time in s, stamp in ns) of each message written out so far."""
+        text = self.path.read_text() if self.path.exists() else ""
+        lines = text.split("\n")[:-1]  # the last piece is empty or a line still being written
+        return [(int(received) * 1e-9, int(sec) * 1_000_000_000 + int(nanosec))
+                for received, sec, nanosec in (line.split() for line in lines)]
+
+    def wait_for(self, count: int, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while len(self.received()) < count:
+            if time.monotonic() > deadline or self.process.poll() is not None:
+                raise AssertionError(f"the clock observer saw fewer than {count} /clock messages in {timeout} s")
+            time.sleep(0.05)
+
+    def stop(self) -> list[tuple[float, int]]:
+        """Everything it received. Its exit status is not looked at: what it saw is flushed to the file
+        before rclpy shuts down, and shutting down next to a SIGKILLed peer is not what is tested."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+        try:
+            self.process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+        self._log.close()
+        return self.received()
 
 
 class Client:
@@ -113,18 +153,12 @@ class Client:
         response = self.call(SetParameters, f"{node_name}/set_parameters", request)
         return response.results[0]
 
-    def close(self, destroy: bool = True) -> None:
+    def close(self) -> None:
         """Stop the spinning thread first, then tear down from this one: destroying a node while another
         thread spins it can segfault (ros2/rclpy#663, worked around the same way in #674); it crashed a
-        fresh-clone run of the suite in Client.close once.
-
-        ``destroy=False`` after a peer was SIGKILLed: its endpoints stay matched to this node until Fast
-        DDS drops the dead participant (its lease, seconds later), and destroying the node meanwhile
-        crashed a fresh-clone run in destroy_node although nothing spun it; the node is left, unspun,
-        to the end of the process."""
+        fresh-clone run of the suite in Client.close once."""
         self._spinning = False
         self._thread.join()
         self.executor.remove_node(self.node)
-        if destroy:
-            self.node.destroy_node()
+        self.node.destroy_node()
         self.executor.shutdown()

@@ -12,6 +12,8 @@ from test_replay import bag_messages
 
 from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.config import load_params
+from drill_sim.feedback import BandPass, TorqueFeedback, run_closed_loop
+from drill_sim.model.distributed import first_torsional_frequency
 from drill_sim.model.simulation import Simulation
 from msg_adapters.cdr import float64_value
 
@@ -33,12 +35,27 @@ def test_torque_feedback_removes_stick_slip(tmp_path, top_drive):
     assert len(setpoints) > 5000 and min(setpoints) >= 0.0
 
 
-def test_a_quarter_of_the_pipe_impedance_does_not_remove_the_sticking(tmp_path):
-    bags = run_rigs(tmp_path, {"": ([], FEEDBACK + ["-p", f"impedance:={ZETA_P / 4!r}"])})
-    before, after = phases(bags[""])
-    # bench/controller.py: a mismatched Z, four times the gain, leaves the bit sticking (after: stick 0.10-0.16,
-    # severity 0.96-1.32 over runs, with the timing of the topics; the matched Z gives 0.00 and below 0.4)
-    assert stats(before)[0] > 0.1 and stats(after)[0] > 0.05 and stats(after)[1] > 0.6
+@pytest.mark.parametrize("lag", [1, 2, 3, 5])
+def test_a_quarter_of_the_pipe_impedance_does_not_remove_the_sticking(lag):
+    """Offline (drill_sim.feedback, the controller's law and filter with each setpoint applied ``lag``
+    samples after its torque sample): through topics the outcome varies with the controller's stalls
+    (runs of the suite and of bench/controller.py: after stick 0.017-0.16, severity 0.96-1.32), so the
+    claim is checked where the delay is fixed. The matched Z removes the sticking at every lag; four
+    times the gain leaves a stick-slip as violent as the open loop's (offline after: stick 0.0005-0.15,
+    severity 1.19-1.52; before 0.19 and 1.21; matched Z after: stick 0, severity about 0.1)."""
+    def after_switch_on(impedance: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        sim = Simulation(load_params(config("default.yaml")))
+        centre = first_torsional_frequency(sim.stepper.string, sim.stepper.pipe_grid)
+        law = TorqueFeedback(impedance, BandPass(centre, 0.7, 1.0 / sim.publish_rate))
+        rows = run_closed_loop(sim, law, 60.0, round(90.0 * sim.publish_rate), 30.0, lag)
+        return stats(rows[(rows["time"] > 10.0) & (rows["time"] <= 30.0)]), stats(rows[rows["time"] > 70.0])
+    (stick_open, severity_open), matched = after_switch_on(ZETA_P)
+    _, (stick_after, severity_after) = after_switch_on(ZETA_P / 4)
+    assert stick_open > 0.15 and severity_open > 1.1
+    assert matched[0] == 0.0 and matched[1] < 0.2
+    assert severity_after > 1.1 and severity_after > 5 * matched[1]
+    if lag < 5:  # at five samples' delay the bit only grazes zero (stick 0.0005) in a cycle as violent
+        assert stick_after > 0.05
 
 
 def test_the_soft_top_drive_alone_leaves_the_stick_slip(tmp_path):

@@ -16,7 +16,7 @@ from geometry_msgs.msg import WrenchStamped
 from helpers import cli_env, config
 from mcap_ros2.reader import read_ros2_messages
 from rclpy.parameter import Parameter
-from ros_helpers import Client, NodeProcess
+from ros_helpers import Client, ClockObserverProcess, NodeProcess
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
@@ -291,8 +291,7 @@ def test_resimulate_what_if_reports_the_differences(node_bag, tmp_path):
 @pytest.mark.parametrize("writer", ["node", "recorder"])
 def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer):
     bag = tmp_path / "killed"
-    client = Client(f"kill_{writer}")
-    clock = client.subscribe("/clock", Clock)
+    observer = ClockObserverProcess(tmp_path, f"kill_{writer}")
     if writer == "node":
         process = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}").process
         source = None
@@ -300,7 +299,7 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
         source = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
         process = start("drill_sim_record", "-o", str(bag), "--topics", "/clock", "/bit/rpm")
     try:
-        client.wait_for(lambda: len(clock) > 500, 20.0, "/clock")
+        observer.wait_for(500, 20.0)
         time.sleep(3.0)
         process.kill()
         killed_at = time.monotonic()
@@ -308,7 +307,7 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
     finally:
         if source is not None:
             source.stop()
-        client.close(destroy=False)  # a peer was SIGKILLed (see Client.close)
+        clock = observer.stop()
     before = BagReader(bag)
     assert not before.complete
     before.close()
@@ -320,7 +319,7 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
                   for c, _, raw in reader.messages() if c.topic == "/clock"}
     # Everything the writer had logged more than 1 s before the kill (the recorder only logs from
     # when it joined the topic) is in the repaired bag.
-    old = {stamp_ns(m.clock) for received, m in clock if received < killed_at - 1.0 and stamp_ns(m.clock) >= min(stored)}
+    old = {stamp for received, stamp in clock if received < killed_at - 1.0 and stamp >= min(stored)}
     assert len(old) > 500 and old <= stored
     inspected = tool("drill_sim", "inspect", str(bag))
     assert "complete: yes" in inspected.stdout

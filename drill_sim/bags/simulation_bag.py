@@ -9,7 +9,8 @@ from __future__ import annotations
 import json
 import struct
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -231,7 +232,14 @@ class RecordedSamples:
     rows: np.ndarray                 # SAMPLE_DTYPE; a missing column is NaN
     params: dict[str, Value]         # stored parameters over the defaults
     missing: list[str]               # SAMPLE_DTYPE fields no topic of the bag gave
-    profiles: TorqueProfiles | None = None  # string/torque_profile (distributed string), None without
+    profile_messages: list[tuple[int, bytes]] = field(default_factory=list, repr=False)  # (log time, CDR)
+    clock: list[tuple[int, int]] = field(default_factory=list, repr=False)  # (log time, stamp) of /clock
+
+    @cached_property
+    def profiles(self) -> TorqueProfiles | None:
+        """string/torque_profile (distributed string) on simulated time, None without; decoded on first
+        use, as only the string panel of a plot needs them (~10 us a message)."""
+        return torque_profiles(self.profile_messages, self.clock, self.params)
 
 
 def _clock_value(data: bytes) -> int:
@@ -369,7 +377,7 @@ def read_samples(path: str | Path) -> RecordedSamples:
             missing.append(name)
         rows[name] = column
     rows["mode"] = infer_modes(rows, params)
-    return RecordedSamples(rows, params, missing, torque_profiles(profiles, clock, params))
+    return RecordedSamples(rows, params, missing, profiles, clock)
 
 
 def torque_profiles(messages: list[tuple[int, bytes]], clock: list[tuple[int, int]],
