@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from helpers import cli_env, config
 from mcap.reader import make_reader
+from mcap.records import Message
+from mcap.stream_reader import StreamReader
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
@@ -222,6 +224,42 @@ def test_writer_flushes_at_least_once_a_second(tmp_path):
     writer.close()
     with Reader(tmp_path / "flushing") as reader:
         assert reader.message_count == 11
+
+
+def test_chunks_written_by_the_chunk_thread_keep_their_order_and_indexes(tmp_path):
+    """Tiny chunks whose compression takes an uneven time, so that several wait for the chunk thread at
+    once: an independent reader sees every message once, in file order (the chunk indexes as written)."""
+    with BagWriter(tmp_path / "many", chunk_size=200) as writer:
+        compress, delays = writer._compress, iter(np.random.default_rng(3).uniform(0.0, 0.002, 10_000))
+        writer._compress = lambda data: (time.sleep(next(delays)), compress(data))[1]
+        channels = [writer.add_topic(f"/x{k}", FLOAT64) for k in range(3)]
+        for i in range(3000):
+            writer.write(channels[i % 3], i, cdr.float64_cdr(float(i)))
+    path = tmp_path / "many" / "many_0.mcap"
+    with path.open("rb") as stream:
+        in_file_order = [(record.channel_id, record.log_time, cdr.float64_value(record.data))
+                         for record in StreamReader(stream).records if isinstance(record, Message)]
+    with path.open("rb") as stream:
+        reader = make_reader(stream)
+        chunks = len(reader.get_summary().chunk_indexes)
+        indexed = [(channel.id, message.log_time, cdr.float64_value(message.data))
+                   for _, channel, message in reader.iter_messages()]
+    expected = [(channels[i % 3], i, float(i)) for i in range(3000)]
+    assert chunks > 100 and in_file_order == expected and indexed == expected
+
+
+def test_a_failure_in_the_chunk_thread_is_raised_in_the_writer(tmp_path):
+    writer = BagWriter(tmp_path / "failing", chunk_size=100)
+    channel = writer.add_topic("/x", FLOAT64)
+
+    def full_disk(data):
+        raise OSError(28, "No space left on device")
+
+    writer._compress = full_disk
+    with pytest.raises(OSError, match="No space left"):
+        for i in range(100):
+            writer.write(channel, i, cdr.float64_cdr(float(i)))
+        writer.flush()
 
 
 def test_an_existing_output_is_refused(tmp_path):

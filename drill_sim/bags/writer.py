@@ -8,16 +8,21 @@ about 30 ns a message instead of about 3 µs. The file is standard MCAP, profile
 statistics and a summary, and is checked in the tests with ``rosbags``,
 ``mcap-ros2-support`` and the ``mcap`` reader.
 
-A chunk is closed and the file flushed at least every ``flush_interval`` wall
-seconds (half a second: a killed writer keeps everything older than a second with
-room for a late tick), so a killed writer loses at most that much; ``drill_sim repair``
-rebuilds the summary and ``metadata.yaml`` of such a file.
+A closed chunk is compressed and written by a thread of its own (zstd, crc32 and
+the file write release the GIL), so packing the next one goes on meanwhile; at most
+MAX_PENDING_CHUNKS wait for it. A chunk is closed and the file flushed (that thread
+drained first) at least every ``flush_interval`` wall seconds (half a second: a killed
+writer keeps everything older than a second with room for a late tick), so a killed
+writer loses at most that much; ``drill_sim repair`` rebuilds the summary and
+``metadata.yaml`` of such a file.
 """
 from __future__ import annotations
 
 import struct
 import time
 import zlib
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from functools import lru_cache
 from pathlib import Path
 from types import TracebackType
@@ -38,6 +43,7 @@ OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 0x0D, 0x0E, 0x0F
 MESSAGE_PREFIX = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log time, publish time
 LIBRARY = "drill_sim"
 ROSBAG2_VERSION = 9
+MAX_PENDING_CHUNKS = 2  # closed chunks waiting for the writing thread before packing waits for it
 
 
 def _string(text: str) -> bytes:
@@ -110,6 +116,8 @@ class BagWriter:
         self.end_time = 0
         self.files: list[tuple[str, int, int, int]] = []  # finished files: name, start, duration, messages
         self._closed = False
+        self._chunk_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bag-chunks")
+        self._pending: deque[Future] = deque()
         self._open_file()
 
     def _open_file(self) -> None:
@@ -226,36 +234,41 @@ class BagWriter:
         self._file_start, self._file_end = min(self._file_start, first), max(self._file_end, last)
         self._chunk_start_time = min(self._chunk_start_time, first)
         self._chunk_end_time = max(self._chunk_end_time, last)
-        if len(self._chunk) >= self._chunk_size or time.monotonic() - self._last_flush >= self._flush_interval:
+        if time.monotonic() - self._last_flush >= self._flush_interval:
             self.flush()
-        if self._max_size and self._file.tell() + len(self._chunk) >= self._max_size:
+        elif len(self._chunk) >= self._chunk_size:
+            self._finish_chunk()  # to the chunk thread; the file is flushed on the interval
+        if self._max_size and self._file_size() + len(self._chunk) >= self._max_size:
             self.split()
+
+    def _file_size(self) -> int:
+        self._drain()
+        return self._file.tell()
 
     # --- chunks, flushing and the summary ------------------------------------------------
     def flush(self) -> None:
         """Close the open chunk and hand everything to the operating system."""
         self._finish_chunk()
+        self._drain()
         self._file.flush()
         self._last_flush = time.monotonic()
 
     def _write_outside_chunk(self, record: bytes) -> int:
         self._finish_chunk()
-        offset = self._file.tell()
+        offset = self._file_size()
         self._file.write(record)
         return offset
 
+    def _drain(self) -> None:
+        """Wait for the chunk thread (and raise what it raised): the file is this thread's again."""
+        while self._pending:
+            self._pending.popleft().result()
+
     def _finish_chunk(self) -> None:
+        """Close the open chunk: its message indexes are made here, the rest in the chunk thread."""
         if not self._chunk:
             return
-        raw = bytes(self._chunk)
-        compressed = self._compress(raw)
-        chunk_start = self._file.tell()
-        self._file.write(_record(OP_CHUNK, struct.pack("<QQQI", self._chunk_start_time, self._chunk_end_time,
-                                                      len(raw), zlib.crc32(raw))
-                                 + _string(self._compression) + struct.pack("<Q", len(compressed)) + compressed))
-        chunk_length = self._file.tell() - chunk_start
-        index_offsets = []
-        index_start = self._file.tell()
+        indexes = []
         for channel in self._channels:
             if channel.single_times:
                 channel.index.append(np.array([channel.single_times, channel.single_offsets], dtype="<u8").T)
@@ -264,32 +277,52 @@ class BagWriter:
                 continue
             pairs = np.concatenate(channel.index)
             pairs = pairs[np.argsort(pairs[:, 1], kind="stable")]  # in the order the records are in the chunk
-            index_offsets.append(struct.pack("<HQ", channel.id, self._file.tell()))
-            body = pairs.tobytes()
-            self._file.write(_record(OP_MESSAGE_INDEX, struct.pack("<HI", channel.id, len(body)) + body))
+            indexes.append((channel.id, pairs.tobytes()))
             channel.index.clear()
-        index_length = self._file.tell() - index_start
-        offsets = b"".join(index_offsets)
-        self._chunk_indexes.append(_record(
-            OP_CHUNK_INDEX,
-            struct.pack("<QQQQ", self._chunk_start_time, self._chunk_end_time, chunk_start, chunk_length)
-            + struct.pack("<I", len(offsets)) + offsets + struct.pack("<Q", index_length)
-            + _string(self._compression) + struct.pack("<QQ", len(compressed), len(raw))))
+        while len(self._pending) >= MAX_PENDING_CHUNKS:
+            self._pending.popleft().result()
+        self._pending.append(self._chunk_thread.submit(self._write_chunk, self._chunk, self._chunk_start_time,
+                                                       self._chunk_end_time, indexes))
         self.start_time = min(self.start_time, self._chunk_start_time)
         self.end_time = max(self.end_time, self._chunk_end_time)
         self._chunk = bytearray()
         self._chunk_start_time, self._chunk_end_time = 2 ** 64 - 1, 0
+
+    def _write_chunk(self, raw: bytearray, start_time: int, end_time: int, indexes: list[tuple[int, bytes]]) -> None:
+        """In the chunk thread: compress, write the chunk and its message indexes, note its chunk index."""
+        compressed = self._compress(raw)
+        chunk_start = self._file.tell()
+        head = (struct.pack("<QQQI", start_time, end_time, len(raw), zlib.crc32(raw)) + _string(self._compression)
+                + struct.pack("<Q", len(compressed)))
+        self._file.write(struct.pack("<BQ", OP_CHUNK, len(head) + len(compressed)) + head)
+        self._file.write(compressed)  # not joined to the head: a copy of the chunk less
+        chunk_length = self._file.tell() - chunk_start
+        index_offsets = []
+        for channel_id, body in indexes:
+            index_offsets.append(struct.pack("<HQ", channel_id, self._file.tell()))
+            self._file.write(_record(OP_MESSAGE_INDEX, struct.pack("<HI", channel_id, len(body)) + body))
+        index_length = self._file.tell() - chunk_start - chunk_length
+        offsets = b"".join(index_offsets)
+        self._chunk_indexes.append(_record(
+            OP_CHUNK_INDEX,
+            struct.pack("<QQQQ", start_time, end_time, chunk_start, chunk_length)
+            + struct.pack("<I", len(offsets)) + offsets + struct.pack("<Q", index_length)
+            + _string(self._compression) + struct.pack("<QQ", len(compressed), len(raw))))
 
     def close(self) -> None:
         """Finish the last MCAP file's summary and footer, then write metadata.yaml."""
         if self._closed:
             return
         self._closed = True
-        self._finish_file()
+        try:
+            self._finish_file()
+        finally:
+            self._chunk_thread.shutdown()
         write_metadata_yaml(self.path, self.files, self.topic_counts(), self.first_log_time, self.duration)
 
     def _finish_file(self) -> None:
         self._finish_chunk()
+        self._drain()
         self._file.write(_record(OP_DATA_END, struct.pack("<I", 0)))
         summary_start = self._file.tell()
         groups: list[tuple[int, list[bytes]]] = [
