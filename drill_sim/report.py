@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 from typing import Sequence
 
 import numpy as np
@@ -18,15 +19,18 @@ def summary_line(label: str, samples: np.ndarray, bit_radius: float) -> str:
 
 def phase_summaries(samples: np.ndarray, change_times: Sequence[float], bit_radius: float,
                     window: float = 20.0) -> list[str]:
-    """One line per phase between setpoint changes, over its last ``window`` seconds."""
-    bounds = [0.0] + [t for t in change_times if 0.0 < t < samples["time"][-1]] + [math.inf]
+    """One line per phase between setpoint changes, over its last ``window`` seconds.
+
+    The samples are in time order, so a phase is a slice (a view: an hour's samples are 50 MB)."""
+    times = samples["time"]
+    bounds = [0.0] + [t for t in change_times if 0.0 < t < times[-1]] + [math.inf]
     lines = []
-    for start, end in zip(bounds[:-1], bounds[1:]):
-        in_phase = (samples["time"] > start) & (samples["time"] <= end)
-        phase = samples[in_phase]
-        if not len(phase):
+    for start, end in pairwise(bounds):
+        first, stop = np.searchsorted(times, [start, end], side="right")  # start < t <= end
+        if first == stop:
             continue
-        last = phase[phase["time"] > phase["time"][-1] - window]
+        first = max(first, int(np.searchsorted(times, times[stop - 1] - window, side="right")))
+        last = samples[first:stop]
         label = f"t = {last['time'][0]:.0f}..{last['time'][-1]:.0f} s"
         lines.append(summary_line(label, last, bit_radius))
     return lines
