@@ -22,11 +22,12 @@ import struct
 import time
 import zlib
 from collections import deque
+from collections.abc import Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from functools import lru_cache
 from pathlib import Path
 from types import TracebackType
-from typing import Mapping, Sequence
+from typing import Self
 
 import numpy as np
 import yaml
@@ -367,7 +368,7 @@ class BagWriter:
                                                   len(self._chunk_indexes), start, self._file_end)
                        + struct.pack("<I", len(counts)) + counts)
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
