@@ -59,20 +59,22 @@ class Recorder(Node):
                 continue
             qos = qos_for_profiles(offered, QOS)
             qos.depth = RECORD_DEPTH
-            subscription = self.create_subscription(msg_class, topic, lambda data: None, qos, raw=True)
+            subscription = self.create_subscription(msg_class, topic, lambda data, info: None, qos, raw=True)
             subscription.callback = self._drainer(subscription, channel)
             self.subscriptions_by_topic[topic] = subscription
             self.get_logger().info(f"recording {topic} ({msgtype})")
 
     def _drainer(self, subscription: Any, channel: int):
-        """A callback that writes its message and then every other one already waiting."""
+        """A callback that writes its message and then every other one already waiting. As rosbag2 does,
+        the log time is the receive time and the publish time the DDS source timestamp: a backlog
+        taken at once has one receive time, but its messages keep the moments they were published."""
         write, handle, msg_type = self.writer.write, subscription.handle, subscription.msg_type
 
-        def callback(data: bytes) -> None:
-            write(channel, time.time_ns(), data)
+        def callback(data: bytes, info: dict) -> None:
+            write(channel, time.time_ns(), data, info["source_timestamp"])
             with handle:
                 while (taken := handle.take_message(msg_type, True)) is not None:
-                    write(channel, time.time_ns(), taken[0])
+                    write(channel, time.time_ns(), taken[0], taken[1]["source_timestamp"])
 
         return callback
 

@@ -11,9 +11,12 @@ import pytest
 from helpers import cli_env
 from ros_helpers import NodeProcess
 
-from drill_sim.bags.simulation_bag import read_samples
+from drill_sim.bags.reader import BagReader
+from drill_sim.bags.simulation_bag import PUBLISHED, align_topic, place_by_publish_time, read_samples
 from drill_sim.model.kernel import STICK
 from drill_sim.plots import run_picture_data
+from drill_sim.topics import BIT_TWIST, BIT_WRENCH, CLOCK, SAMPLE_TOPICS
+from msg_adapters.cdr import FLOAT64_FIELDS
 
 
 def tool(*args: str) -> subprocess.CompletedProcess:
@@ -68,10 +71,13 @@ def test_a_recorder_bag_gives_the_node_bag_samples(both):
     # of each topic (one topic can be discovered a few tenths of a second after another: 0.44 s in one run)
     for name in STAMPED:
         assert np.count_nonzero(~np.isfinite(theirs[name][theirs["time"] >= settled - 1e-9][:-1])) <= 18, name
-    # an unstamped topic is complete from its first message to its last unless the recorder lost messages
-    for name in UNSTAMPED:
-        known = np.flatnonzero(np.isfinite(theirs[name]))
-        assert len(known) > 0.5 * len(theirs), name  # windows around a recorder's loss are left out
+    # every message of an unstamped topic is placed (by its publish time, the node's source timestamp),
+    # but where the stamped messages around it were lost: at most the first and the last
+    with BagReader(tmp / "record") as reader:
+        counts = {info.topic: info.count for info in reader.topics.values()}
+    for topic, (name, _) in FLOAT64_FIELDS.items():
+        if name in UNSTAMPED:
+            assert np.count_nonzero(np.isfinite(record.rows[name])) >= counts[topic.in_namespace("/")] - 2, name
     assert np.array_equal(theirs["mode"][1:-1], ours["mode"][1:-1]) and (ours["mode"] == STICK).any()
 
 
@@ -105,7 +111,6 @@ def test_a_bag_with_some_topics_leaves_the_others_out_and_one_without_any_exits_
                 ).returncode == 0
     empty = tool("drill_sim", "plot", str(tmp_path / "empty"), "-o", str(tmp_path / "e.png"))
     assert empty.returncode == 2 and empty.stderr.count("\n") == 1 and "no drill_sim output topics" in empty.stderr
-    from drill_sim.bags.reader import BagReader
     from drill_sim.bags.writer import BagWriter
     with BagReader(bags / "record") as reader, BagWriter(partial) as writer:
         channels = {}
@@ -131,7 +136,6 @@ def test_a_lost_message_never_shifts_the_messages_around_it():
     """align_topic on a synthetic recorder log: samples 1 ms apart with the node's pauses every few
     samples, each message logged 0-3 ms late; messages 40 and 700 lost. Before this rule the first
     window took the offset of its majority (after the loss) and put messages 0-39 one sample late."""
-    from drill_sim.bags.simulation_bag import align_topic
 
     rng = np.random.default_rng(7)
     gaps = np.where(rng.random(2000) < 0.2, rng.integers(5_000_000, 40_000_000, 2000), 1_000_000)
@@ -143,3 +147,21 @@ def test_a_lost_message_never_shifts_the_messages_around_it():
     placed = index >= 0
     np.testing.assert_array_equal(index[placed], received[placed])
     assert placed.mean() > 0.5 and placed[-1]
+
+
+def test_messages_are_placed_by_publish_time_between_the_stamped_ones():
+    """A node's bursts by hand: sample n's topics published at n ms + 10 us x their position in
+    SAMPLE_TOPICS; the recorder lost /clock of sample 10, wrench and twist of 20, every stamped message
+    of 30 and surface/torque of 5. Each message is expected on its sample but three that cannot be told:
+    bit/torque of sample 0 (nothing stamped before it) and of samples 30 and 31 (both between /clock of 29
+    and the wrench of 31: either could be of 30 or 31)."""
+    stamped_positions = [SAMPLE_TOPICS.index(topic) for topic in (BIT_WRENCH, BIT_TWIST, CLOCK)]
+    lost = {(10, SAMPLE_TOPICS.index(CLOCK)), (20, stamped_positions[0]), (20, stamped_positions[1])}
+    lost |= {(30, position) for position in stamped_positions}
+    stamped = np.array([(n * 1_000_000 + 10_000 * position, n, position) for n in range(50)
+                        for position in stamped_positions if (n, position) not in lost], dtype=PUBLISHED)
+    for position in (0, 9, 16):  # bit/torque, surface/torque, surface/hook_velocity
+        sent = [n for n in range(50) if (n, position) != (5, 9)]
+        publish = np.array([n * 1_000_000 + 10_000 * position for n in sent])
+        expected = [-1 if (n, position) in {(0, 0), (30, 0), (31, 0)} else n for n in sent]
+        assert place_by_publish_time(stamped, publish, position).tolist() == expected, position

@@ -108,12 +108,18 @@ class BagReader:
 
     def messages(self) -> Iterator[tuple[TopicInfo, int, bytes]]:
         """(topic, log time in ns, serialized data), file after file, in log-time order within each."""
+        for info, log_time, _, data in self.timed_messages():
+            yield info, log_time, data
+
+    def timed_messages(self) -> Iterator[tuple[TopicInfo, int, int, bytes]]:
+        """As ``messages`` with each message's publish time (ns) after its log time: rosbag2 and
+        drill_sim_record store the publisher's DDS source timestamp there, the simulator its log time."""
         counted: dict[int, int] = {}
         for part in self._parts:
-            for info, log_time, data in part.messages():
+            for info, log_time, publish_time, data in part.timed_messages():
                 merged = self._merge(info)
                 counted[merged.channel_id] = counted.get(merged.channel_id, 0) + 1
-                yield merged, log_time, data
+                yield merged, log_time, publish_time, data
             for name, data in part.metadata.items():
                 self.metadata.setdefault(name, data)
             for info in part.topics.values():  # channels a scan found, messages or not
@@ -184,13 +190,13 @@ class _FileReader:
             definition=schema.data.decode("utf-8", "replace") if schema else "",
             encoding=schema.encoding if schema else "", metadata=dict(channel.metadata))
 
-    def messages(self) -> Iterator[tuple[TopicInfo, int, bytes]]:
-        """(topic, log time in ns, serialized data), in log-time order when the summary allows."""
+    def timed_messages(self) -> Iterator[tuple[TopicInfo, int, int, bytes]]:
+        """(topic, log time, publish time in ns, serialized data), in log-time order when the summary allows."""
         self._stream.seek(0)
         if self._summary is not None:
             try:
                 for _, channel, message in make_reader(self._stream).iter_messages(log_time_order=True):
-                    yield self.topics[channel.id], message.log_time, message.data
+                    yield self.topics[channel.id], message.log_time, message.publish_time, message.data
                 return
             except READ_ERRORS as error:
                 self.complete = False
@@ -198,7 +204,7 @@ class _FileReader:
                 return
         yield from self._scan()
 
-    def _scan(self) -> Iterator[tuple[TopicInfo, int, bytes]]:
+    def _scan(self) -> Iterator[tuple[TopicInfo, int, int, bytes]]:
         schemas: dict[int, Schema] = {}
         counts_from_scan: dict[int, int] = {}
         try:
@@ -214,7 +220,7 @@ class _FileReader:
                     info = self.topics[record.channel_id]
                     counts_from_scan[record.channel_id] = counts_from_scan.get(record.channel_id, 0) + 1
                     info.count = counts_from_scan[record.channel_id]
-                    yield info, record.log_time, record.data
+                    yield info, record.log_time, record.publish_time, record.data
         except READ_ERRORS as error:
             self.problem = f"truncated or damaged after the last whole chunk ({type(error).__name__})"
         if not self.topics:

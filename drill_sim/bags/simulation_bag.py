@@ -311,13 +311,40 @@ def align_topic(sample_log: np.ndarray, message_log: np.ndarray) -> np.ndarray:
     return index
 
 
+# a stamped message: its publish time, its sample's number (simulated time x rate) and topic position
+PUBLISHED = np.dtype([("publish", "<i8"), ("sample", "<i8"), ("position", "<i8")])
+
+
+def place_by_publish_time(stamped: np.ndarray, publish: np.ndarray, position: int) -> np.ndarray:
+    """The sample number of each message of an unstamped topic from its publish time (the publisher's
+    DDS source timestamp, as drill_sim_record and rosbag2 store it), or -1 where it cannot be told.
+
+    The node publishes each sample's topics in one burst, in the order of SAMPLE_TOPICS (``position``),
+    so a message lies between the stamped messages (``stamped``: PUBLISHED rows in publish order)
+    published just before and just after it. After one of sample k at an earlier position it is of
+    sample k or later, after a later position of k + 1 or later; before one of sample m at a later
+    position it is of m or earlier, before an earlier position of m - 1 or earlier. Where the bounds
+    meet, the sample is known, whatever the recorder lost or took late in a backlog; where they do
+    not (every stamped message of its sample lost, an exact tie of publish times), it is left out.
+    """
+    times = stamped["publish"]
+    after = np.searchsorted(times, publish, side="right")      # the first stamped published after it
+    before = np.searchsorted(times, publish, side="left") - 1  # the last stamped published before it
+    known = (before >= 0) & (after < len(stamped)) & (after == before + 1)
+    previous, following = stamped[np.clip(before, 0, None)], stamped[np.clip(after, None, len(stamped) - 1)]
+    lowest = previous["sample"] + (previous["position"] > position)
+    highest = following["sample"] - (following["position"] < position)
+    return np.where(known & (lowest == highest), lowest, -1)
+
+
 def read_samples(path: str | Path) -> RecordedSamples:
     """The output samples of any bag holding the simulator's topics: its own bags, ``simulate`` bags
     and ``drill_sim_record`` bags of a live rig (where every topic has its own receive time).
 
     The samples are the simulated times stamped on /clock, bit/wrench and bit/twist; T, W, Omega and
-    V come from the stamped messages, every other Float64 topic is lined up with them by
-    ``align_topic`` (what cannot be placed is left missing). The interaction mode is not a topic; it is
+    V come from the stamped messages, every other Float64 topic is placed among them by publish
+    time (``place_by_publish_time``) where the bag holds the publisher's (its publish times are not
+    its log times), else lined up by ``align_topic``; what cannot be placed is left missing. The interaction mode is not a topic; it is
     inferred: stick where the bit speed is 0, off bottom where d < 0, contact lost where W is the
     cutting force alone, else cutting.
     """
@@ -327,16 +354,19 @@ def read_samples(path: str | Path) -> RecordedSamples:
         fields = {topic.in_namespace(namespace): spec for topic, spec in FLOAT64_FIELDS.items() if topic != BIT_RPM}
         stamped = {topic.in_namespace(namespace): pair for topic, pair in STAMPED_FIELDS.items()}
         clock_topic, profile_topic = CLOCK.in_namespace(namespace), TORQUE_PROFILE.in_namespace(namespace)
+        positions = {topic.in_namespace(namespace): position for position, topic in enumerate(SAMPLE_TOPICS)}
         vectors = stamped_vectors_dtype(BIT_FRAME)
-        logged: dict[str, list[tuple[int, float]]] = {}
+        logged: dict[str, list[tuple[int, float, int]]] = {}  # field -> (log time, value, publish time)
         stamps: dict[int, int] = {}  # sample stamp -> earliest log time of its stamped messages
+        published: list[tuple[int, int, int]] = []  # (publish time, stamp, position) of the stamped messages
+        source_timed = False  # publish times of the publisher's own (a recorder's bag), not the log times again
         values: dict[str, dict[int, float]] = {}
         clock: list[tuple[int, int]] = []  # (log time, stamp) of /clock
         profiles: list[tuple[int, bytes]] = []
-        for info, log_time, data in reader.messages():
+        for info, log_time, publish_time, data in reader.timed_messages():
             spec = fields.get(info.topic)
             if spec is not None:
-                logged.setdefault(spec[0], []).append((log_time, float64_value(data) * spec[1]))
+                logged.setdefault(spec[0], []).append((log_time, float64_value(data) * spec[1], publish_time))
                 continue
             if info.topic == profile_topic:
                 profiles.append((log_time, data))
@@ -353,10 +383,17 @@ def read_samples(path: str | Path) -> RecordedSamples:
             else:
                 continue
             stamps[stamp] = min(log_time, stamps.get(stamp, log_time))
+            published.append((publish_time, stamp, positions[info.topic]))
+            source_timed = source_timed or publish_time != log_time
     if not stamps:  # a bag without stamped topics: bit/torque's log times are the samples
-        for log_time, _ in logged.get("torque", []):
+        for log_time, _, _ in logged.get("torque", []):
             stamps[log_time] = log_time
     order = sorted(stamps)
+    rate = float(params["sim.publish_rate"])
+    row_of = {round(stamp * 1e-9 * rate): row for row, stamp in enumerate(order)}  # sample number -> row
+    stamped = np.sort(np.array([(publish, round(stamp * 1e-9 * rate), position) for publish, stamp, position
+                                in published], dtype=PUBLISHED), order=["publish", "position"])
+    field_positions = {spec[0]: positions[name] for name, spec in fields.items()}
     sample_log = np.array([stamps[stamp] for stamp in order], dtype=np.int64)
     rows = np.zeros(len(order), dtype=SAMPLE_DTYPE)
     rows["time"] = np.array(order, dtype=np.int64) * 1e-9
@@ -370,9 +407,14 @@ def read_samples(path: str | Path) -> RecordedSamples:
             column = np.array([by_stamp.get(stamp, np.nan) for stamp in order])
         elif name in logged and len(rows):
             entries = sorted(logged[name])
-            index = align_topic(sample_log, np.array([log for log, _ in entries], dtype=np.int64))
+            if source_timed:
+                numbers = place_by_publish_time(stamped, np.array([publish for _, _, publish in entries],
+                                                                  dtype=np.int64), field_positions[name])
+                index = np.array([row_of.get(number, -1) for number in numbers.tolist()], dtype=np.int64)
+            else:
+                index = align_topic(sample_log, np.array([log for log, _, _ in entries], dtype=np.int64))
             keep = (index >= 0) & (index < len(rows))
-            column[index[keep]] = np.array([value for _, value in entries])[keep]
+            column[index[keep]] = np.array([value for _, value, _ in entries])[keep]
         else:
             missing.append(name)
         rows[name] = column
