@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
 from helpers import cli_env, config
+from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
 from rclpy.parameter import Parameter
 from ros_helpers import Client, ClockObserverProcess, NodeProcess
@@ -324,6 +325,10 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
     inspected = tool("drill_sim", "inspect", str(bag))
     assert "complete: yes" in inspected.stdout
     assert (bag / "killed_0.mcap.damaged").exists()
+    if writer == "recorder":  # its publish times are the node's source timestamps, kept by the repair
+        with (bag / "killed_0.mcap").open("rb") as stream:
+            times = [(m.log_time, m.publish_time) for _, _, m in make_reader(stream).iter_messages()]
+        assert all(0 < log - publish < 10 ** 9 for log, publish in times)
 
 
 @pytest.mark.parametrize("delay", [0.3, 1.7, 4.1])

@@ -29,8 +29,8 @@ def repair_file(source: Path) -> tuple[int, str, list[tuple[str, str, list[dict]
                     channels[info.channel_id] = writer.add_topic(info.topic, info.msgtype, qos, info.definition)
                 return channels[info.channel_id]
 
-            for info, log_time, data in reader.messages():
-                writer.write(channel(info), log_time, data)
+            for info, log_time, publish_time, data in reader.timed_messages():
+                writer.write(channel(info), log_time, data, publish_time)
             whole = whole and reader.complete
             problem = reader.problem or problem
             for info in reader.topics.values():
