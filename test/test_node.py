@@ -23,9 +23,11 @@ from drill_sim.bags.simulation_bag import (
     PARAMETERS_METADATA,
     SETPOINT_TOPICS,
     decode_parameters,
+    read_samples,
 )
 from drill_sim.config import load_params
 from drill_sim.model.lumped import RPM_TO_RAD_S, drillstring_from
+from drill_sim.model.scenario import RPM
 from drill_sim.model.simulation import AppliedSetpoint, Simulation
 from drill_sim.topics import SAMPLE_TOPICS
 from msg_adapters.cdr import float64_value
@@ -122,21 +124,47 @@ def test_client_received_every_sample_published_after_it_joined(driven):
         assert stamps == [10_000_000 * i for i in range(first, published + 1)], topic
 
 
-def test_rpm_step_ends_sticking(driven):
+def test_the_rpm_step_through_the_topic_is_the_models_step(driven):
+    """Stick-slip at 60 rpm; the step to 180 rpm arrives on the topic a little after t = 30 s (the bag
+    logs when it was applied); from then on the node's samples are, bit for bit, an offline Simulation
+    given the same step at the same sample, and the bit turns at the surface's mean speed. Whether the
+    bit still sticks depends on the phase the step meets (test_an_rpm_step_may_leave_the_stick_slip_a_ramp_does_not):
+    a fresh-clone run had the step applied at 31.2 s and the bit sticking 2 % of the time 20 s later."""
     twist = [(stamp_ns(m.header.stamp) / 1e9, m.twist.angular.z) for _, m in driven["/bit/twist"]]
     times, omega = map(np.array, zip(*twist))
     before = omega[(times > STEP_TIME - 20) & (times <= STEP_TIME)]
     assert np.mean(before == 0.0) > 0.1  # stick-slip at 60 rpm, 80 kN
-    # from 20 s after the step took effect (the bag logs when: the client's setpoint may arrive a
-    # little after t = 30 s on a loaded machine) to the hook-load step. The transient depends on the
-    # phase the step meets: with the step applied at 30.74 s the bit still stuck once, 11.6 s later.
     with BagReader(driven["bag"]) as reader:
         applied = next(t for info, t, _ in reader.messages() if info.topic == "/surface/rpm_setpoint") * 1e-9
     assert STEP_TIME <= applied < HOOK_TIME - 25
+    sim = Simulation(load_params(config("default.yaml")))
+    offline = sim.run(round(applied * sim.publish_rate))
+    sim.apply(RPM, 180.0)
+    offline = np.concatenate([offline, sim.run(round((HOOK_TIME - applied) * sim.publish_rate))])
+    recorded = read_samples(driven["bag"]).rows  # the node's own bag: every sample (a client may miss some)
+    live = recorded[np.round(recorded["time"], 6) <= HOOK_TIME]
+    assert len(live) == len(offline)
+    for name in ("angular_velocity", "torque", "surface_torque", "depth_of_cut"):
+        assert np.array_equal(live[name], offline[name]), name
     after = omega[(times > applied + 20) & (times <= HOOK_TIME)]
-    surface = 180.0 * 2 * math.pi / 60
-    assert np.all(after > 0.3 * surface)  # no stick, an undamped oscillation may remain
-    assert np.mean(after) == pytest.approx(surface, rel=0.05)
+    assert np.mean(after) == pytest.approx(180.0 * RPM_TO_RAD_S, rel=0.05)
+
+
+def test_an_rpm_step_may_leave_the_stick_slip_a_ramp_does_not():
+    """The undamped lumped string at 80 kN is bistable at 180 rpm: offline, a step from 60 to 180 rpm
+    at 30.00-31.98 s (every 20 ms) leaves the bit sticking 20 s later in 58 of 100 phases (from 30.52 s
+    on), while the 5 s ramp of config/scenarios/rpm_step.yaml ends the sticking at every start phase
+    tried (50 of 50). Checked here at a few phases of each."""
+    def still_sticking(at: float, ramp_samples: int) -> float:
+        sim = Simulation(load_params(config("default.yaml")))
+        sim.run(round(at * sim.publish_rate))
+        for i in range(ramp_samples):  # one setpoint per sample, as drill_sim_scenario sends a ramp
+            sim.apply(RPM, 60.0 + 120.0 * (i + 1) / ramp_samples)
+            sim.run(1)
+        rows = sim.run(round((HOOK_TIME - at) * sim.publish_rate) - ramp_samples)
+        return float(np.mean(rows["angular_velocity"][rows["time"] > at + 20] == 0.0))
+    assert still_sticking(30.0, 1) == 0.0 and still_sticking(30.6, 1) > 0.01 and still_sticking(31.2, 1) > 0.01
+    assert all(still_sticking(at, 500) == 0.0 for at in (30.0, 30.6, 31.2, 31.6))
 
 
 def test_hook_load_step_shows_next_sample_and_sets_the_mean_wob(driven):
