@@ -16,7 +16,6 @@ from drill_sim.bags.simulation_bag import PUBLISHED, align_topic, place_by_publi
 from drill_sim.model.kernel import STICK
 from drill_sim.plots import run_picture_data
 from drill_sim.topics import BIT_TWIST, BIT_WRENCH, CLOCK, SAMPLE_TOPICS
-from msg_adapters.cdr import FLOAT64_FIELDS
 
 
 def tool(*args: str) -> subprocess.CompletedProcess:
@@ -52,7 +51,7 @@ def common(node, record):
 
 
 def test_a_recorder_bag_gives_the_node_bag_samples(both):
-    tmp, node, record = both
+    _, node, record = both
     assert not node.missing and not record.missing
     ours, theirs = common(node, record)
     assert len(theirs) == len(record.rows) > 2000  # over 20 s of simulated time, all of them the node's
@@ -71,13 +70,12 @@ def test_a_recorder_bag_gives_the_node_bag_samples(both):
     # of each topic (one topic can be discovered a few tenths of a second after another: 0.44 s in one run)
     for name in STAMPED:
         assert np.count_nonzero(~np.isfinite(theirs[name][theirs["time"] >= settled - 1e-9][:-1])) <= 18, name
-    # every message of an unstamped topic is placed (by its publish time, the node's source timestamp),
-    # but where the stamped messages around it were lost: at most the first and the last
-    with BagReader(tmp / "record") as reader:
-        counts = {info.topic: info.count for info in reader.topics.values()}
-    for topic, (name, _) in FLOAT64_FIELDS.items():
-        if name in UNSTAMPED:
-            assert np.count_nonzero(np.isfinite(record.rows[name])) >= counts[topic.in_namespace("/")] - 2, name
+    # the unstamped columns too, placed by publish time (the node's source timestamps): a recorder's
+    # start-up backlog, where receive times are microseconds apart, once put a value a sample off by
+    # the older gap alignment. (Messages of samples before the first stamped one have no row at all: a
+    # run recorded 38 such depth_of_cut messages.)
+    for name in UNSTAMPED:
+        assert np.count_nonzero(~np.isfinite(theirs[name][theirs["time"] >= settled - 1e-9][:-1])) <= 18, name
     assert np.array_equal(theirs["mode"][1:-1], ours["mode"][1:-1]) and (ours["mode"] == STICK).any()
 
 
