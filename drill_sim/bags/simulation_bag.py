@@ -389,11 +389,12 @@ def read_samples(path: str | Path) -> RecordedSamples:
         for log_time, _, _ in logged.get("torque", []):
             stamps[log_time] = log_time
     order = sorted(stamps)
-    rate = float(params["sim.publish_rate"])
-    row_of = {round(stamp * 1e-9 * rate): row for row, stamp in enumerate(order)}  # sample number -> row
-    stamped = np.sort(np.array([(publish, round(stamp * 1e-9 * rate), position) for publish, stamp, position
-                                in published], dtype=PUBLISHED), order=["publish", "position"])
-    field_positions = {spec[0]: positions[name] for name, spec in fields.items()}
+    if source_timed:  # only a recorder's bag is placed by publish time; the simulator's are not
+        rate = float(params["sim.publish_rate"])
+        row_of = {round(stamp * 1e-9 * rate): row for row, stamp in enumerate(order)}  # sample number -> row
+        stamped = np.sort(np.array([(publish, round(stamp * 1e-9 * rate), position) for publish, stamp, position
+                                    in published], dtype=PUBLISHED), order=["publish", "position"])
+        field_positions = {spec[0]: positions[name] for name, spec in fields.items()}
     sample_log = np.array([stamps[stamp] for stamp in order], dtype=np.int64)
     rows = np.zeros(len(order), dtype=SAMPLE_DTYPE)
     rows["time"] = np.array(order, dtype=np.int64) * 1e-9
