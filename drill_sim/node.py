@@ -72,6 +72,7 @@ from msg_adapters.ros import QOS, diagnostics, message_class
 TICK_BUDGET = 0.05  # s of backlog (at the target factor) that counts as an overrun
 TICK_BLOCK = 64     # samples computed and published per tick at most
 CALLBACK_TURN = 0.001   # s the stepping thread leaves the lock free between ticks
+MAX_SLEEP = 0.05    # s the stepping thread sleeps at most before it looks again (paused, stopping)
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
 NODE_SPIN_PERIOD = 0.25  # s: an idle executor's wake-ups cost ~0.8 % of a core at 20 a second; Ctrl-C waits this long
 OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
@@ -231,19 +232,21 @@ class DrillSimNode(Node):
 
     def _run_ticks(self) -> None:
         while not self._stopping.is_set():
+            behind = False
             with self._lock:
-                wake = self.pacer.next_due(time.monotonic(), self.rate, self.sim.samples_done)
-            delay = wake - time.monotonic()
+                now = time.monotonic()
+                delay = self.pacer.next_due(now, self.rate, self.sim.samples_done) - now
+                if delay <= 0:
+                    self._tick()
+                    behind = self.pacer.samples_due(time.monotonic(), self.rate, self.sim.samples_done) > 0
+            # A plain sleep, not an Event's timed wait: at 100 wake-ups a second the Condition machinery
+            # of Event.wait is CPU of its own, and finish() waits at most MAX_SLEEP for the thread.
             if delay > 0:
-                self._stopping.wait(min(delay, 0.05))
-                continue
-            with self._lock:
-                self._tick()
-                behind = self.pacer.samples_due(time.monotonic(), self.rate, self.sim.samples_done) > 0
-            # Behind (or at factor 0) the next tick is due at once; a lock released and taken again
-            # straight away starves the executor's callbacks (setpoints, services, diagnostics).
-            if behind:
-                self._stopping.wait(CALLBACK_TURN)
+                time.sleep(min(delay, MAX_SLEEP))
+            elif behind:
+                # Behind (or at factor 0) the next tick is due at once; a lock released and taken again
+                # straight away starves the executor's callbacks (setpoints, services, diagnostics).
+                time.sleep(CALLBACK_TURN)
 
     def _tick(self) -> None:
         started = time.monotonic()
