@@ -1,8 +1,8 @@
 """``drill_sim_controller --mode passthrough|torque_feedback``: reference stick-slip controllers.
 
 A separate rclpy node that shares nothing with the simulator but topics: it reads
-``surface/torque`` and ``surface/rpm`` (what a rig measures at the surface) and
-writes ``surface/rpm_setpoint``.
+``surface/torque`` (what a rig measures at the surface) and writes
+``surface/rpm_setpoint``.
 
 - ``passthrough`` forwards the reference rpm.
 - ``torque_feedback`` is the impedance-matching idea behind Z-Torque and SoftTorque:
@@ -16,11 +16,12 @@ writes ``surface/rpm_setpoint``.
 
 It runs on the simulator's samples: each surface-torque sample updates the filter,
 and one setpoint goes out every (sim.publish_rate / rate) samples, so its rate is in
-simulated time whatever the real-time factor.
+simulated time whatever the real-time factor. The torque subscription keeps a deep
+queue (TORQUE_QUEUE): after a stall of this process the filter still sees every sample,
+10 ms apart as it assumes, instead of a signal with samples missing.
 """
 from __future__ import annotations
 
-import math
 import sys
 from typing import Sequence
 
@@ -29,6 +30,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -44,13 +46,17 @@ from drill_sim.topics import (
     CLOCK,
     RPM_REFERENCE,
     RPM_SETPOINT,
-    SURFACE_RPM,
     SURFACE_TORQUE,
 )
 from msg_adapters.ros import QOS
 
 MODES = ("passthrough", "torque_feedback")
 GEOMETRY_OVERRIDES = ("string.torsional_stiffness", "string.inertia")
+# Reader queue of surface/torque: 10 s of samples at 100 Hz. The simulator's writer keeps the last 10
+# (DESIGN §3); a reader queue that short loses samples whenever this process is held up for 10 samples
+# (17 ms at real-time factor 6), and every lost sample bends the band-pass filter's time axis.
+TORQUE_QUEUE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=QOS.reliability,
+                          durability=QOS.durability)
 
 
 class ReferenceController(Node):
@@ -97,13 +103,13 @@ class ReferenceController(Node):
         if self.enable_at >= 0:
             self.set_parameters([Parameter("enabled", value=False)])
         self.samples = 0
-        self.surface_rpm = math.nan
         self.publisher = self.create_publisher(Float64, RPM_SETPOINT.name, QOS)
-        self.create_subscription(Float64, SURFACE_TORQUE.name, self._on_torque, QOS)
-        self.create_subscription(Float64, SURFACE_RPM.name, self._on_surface_rpm, QOS)
+        self.create_subscription(Float64, SURFACE_TORQUE.name, self._on_torque, TORQUE_QUEUE)
         self.create_subscription(Float64, RPM_REFERENCE.name, self._on_reference, QOS)
-        if self.enable_at >= 0:
-            self.create_subscription(Clock, CLOCK.name, self._on_clock, QOS)
+        # /clock only until the switch-on: at 100 samples a simulated second its callbacks would
+        # double this process's work for nothing afterwards.
+        self.clock_subscription = (self.create_subscription(Clock, CLOCK.name, self._on_clock, QOS)
+                                   if self.enable_at >= 0 else None)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f"{mode}: Z = {impedance:.6g} N m s/rad, band-pass {centre:.4g} Hz (Q {quality:g}), "
                                f"one setpoint every {self.every} samples, "
@@ -131,10 +137,9 @@ class ReferenceController(Node):
         if msg.clock.sec + msg.clock.nanosec * 1e-9 >= self.enable_at >= 0:
             self.enable_at = -1.0
             self.set_parameters([Parameter("enabled", value=True)])
+            self.destroy_subscription(self.clock_subscription)
+            self.clock_subscription = None
             self.get_logger().info(f"switched on at simulated time {msg.clock.sec + msg.clock.nanosec * 1e-9:.2f} s")
-
-    def _on_surface_rpm(self, msg: Float64) -> None:
-        self.surface_rpm = msg.data
 
     def _on_reference(self, msg: Float64) -> None:
         if 0.0 <= msg.data <= self.max_rpm:
