@@ -113,15 +113,22 @@ def test_clock_is_monotonic_and_matches_the_stamps(driven):
     assert {m.header.frame_id for _, m in driven["/bit/wrench"][:10]} == {"bit"}
 
 
-def test_client_received_every_sample_published_after_it_joined(driven):
+def test_client_receives_the_samples_in_order_and_all_but_one_in_a_thousand(driven):
+    """Every sample from the first the client heard to the last published, in order, without repeats, but
+    for at most one in a thousand. The writers keep the last 10 (DESIGN §3): 10 ms at factor 10, so a
+    reader acknowledging later than that loses the sample, and on this VM a reader's DDS thread is
+    sometimes held up that long (one fresh-clone run in some twenty-five lost one /bit/twist sample).
+    That the node publishes every sample is the bag's to show
+    (test_bag_holds_every_published_sample_and_resimulates_exactly)."""
     published = published_count(driven["output"])
     for topic in ("/clock", "/bit/wrench", "/bit/twist"):
         if topic == "/clock":
             stamps = [stamp_ns(m.clock) for _, m in driven[topic]]
         else:
             stamps = [stamp_ns(m.header.stamp) for _, m in driven[topic]]
-        first = stamps[0] // 10_000_000
-        assert stamps == [10_000_000 * i for i in range(first, published + 1)], topic
+        expected = [10_000_000 * i for i in range(stamps[0] // 10_000_000, published + 1)]
+        assert np.all(np.diff(stamps) > 0) and set(stamps) <= set(expected), topic
+        assert len(expected) - len(stamps) <= len(expected) // 1000, topic
 
 
 def test_the_rpm_step_through_the_topic_is_the_models_step(driven):
