@@ -109,7 +109,11 @@ def test_clock_is_monotonic_and_matches_the_stamps(driven):
     clock = [stamp_ns(m.clock) for _, m in driven["/clock"]]
     assert np.all(np.diff(clock) > 0)
     wrench = [stamp_ns(m.header.stamp) for _, m in driven["/bit/wrench"]]
-    assert set(wrench) <= set(clock) and len(set(wrench) & set(clock)) > 5000
+    # The same sample times on both, but for the few samples a reader may lose behind the writers'
+    # keep-last 10 (see the next test): a fresh-clone run heard a /bit/wrench of 41.45 s and not its /clock.
+    assert all(stamp % 10_000_000 == 0 for stamp in wrench)
+    shared = set(wrench) & set(clock)
+    assert len(shared) > 5000 and len(wrench) - len(shared) <= len(wrench) // 1000
     assert {m.header.frame_id for _, m in driven["/bit/wrench"][:10]} == {"bit"}
 
 
@@ -181,11 +185,11 @@ def test_hook_load_step_shows_next_sample_and_sets_the_mean_wob(driven):
     assert hook[0] == pytest.approx(SUBMERGED_WEIGHT - 80000.0)
     changed = next(i for i, value in enumerate(hook) if value == HOOK_LOAD)
     assert all(value == hook[0] for value in hook[:changed])
-    wrench = [(stamp_ns(m.header.stamp) / 1e9, m.wrench.force.z) for _, m in driven["/bit/wrench"]]
-    times, weight = map(np.array, zip(*wrench))
+    rows = read_samples(driven["bag"]).rows  # every sample (a client may lose one, see above)
+    times, weight = rows["time"], rows["weight"]
     with BagReader(driven["bag"]) as bag:
         (applied_at,) = [t * 1e-9 for info, t, _ in bag.messages() if info.topic == "/surface/hook_load_setpoint"]
-    window = weight[(times > applied_at) & (times <= applied_at + 10.0)]
+    window = weight[(times > applied_at + 1e-6) & (times <= applied_at + 10.0 + 1e-6)]
     assert len(window) == 1000
     assert np.mean(window) == pytest.approx(SUBMERGED_WEIGHT - HOOK_LOAD, rel=0.02)
 
