@@ -60,18 +60,6 @@ def test_a_quarter_of_the_pipe_impedance_does_not_remove_the_sticking(lag):
         assert stick_after > 0.05
 
 
-def test_the_soft_top_drive_alone_leaves_the_stick_slip(tmp_path):
-    """The README's soft top-drive row: stick 0.14 -> 0.17, severity 1.20 -> 1.25, through topics."""
-    soft = ("--params-file", str(config("top_drive_soft.yaml")))
-    bags = run_rigs(tmp_path, {"": ([], [])}, extra=soft)
-    before, after = phases(bags[""])
-    for phase in (before, after):
-        stick, severity = stats(phase)
-        assert stick > 0.1 and severity > 1.1
-    rows = read_samples(bags[""]).rows
-    assert np.std(rows["surface_speed"][rows["time"] > 10]) > 0.05 * np.mean(rows["surface_speed"])
-
-
 def test_two_rigs_in_their_own_namespaces_do_not_cross_talk(tmp_path):
     bags = run_rigs(tmp_path, {
         "/rig1": ([], FEEDBACK),

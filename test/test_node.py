@@ -11,6 +11,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from helpers import config
+from rcl_interfaces.srv import GetParameters
 from ros_helpers import Client, NodeProcess
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
@@ -237,12 +238,16 @@ def test_bag_holds_every_published_sample_and_resimulates_exactly(driven):
 
 
 def test_runtime_parameters_pause_and_reset(tmp_path):
-    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
+    soft = config("top_drive_soft.yaml")  # layered on default.yaml, as its header says a user may
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", extra_ros_args=("--params-file", str(soft)))
     client = Client("params")
     clock = client.subscribe("/clock", Clock)
     torque = client.subscribe("/bit/torque", Float64)
     try:
         client.wait_for(lambda: len(clock) > 50, 15.0, "/clock")
+        names = ["top_drive.model", "top_drive.kp", "bit.radius", "sim.real_time_factor"]
+        layered = client.call(GetParameters, "/drill_sim/get_parameters", GetParameters.Request(names=names))
+        assert [value.string_value or value.double_value for value in layered.values] == ["pi", 1183.76, 0.108, 5.0]
         refused = client.set_parameter("/drill_sim", "rock.friction_coefficient", 5.0)
         assert not refused.successful and "rock.friction_coefficient" in refused.reason and "2" in refused.reason
         read_only = client.set_parameter("/drill_sim", "bit.blades", 4)

@@ -36,13 +36,20 @@ def test_stiff_pi_top_drive_matches_the_ideal_one_without_stick():
     assert np.sqrt(np.mean(difference ** 2)) / mean < 0.01
 
 
-def test_soft_loop_lets_the_surface_speed_move_with_the_string_torque():
-    params = load_params(config("top_drive_soft.yaml"))
+def test_soft_loop_moves_the_surface_speed_with_the_string_torque_and_leaves_the_stick_slip():
+    """The README's soft top-drive row (no controller): stick 0.14 -> 0.17, severity 1.20 -> 1.25 over
+    10-30 s and 70-90 s, the windows of the closed-loop tests. Offline, because without a controller the
+    node's run is this one bit for bit (test_node.py); the node layering the file is test_node.py's too."""
+    params = load_params(config("top_drive_soft.yaml"), base=load_params(config("default.yaml")))
     string = drillstring_from(params)
     assert params["top_drive.kp"] == pytest.approx(4 * string.pipe_impedance, rel=1e-5)
     assert params["top_drive.ki"] == pytest.approx(2900.0 / characteristic_time(string) ** 2, rel=1e-5)
-    sim = Simulation(params)
-    tail = last(sim.run(9000), 40.0)
+    rows = Simulation(params).run(9000)
+    for start, end in ((10, 30), (70, 90)):
+        phase = window(rows, start, end)
+        assert stick_fraction(phase["mode"] == STICK) > 0.1
+        assert stick_slip_severity(phase["angular_velocity"]) > 1.1
+    tail = last(rows, 40.0)
     speed, torque = tail["surface_speed"], tail["surface_torque"]
     assert np.std(speed) / np.mean(speed) > 0.05          # visibly moving
     assert np.corrcoef(speed, torque)[0, 1] < -0.3       # slower when the string winds up
