@@ -22,6 +22,7 @@ from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
 from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples
 from drill_sim.config import ConfigError, load_params, load_scenario
+from drill_sim.model import kernel
 from drill_sim.model.distributed import first_torsional_frequency, torsional_frequencies
 from drill_sim.model.lumped import (
     RPM_TO_RAD_S,
@@ -139,6 +140,12 @@ class Progress:
         sys.stderr.flush()
 
 
+def say_if_compiling(dispatcher: Callable[..., object]) -> None:
+    """A cold compile cache makes the first run ~15 s slower; tell the user why it waits."""
+    if not kernel.compiled(dispatcher):
+        print(f"drill_sim: {kernel.COMPILE_NOTICE}", file=sys.stderr)
+
+
 def cmd_simulate(args: argparse.Namespace) -> None:
     params = load_params(args.params, args.set)
     if not args.duration > 0:
@@ -153,6 +160,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     total = max(1, round(args.duration * sim.publish_rate))
     batch = max(1, round(10 * sim.publish_rate))  # 10 simulated s a call: the kernel and the bag writer work on arrays
     counts = [min(batch, total - done) for done in range(0, total, batch)]
+    say_if_compiling(kernel.run_samples)
 
     def block(count: int) -> tuple[np.ndarray, list, list]:
         applied_before = len(sim.applied)
@@ -224,6 +232,7 @@ def cmd_repair(args: argparse.Namespace) -> None:
 def cmd_resimulate(args: argparse.Namespace) -> None:
     run = read_run(args.bag)
     params = load_params(None, args.set, base=run.params)
+    say_if_compiling(kernel.run_samples)
     sim = Simulation(params)
     setpoints = [replace(s, step=round(s.time / sim.stepper.dt)) for s in run.setpoints]
     rows = sim.replay(run.samples, setpoints)
@@ -356,6 +365,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
         inputs = [axis.label for axis in axes]
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
+    say_if_compiling(kernel.ensemble_statistics)
     started = time.monotonic()
     progress = None if args.quiet else ChunkProgress()
     table = run_cases(cases, args.duration, args.settle, chunk_size=args.chunk_size, workers=args.workers,

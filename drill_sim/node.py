@@ -38,6 +38,7 @@ from std_srvs.srv import SetBool, Trigger
 from drill_sim.bags.simulation_bag import SimulationBagWriter, profile_label
 from drill_sim.config import ConfigError
 from drill_sim.lifecycle import StopRequest
+from drill_sim.model import kernel
 from drill_sim.model.metrics import METRICS_WINDOW
 from drill_sim.model.parameters import (
     PARAMETERS,
@@ -106,6 +107,8 @@ class DrillSimNode(Node):
             except (InvalidParameterTypeException, InvalidParameterValueException) as error:
                 raise ConfigError(f"parameter {spec.name}: expected {spec.range_text()} ({error})") from None
         self.params = self._read_parameters()
+        if not kernel.compiled(kernel.run_samples):
+            self.get_logger().info(kernel.COMPILE_NOTICE)
         self.sim = Simulation(self.params)
         self.rate = float(self.params["sim.publish_rate"])
         # No QoS-event handlers: each would add a waitable to every executor iteration, and at

@@ -45,16 +45,21 @@ def test_the_kernel_without_the_compiler_gives_the_same_numbers():
 RUN = """
 import drill_sim
 from drill_sim.config import load_params
+from drill_sim.model import kernel
 from drill_sim.model.simulation import Simulation
+print("cached before:", kernel.compiled(kernel.run_samples))
 rows = Simulation(load_params(None, [])).run(50)
+print("cached after:", kernel.compiled(kernel.run_samples))
 print(drill_sim.__file__, repr(float(rows["torque"][-1])))
 """
 
 
-def run_read_only(tmp_path, **env: str) -> subprocess.CompletedProcess:
-    """RUN with the package on a read-only bind mount, as after a colcon install into a system prefix."""
+def run_read_only(tmp_path, *argv: str, **env: str) -> subprocess.CompletedProcess:
+    """RUN (or ``python ARGV``) with the package on a read-only bind mount, as after a colcon install
+    into a system prefix."""
     package = tmp_path / "pkg"
-    command = (f"mount --bind -o ro {package} {package} && exec {sys.executable} -c '{RUN}'")
+    program = " ".join(argv) if argv else f"-c '{RUN}'"
+    command = (f"mount --bind -o ro {package} {package} && exec {sys.executable} {program}")
     environment = cli_env(PYTHONPATH=str(package), HOME=str(tmp_path / "home"),
                           XDG_CACHE_HOME=str(tmp_path / "home" / ".cache"), NUMBA_DEBUG_CACHE="1", **env)
     if "NUMBA_CACHE_DIR" not in env:
@@ -71,18 +76,25 @@ def test_the_compile_cache_falls_back_to_a_user_directory_when_the_package_is_re
     assert cold.returncode == 0, cold.stderr
     assert cold.stdout.splitlines()[-1].startswith(str(package / "drill_sim"))  # the read-only copy ran
     assert "data saved to" in cold.stdout
+    assert "cached before: False" in cold.stdout and "cached after: True" in cold.stdout
     user_cache = list((tmp_path / "home" / ".cache" / "numba").rglob("kernel.*.nbi"))
     assert user_cache, "no compiled kernel in the user cache"
     assert not list(package.rglob("*.nbi"))
     warm = run_read_only(tmp_path)
     assert warm.returncode == 0, warm.stderr
     assert "data loaded from" in warm.stdout and "data saved to" not in warm.stdout
+    assert "cached before: True" in warm.stdout
     assert warm.stdout.splitlines()[-1] == cold.stdout.splitlines()[-1]
-    # NUMBA_CACHE_DIR, when set, is where the cache goes
+    # NUMBA_CACHE_DIR, when set, is where the cache goes; a run that has to compile says so, once
     chosen = tmp_path / "chosen"
-    explicit = run_read_only(tmp_path, NUMBA_CACHE_DIR=str(chosen))
+    simulate = ("-m", "drill_sim.cli", "simulate", "--duration", "0.5", "-o")
+    explicit = run_read_only(tmp_path, *simulate, "cold_run", NUMBA_CACHE_DIR=str(chosen))
     assert explicit.returncode == 0, explicit.stderr
     assert list(chosen.rglob("kernel.*.nbi"))
+    assert "compiling the model kernel" in explicit.stderr
+    again = run_read_only(tmp_path, *simulate, "warm_run", NUMBA_CACHE_DIR=str(chosen))
+    assert again.returncode == 0, again.stderr
+    assert "compiling" not in again.stderr and "data loaded from" in again.stdout
 
 
 def test_one_source_of_the_equations():

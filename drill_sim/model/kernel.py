@@ -22,6 +22,7 @@ axial force that the part above exerts on the part below (f = -tension).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 from numba import njit, prange
@@ -464,3 +465,18 @@ def new_statistics(members: int) -> np.ndarray:
     stats[:, STAT_MAX] = -np.inf
     stats[:, STAT_MIN] = np.inf
     return stats
+
+
+COMPILE_NOTICE = "compiling the model kernel (first start only, 5-15 s; later starts load it from the cache)"
+
+
+def compiled(dispatcher) -> bool:
+    """Whether the compile cache already holds ``dispatcher`` (``run_samples``, ``ensemble_statistics``), so
+    that a start loads it rather than compiling: callers say so when it does not. The cache directory is the
+    one numba chose (``stats.cache_path``: next to the sources, the user cache, or ``NUMBA_CACHE_DIR``);
+    an index left by an older kernel.py counts as present. Under ``NUMBA_DISABLE_JIT`` nothing compiles, nor
+    once this process has the code (``signatures``)."""
+    stats = getattr(dispatcher, "stats", None)
+    if stats is None or dispatcher.signatures:
+        return True
+    return any(Path(stats.cache_path).glob(f"kernel.{dispatcher.__name__}-*.nbi"))
