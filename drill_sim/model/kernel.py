@@ -22,6 +22,7 @@ axial force that the part above exerts on the part below (f = -tension).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -470,7 +471,7 @@ def new_statistics(members: int) -> np.ndarray:
 COMPILE_NOTICE = "compiling the model kernel (first start only, 5-15 s; later starts load it from the cache)"
 
 
-def compiled(dispatcher) -> bool:
+def compiled(dispatcher: Callable[..., object]) -> bool:
     """Whether the compile cache already holds ``dispatcher`` (``run_samples``, ``ensemble_statistics``), so
     that a start loads it rather than compiling: callers say so when it does not. The cache directory is the
     one numba chose (``stats.cache_path``: next to the sources, the user cache, or ``NUMBA_CACHE_DIR``);
