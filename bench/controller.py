@@ -1,7 +1,7 @@
 """The README's controller table: the default field case at 60 rpm / 80 kN, the node at 6x real time,
 a controller switched on at 30 s, stick fraction and severity over 10-30 s and 70-90 s; and the 3000 m
-distributed string from rest at 120 rpm, the node at 3x, the controller on at 60 s, over 30-60 s and
-120-150 s. All through topics in separate processes (the same runs as test/test_controller.py).
+distributed string from rest at 120 rpm, the node at 3x, the controller on at 45 s, over 25-45 s and
+70-90 s. All through topics in separate processes (the same runs as test/test_controller.py).
 Prints, never asserts.
 
     .venv/bin/python bench/controller.py

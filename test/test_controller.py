@@ -6,7 +6,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from closed_loop import FEEDBACK, FIELD_3000M, ZETA_P, phases, run_rigs, stats
+from closed_loop import FEEDBACK, FIELD_3000M, TWO_RIGS, ZETA_P, phases, run_rigs, stats
 from helpers import cli_env, config
 from test_replay import bag_messages
 
@@ -62,14 +62,14 @@ def test_a_quarter_of_the_pipe_impedance_does_not_remove_the_sticking(lag):
 
 def test_two_rigs_in_their_own_namespaces_do_not_cross_talk(tmp_path):
     bags = run_rigs(tmp_path, {
-        "/rig1": ([], FEEDBACK),
+        "/rig1": ([], TWO_RIGS.feedback),
         "/rig2": ([], ["--mode", "passthrough", "-p", "rpm_reference:=120.0"]),
-    })
+    }, loop=TWO_RIGS)
     rig1 = [float64_value(d) for _, d in bag_messages(bags["/rig1"])["/rig1/surface/rpm_setpoint"]]
     rig2 = [float64_value(d) for _, d in bag_messages(bags["/rig2"])["/rig2/surface/rpm_setpoint"]]
     assert rig2 and set(rig2) == {120.0}
     assert rig1 and 120.0 not in rig1 and abs(np.mean(rig1) - 60.0) < 5.0
-    assert stats(phases(bags["/rig1"])[1])[0] == 0.0
+    assert stats(phases(bags["/rig1"], TWO_RIGS)[1])[0] == 0.0
     rows = read_samples(bags["/rig2"]).rows
     late = rows["time"] > rows["time"][-1] / 2  # once the controller is certainly connected
     assert np.mean(rows["surface_speed"][late]) * 60 / (2 * np.pi) == pytest.approx(120.0)
@@ -93,7 +93,7 @@ def test_torque_feedback_removes_stick_slip_on_the_3000m_distributed_string(tmp_
     # the same string left alone keeps sticking in the late window (offline, the same kernel)
     alone = Simulation(load_params(config(loop.params))).run(round(loop.end * 100))
     alone = alone[alone["time"] > loop.end - loop.window + 1e-6]
-    # README: open loop stick 0.18 (30-60 s) and 0.10 (120-150 s); closed loop stick 0, severity 0.15-0.7
+    # offline (the same kernel): open loop stick 0.14 over 25-45 s and 0.17 over 70-90 s; closed loop stick 0
     assert stats(before)[0] > 0.1 and stats(alone)[0] > 0.05
     assert stats(after)[0] == 0.0 and stats(after)[1] < stats(before)[1]
 
