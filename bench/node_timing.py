@@ -5,7 +5,7 @@
 0. Start to first sample with an empty and with a warm compile cache.
 1. real_time_factor 1, publish_rate 100: wall interval between consecutive bit/rpm messages.
 2. Setpoint-to-output latency: publish an rpm setpoint, wait for surface/rpm to show it.
-3. CPU of the node process over that run, as % of one core (lumped and distributed string).
+3. CPU of the node process over that run, as % of one core (lumped, lumped recording a bag, distributed).
 4. The highest real_time_factor the node sustains with every output published.
 """
 from __future__ import annotations
@@ -35,11 +35,12 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
 
-def start_node(factor: float, params: str = "default.yaml", **env: str) -> subprocess.Popen:
+def start_node(factor: float, params: str = "default.yaml", record: str = "", **env: str) -> subprocess.Popen:
     executable = Path(sys.executable).parent / "drill_sim_node"
+    recording = ["-p", f"record.path:={record}"] if record else []
     return subprocess.Popen([str(executable), "--ros-args", "--params-file", str(ROOT / "config" / params),
-                             "-p", f"sim.real_time_factor:={factor}"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env={**os.environ, **env})
+                             "-p", f"sim.real_time_factor:={factor}", *recording],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, **env})
 
 
 def cpu_seconds(pid: int) -> float:
@@ -101,8 +102,13 @@ def first_sample(probe: Probe) -> None:
                 node.wait(timeout=20)
 
 
-def real_time(probe: Probe, params: str = "default.yaml") -> None:
-    node = start_node(1.0, params)
+def real_time(probe: Probe, params: str = "default.yaml", record: bool = False) -> None:
+    with tempfile.TemporaryDirectory() as bags:
+        node = start_node(1.0, params, record=f"{bags}/run" if record else "")
+        measure_real_time(probe, node, f"{params}, recording" if record else params)
+
+
+def measure_real_time(probe: Probe, node: subprocess.Popen, label: str) -> None:
     try:
         probe.wait(lambda: len(probe.rpm) > 100, 20.0)
         probe.wait(lambda: probe.setpoint.get_subscription_count() > 0, 10.0)
@@ -119,7 +125,7 @@ def real_time(probe: Probe, params: str = "default.yaml") -> None:
         intervals = np.diff(np.array(probe.rpm[first:])) * 1e3
         print(f"real_time_factor 1, 100 Hz: bit/rpm interval {percentiles(intervals)} ({len(intervals)} intervals)")
         print(f"setpoint -> surface/rpm latency: {percentiles(np.array(latencies))} ({len(latencies)} of 100 seen)")
-        print(f"node CPU at real_time_factor 1, {params}: {100 * cpu:.1f} % of one core")
+        print(f"node CPU at real_time_factor 1, {label}: {100 * cpu:.1f} % of one core")
     finally:
         node.send_signal(signal.SIGINT)
         node.wait(timeout=20)
@@ -161,6 +167,7 @@ def main() -> None:
     probe.close()
     probe = Probe("timing_probe")
     real_time(probe)
+    real_time(probe, record=True)
     real_time(probe, "default_distributed.yaml")
     probe.close()
     probe = Probe("clock_probe", light=True)

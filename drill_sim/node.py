@@ -77,6 +77,7 @@ MAX_SLEEP = 0.05    # s the stepping thread sleeps at most before it looks again
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
 NODE_SPIN_PERIOD = 0.25  # s: an idle executor's wake-ups cost ~0.8 % of a core at 20 a second; Ctrl-C waits this long
 OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
+RECORD_BATCH = 0.1  # s (wall) the samples of several ticks wait to go into the bag together
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
 
 
@@ -335,7 +336,8 @@ class DrillSimNode(Node):
             return
         if self.bags_written:
             path = f"{path}_reset{self.bags_written}"
-        self.recorder = SimulationBagWriter(path, self.params, namespace=self.get_namespace())
+        self.recorder = SimulationBagWriter(path, self.params, namespace=self.get_namespace(),
+                                            batch_period=RECORD_BATCH)
         self.published = 0
 
     def _close_bag(self) -> None:

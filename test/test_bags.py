@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import subprocess
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,13 +16,14 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from drill_sim.bags.reader import BagReader
-from drill_sim.bags.simulation_bag import PARAMETERS_METADATA, decode_parameters
+from drill_sim.bags import simulation_bag
+from drill_sim.bags.simulation_bag import PARAMETERS_METADATA, SimulationBagWriter, decode_parameters
 from drill_sim.bags.writer import BagWriter
 from drill_sim.config import load_params, load_scenario
 from drill_sim.model.lumped import RPM_TO_RAD_S
-from drill_sim.model.scenario import Scenario
+from drill_sim.model.scenario import RPM, Scenario
 from drill_sim.model.simulation import Simulation
-from drill_sim.topics import BAG_TOPICS, FLOAT64, SAMPLE_TOPICS
+from drill_sim.topics import BAG_TOPICS, DIAGNOSTICS, FLOAT64, SAMPLE_TOPICS
 from msg_adapters import cdr
 
 DURATION = 40.0
@@ -260,6 +262,66 @@ def test_a_failure_in_the_chunk_thread_is_raised_in_the_writer(tmp_path):
         for i in range(100):
             writer.write(channel, i, cdr.float64_cdr(float(i)))
         writer.flush()
+
+
+def test_samples_written_in_batches_are_the_samples_written_each_tick(tmp_path, monkeypatch):
+    """The node's recorder (batch_period): the same messages as one write a tick, none waiting longer
+    than the period, and a diagnostics message after every sample stamped before it in the file."""
+    params = load_params(config("default_distributed.yaml"))  # with string profiles, 10 a second
+    sim = Simulation(params)
+    ticks = []
+    for tick in range(400):
+        if tick == 57:
+            sim.apply(RPM, 90.0)
+        if tick == 59:  # in the same batch as the rpm
+            sim.apply("rock.intrinsic_specific_energy", 80e6)
+        samples = sim.run(1)
+        ticks.append((samples, sim.applied, sim.take_profiles()))
+        sim.applied = []
+    diagnostics_after = 250  # a diagnostics message once tick 250 is written, stamped at that sample
+    stamp = round(float(ticks[diagnostics_after][0]["time"][0]) * 1e9)
+    wall = [0.0]
+    monkeypatch.setattr(simulation_bag, "time", SimpleNamespace(monotonic=lambda: wall[0]))
+
+    def record(name: str, batch_period: float) -> list[int]:
+        """Each tick 1/64 s of wall time (exact in binary); how many messages the MCAP writer held after each."""
+        handed = []
+        with SimulationBagWriter(tmp_path / name, params, batch_period=batch_period) as bag:
+            for tick, (samples, applied, profiles) in enumerate(ticks):
+                wall[0] = tick / 64
+                bag.write(samples, applied)
+                bag.write_profiles(profiles)
+                if tick == diagnostics_after:
+                    bag.write_message(DIAGNOSTICS, "/", stamp, b"\x00\x01\x00\x00")
+                handed.append(bag.bag.message_count)
+        return handed
+
+    each_tick, batched = record("each_tick", 0.0), record("batched", 8 / 64)
+    per_tick = len(SAMPLE_TOPICS)
+    assert each_tick[:3] == [per_tick, 2 * per_tick, 3 * per_tick]
+    # batched: the first eight ticks wait and go with the ninth; no sample waits 8 ticks or more
+    assert batched[:9] == [0] * 8 + [9 * per_tick]
+    assert all(batched[tick] >= (tick - 7) * per_tick for tick in range(len(ticks)))
+
+    def by_topic(name: str) -> dict[str, list[tuple[int, bytes]]]:
+        topics: dict[str, list[tuple[int, bytes]]] = {}
+        with BagReader(tmp_path / name) as reader:
+            for info, log_time, data in reader.messages():
+                topics.setdefault(info.topic, []).append((log_time, data))
+        return topics
+
+    assert by_topic("batched") == by_topic("each_tick")
+    assert len(by_topic("batched")["/string/torque_profile"]) == 40
+    path = next((tmp_path / "batched").glob("*.mcap"))
+    with path.open("rb") as stream:
+        channels = {channel.id: channel.topic for channel in make_reader(stream).get_summary().channels.values()}
+    with path.open("rb") as stream:
+        in_file_order = [(channels[record.channel_id], record.log_time) for record in StreamReader(stream).records
+                         if isinstance(record, Message)]
+    where = in_file_order.index((DIAGNOSTICS.name, stamp))
+    clocks = [log_time for topic, log_time in in_file_order if topic == "/clock"]
+    assert [log_time for topic, log_time in in_file_order[:where] if topic == "/clock"] == [
+        t for t in clocks if t <= stamp]
 
 
 def test_an_existing_output_is_refused(tmp_path):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import struct
+import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -99,9 +100,16 @@ def profile_length(label: str) -> float | None:
 
 
 class SimulationBagWriter:
-    """A BagWriter set up with the simulator's topics, in ``namespace``."""
+    """A BagWriter set up with the simulator's topics, in ``namespace``.
 
-    def __init__(self, path: str | Path, params: Mapping[str, Value], namespace: str = "/") -> None:
+    With a ``batch_period`` (wall s) samples, setpoints and profiles wait up to that long and go to
+    the MCAP writer together: packing ten rows costs about what packing one does, and the node
+    records one sample a tick (at 100 Hz, one row at a time was 2-3 % of a core). The wait adds to
+    the writer's flush interval; both together stay inside DESIGN §4's one second.
+    """
+
+    def __init__(self, path: str | Path, params: Mapping[str, Value], namespace: str = "/",
+                 batch_period: float = 0.0) -> None:
         self.bag = BagWriter(path, max_bag_size=int(params.get("record.max_bag_size", 0)),
                              max_bag_duration=float(params.get("record.max_bag_duration", 0.0)))
         self.sample_channels = [self.bag.add_topic(t.in_namespace(namespace), t.msgtype) for t in SAMPLE_TOPICS]
@@ -116,12 +124,47 @@ class SimulationBagWriter:
             self.profile_channels = [self.bag.add_topic(t.in_namespace(namespace), t.msgtype) for t in PROFILE_TOPICS]
             self.profile_label = profile_label(params)
         self.bag.flush()  # the parameters reach the disk first: a bag killed at once still resimulates
+        self.batch_period = batch_period
+        self._waiting_since: float | None = None
+        self._samples: list[np.ndarray] = []
+        self._applied: list[AppliedSetpoint] = []
+        self._profiles: list[tuple[float, np.ndarray]] = []
 
     @property
     def path(self) -> Path:
         return self.bag.path
 
     def write(self, samples: np.ndarray, applied: Iterable[AppliedSetpoint] = ()) -> None:
+        """Samples and the setpoints applied since the last call (in the batch period, or now)."""
+        self._samples.append(samples)
+        self._applied.extend(applied)
+        self._write_if_due()
+
+    def write_profiles(self, profiles: Sequence[tuple[float, np.ndarray]]) -> None:
+        """String profiles (time, [torque, speed] x points) of the distributed string."""
+        if self.profile_channels:
+            self._profiles.extend(profiles)
+        self._write_if_due()
+
+    def write_waiting(self) -> None:
+        """What waits for its batch, to the MCAP writer now: samples and setpoints, then profiles."""
+        self._waiting_since = None
+        if self._samples:  # setpoints come with the samples of their tick
+            samples = self._samples[0] if len(self._samples) == 1 else np.concatenate(self._samples)
+            self._write_rows(samples, self._applied)
+            self._samples, self._applied = [], []
+        if self._profiles:
+            self._write_profile_rows(self._profiles)
+            self._profiles = []
+
+    def _write_if_due(self) -> None:
+        now = time.monotonic()
+        if self._waiting_since is None:
+            self._waiting_since = now
+        if now - self._waiting_since >= self.batch_period:
+            self.write_waiting()
+
+    def _write_rows(self, samples: np.ndarray, applied: Iterable[AppliedSetpoint]) -> None:
         """Samples and setpoints in log-time order; a sample stamped t precedes a setpoint applied at t."""
         times = samples["time"]
         done = 0
@@ -136,17 +179,17 @@ class SimulationBagWriter:
                 self.bag.write(self.setpoint_channels[setpoint.kind], log_time, float64_cdr(setpoint.value))
         self._write_samples(samples[done:])
 
-    def write_profiles(self, profiles: Sequence[tuple[float, np.ndarray]]) -> None:
-        """String profiles (time, [torque, speed] x points) of the distributed string."""
-        if profiles and self.profile_channels:
-            times = np.array([time for time, _ in profiles])
-            values = np.stack([profile for _, profile in profiles])
-            self.bag.write_fixed(stamps_ns(times), self.profile_channels,
-                                 [multi_array_batch(self.profile_label, values[:, 0]),
-                                  multi_array_batch(self.profile_label, values[:, 1])])
+    def _write_profile_rows(self, profiles: Sequence[tuple[float, np.ndarray]]) -> None:
+        times = np.array([stamp for stamp, _ in profiles])
+        values = np.stack([profile for _, profile in profiles])
+        self.bag.write_fixed(stamps_ns(times), self.profile_channels,
+                             [multi_array_batch(self.profile_label, values[:, 0]),
+                              multi_array_batch(self.profile_label, values[:, 1])])
 
     def write_message(self, topic: Topic, namespace: str, log_time: int, data: bytes) -> None:
-        """Any other message the node publishes (its diagnostics), on a channel made on first use."""
+        """Any other message the node publishes (its diagnostics), on a channel made on first use;
+        what waits for its batch goes first, so that the file stays in log-time order."""
+        self.write_waiting()
         name = topic.in_namespace(namespace)
         if name not in self.extra_channels:
             self.extra_channels[name] = self.bag.add_topic(name, topic.msgtype)
@@ -157,6 +200,7 @@ class SimulationBagWriter:
             self.bag.write_fixed(stamps_ns(samples["time"]), self.sample_channels, sample_payloads(samples))
 
     def close(self) -> None:
+        self.write_waiting()
         self.bag.close()
 
     def __enter__(self) -> SimulationBagWriter:
