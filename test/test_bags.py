@@ -14,9 +14,10 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
+from test_replay import bag_messages
 
-from drill_sim.bags.reader import BagReader
 from drill_sim.bags import simulation_bag
+from drill_sim.bags.reader import BagReader
 from drill_sim.bags.simulation_bag import PARAMETERS_METADATA, SimulationBagWriter, decode_parameters
 from drill_sim.bags.writer import BagWriter
 from drill_sim.config import load_params, load_scenario
@@ -303,15 +304,8 @@ def test_samples_written_in_batches_are_the_samples_written_each_tick(tmp_path, 
     assert batched[:9] == [0] * 8 + [9 * per_tick]
     assert all(batched[tick] >= (tick - 7) * per_tick for tick in range(len(ticks)))
 
-    def by_topic(name: str) -> dict[str, list[tuple[int, bytes]]]:
-        topics: dict[str, list[tuple[int, bytes]]] = {}
-        with BagReader(tmp_path / name) as reader:
-            for info, log_time, data in reader.messages():
-                topics.setdefault(info.topic, []).append((log_time, data))
-        return topics
-
-    assert by_topic("batched") == by_topic("each_tick")
-    assert len(by_topic("batched")["/string/torque_profile"]) == 40
+    recorded = bag_messages(tmp_path / "batched")
+    assert recorded == bag_messages(tmp_path / "each_tick") and len(recorded["/string/torque_profile"]) == 40
     path = next((tmp_path / "batched").glob("*.mcap"))
     with path.open("rb") as stream:
         channels = {channel.id: channel.topic for channel in make_reader(stream).get_summary().channels.values()}
