@@ -102,13 +102,10 @@ def first_sample(probe: Probe) -> None:
                 node.wait(timeout=20)
 
 
-def real_time(probe: Probe, params: str = "default.yaml", record: bool = False) -> None:
-    with tempfile.TemporaryDirectory() as bags:
-        node = start_node(1.0, params, record=f"{bags}/run" if record else "")
-        measure_real_time(probe, node, f"{params}, recording" if record else params)
-
-
-def measure_real_time(probe: Probe, node: subprocess.Popen, label: str) -> None:
+def real_time(probe: Probe, params: str = "default.yaml", record: str = "") -> None:
+    """``record``: a bag path for the node to record into (none if empty)."""
+    label = f"{params}, recording" if record else params
+    node = start_node(1.0, params, record=record)
     try:
         probe.wait(lambda: len(probe.rpm) > 100, 20.0)
         probe.wait(lambda: probe.setpoint.get_subscription_count() > 0, 10.0)
@@ -167,7 +164,8 @@ def main() -> None:
     probe.close()
     probe = Probe("timing_probe")
     real_time(probe)
-    real_time(probe, record=True)
+    with tempfile.TemporaryDirectory() as bags:
+        real_time(probe, record=f"{bags}/run")
     real_time(probe, "default_distributed.yaml")
     probe.close()
     probe = Probe("clock_probe", light=True)
