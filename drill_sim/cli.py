@@ -91,8 +91,35 @@ def cmd_info(args: argparse.Namespace) -> None:
         f"steady drilling is axially unstable (stick-slip expected) below {critical / RPM_TO_RAD_S:.4g} rpm",
     ]
     if stepper.pipe_grid is not None:
-        lines += distributed_info(stepper)
+        lines += distributed_info(stepper) + wellbore_info(stepper)
     print("\n".join(line for line in lines if line))
+
+
+def wellbore_info(stepper) -> list[str]:
+    """The well's path and its soft-string torque and drag (DESIGN 1c), off bottom."""
+    params, path, grid = stepper.params, stepper.path, stepper.pipe_grid
+    bit_md = grid.length + float(params["string.bha_length"])
+    if path.vertical:
+        return [f"wellbore: vertical, bit at {bit_md:.6g} m; no wall contact, no wall friction"]
+    summary = stepper.torque_and_drag()
+    lines = [
+        f"wellbore: {len(path.md)} survey stations, bit at MD {bit_md:.6g} m, TVD {path.terms([bit_md]).tvd[0]:.6g} m, "
+        f"largest dogleg severity {path.max_dogleg_severity:.4g} deg/30 m",
+        f"  wall friction: {params['wellbore.normal_force']}, {params['wellbore.friction_coupling']}, "
+        f"{params['wellbore.friction_law']} law (u_c = {float(params['wellbore.stribeck_speed']):g} m/s); cased to "
+        f"{float(params['wellbore.casing_shoe_depth']):g} m MD "
+        f"{float(params['wellbore.cased_static_friction']):g}/{float(params['wellbore.cased_kinetic_friction']):g}, "
+        f"open hole {float(params['wellbore.open_hole_static_friction']):g}/"
+        f"{float(params['wellbore.open_hole_kinetic_friction']):g} (static/kinetic)",
+        "torque and drag (soft string, off bottom)",
+        f"  off-bottom rotating torque = {summary.rotating_torque:.6g} N m, static break-off torque tau_s = "
+        f"{summary.break_off_torque:.6g} N m",
+        f"  hook load: pick-up {summary.pick_up:.6g} N, slack-off {summary.slack_off:.6g} N, rotating off bottom "
+        f"{summary.rotating_hook_load:.6g} N (string weight along the hole W_s = {stepper.string.submerged_weight:.6g} N)",
+    ]
+    lines += [f"  slacking off, the pipe is in compression over a curved section at MD {top:.0f}-{bottom:.0f} m: "
+              f"buckling is not modelled" for top, bottom in summary.compressed_bends]
+    return lines
 
 
 def distributed_info(stepper) -> list[str]:

@@ -14,29 +14,34 @@ from helpers import ROOT, cli_env, config
 from drill_sim.config import load_params
 from drill_sim.model.simulation import Simulation
 
-CASES = (["surface.rpm=60"], ["string.model=distributed", "string.pipe_torsional_damping=1", "string.pipe_axial_damping=20",
-         "surface.rpm=90"],
-         ["top_drive.model=pi", "sim.initial_state=rest"])
+CASES = (("default.yaml", ["surface.rpm=60"]),
+         ("default.yaml", ["string.model=distributed", "string.pipe_torsional_damping=1",
+                           "string.pipe_axial_damping=20", "surface.rpm=90"]),
+         ("default.yaml", ["top_drive.model=pi", "sim.initial_state=rest"]),
+         # wall friction, coupled and exponential, with the BHA sliding down while the string breaks off
+         ("well_a.yaml", ["wellbore.friction_law=exponential", "sim.publish_rate=20", "surface.wob=30000",
+                          "sim.initial_state=rest"]),
+         ("well_b.yaml", ["sim.publish_rate=20"]))
 SCRIPT = """
 import sys
 import numpy as np
 from drill_sim.config import load_params
 from drill_sim.model.simulation import Simulation
-for case in {cases!r}:
-    rows = Simulation(load_params({config!r}, case)).run(150)
+for name, case in {cases!r}:
+    rows = Simulation(load_params({config!r} + "/" + name, case)).run(150)
     sys.stdout.write(repr([float(x) for x in np.concatenate([rows[n] for n in rows.dtype.names])]) + "\\n")
 """
 
 
 def test_the_kernel_without_the_compiler_gives_the_same_numbers():
-    script = SCRIPT.format(cases=CASES, config=str(config("default.yaml")))
+    script = SCRIPT.format(cases=CASES, config=str(config("")).rstrip("/"))
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600,
                             env=cli_env(NUMBA_DISABLE_JIT="1"))
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert len(lines) == len(CASES)
-    for case, line in zip(CASES, lines):
-        rows = Simulation(load_params(config("default.yaml"), case)).run(150)
+    for (name, case), line in zip(CASES, lines):
+        rows = Simulation(load_params(config(name), case)).run(150)
         compiled = np.concatenate([rows[n] for n in rows.dtype.names])
         plain = np.array(eval(line, {"inf": np.inf, "nan": np.nan}))
         np.testing.assert_array_equal(plain, compiled, err_msg=str(case))

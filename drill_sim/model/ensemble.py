@@ -48,7 +48,7 @@ class Ensemble:
         self.P = np.stack([m.p for m in members])
         self.S = np.stack([m.s for m in members])
         self.RING = np.zeros((self.size, max(len(m.surface) for m in members)))
-        self.PIPE = np.zeros((self.size, 4, max(m.pipe.shape[1] for m in members)))
+        self.PIPE = np.zeros((self.size, kernel.PIPE_ROWS, max(m.pipe.shape[1] for m in members)))
         for row, member in enumerate(members):
             self.RING[row, : len(member.surface)] = member.surface
             self.PIPE[row, :, : member.pipe.shape[1]] = member.pipe

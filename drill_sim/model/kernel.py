@@ -59,7 +59,7 @@ P_NODES_T = 23          # torsional pipe intervals N_T (nodes 0..N_T)
 P_NODES_A = 24          # axial pipe intervals N_A
 P_LOSS_T = 25           # k_t dx_T: torsional damping over one node, N m s/rad
 P_LOSS_A = 26           # k_a dx_A: axial damping over one node, N s/m
-P_WEIGHT_NODE = 27      # w dx_A: buoyant pipe weight of one axial node, N
+P_PIPE_GRAVITY = 27     # the pipe's buoyant weight along its axis, sum of w cos(theta) dx_A (w L_p when vertical), N
 P_BHA_WEIGHT = 28       # buoyant BHA weight W_b, N
 P_SUBMERGED_WEIGHT = 29  # W_s, N (hook load H = W_s - W_o)
 P_STEPS_PER_SAMPLE = 30
@@ -67,7 +67,23 @@ P_AREA = 31             # pi a^2, m^2 (MSE)
 P_INV_DELTA = 32        # 1 / delta, 1/rad
 P_RING_MASK = 33        # rock ring length - 1 (a power of two, at least cells + 1 slots)
 P_PIPE_MASK = 34        # pipe ring length - 1 (a power of two, at least N + 1 slots per mode)
-P_SIZE = 35
+P_WALL_FRICTION = 35    # 1: a deviated well, the pipe and BHA drag on the wall (DESIGN 1c)
+P_COUPLED = 36          # 1: the wall force opposes the 2-D sliding velocity (v, r_c omega)
+P_EXPONENTIAL = 37      # 1: mu(u) = mu_k + (mu_s - mu_k) exp(-u/u_c); 0: mu_s below u_c, mu_k above
+P_STRIBECK = 38         # u_c, m/s
+P_CONTACT_RADIUS = 39   # r_c, m (tool joint)
+P_TORQUE_CELL = 40      # r_c dx_T: friction torque of a torsional node per unit mu n, m^2
+P_FORCE_CELL = 41       # dx_A: friction force of an axial node per unit mu n, m
+P_T_TO_A = 42           # dx_T / dx_A: axial node index of a torsional node's depth, per node
+P_A_TO_T = 43           # dx_A / dx_T
+P_BHA_RADIUS = 44       # r_b, m
+P_BHA_LENGTH = 45       # L_b, m
+P_BHA_WEIGHT_TERM = 46  # the BHA's normal-force terms at its middle (w_b^2 sin^2, w_b g.dt/ds, kappa^2)
+P_BHA_BEND_TERM = 47
+P_BHA_CURVATURE_TERM = 48
+P_BHA_STATIC = 49       # mu_s, mu_k of the wall at the BHA
+P_BHA_KINETIC = 50
+P_SIZE = 51
 
 # --- s: state of one member --------------------------------------------------------------
 S_STEP = 0              # steps done
@@ -91,7 +107,15 @@ S_HOOK_VELOCITY = 17    # hook (top of the pipe) axial velocity, m/s (distribute
 S_SIZE = 18
 
 # --- pipe rows and sample columns --------------------------------------------------------
+# Rows 0-3 are ring buffers indexed by slot; the rest are indexed by node (0 at the top). The speed and
+# force rows hold each node's state after the last step; the rest are the well's constants at each node.
 D_T, U_T, D_A, U_A = 0, 1, 2, 3
+SPEED_T, SPEED_A, FORCE_A = 4, 5, 6           # omega and v after the node's junction, f = (D_a + U_a)/2
+WEIGHT_T, BEND_T, CURVATURE_T = 7, 8, 9       # normal-force terms at the torsional nodes (see normal_force)
+WEIGHT_A, BEND_A, CURVATURE_A = 10, 11, 12    # the same at the axial nodes
+STATIC_T, KINETIC_T, STATIC_A, KINETIC_A = 13, 14, 15, 16  # mu_s, mu_k of the wall at each node
+GRAVITY_A = 17                                # G_j: axial weight of the pipe above axial node j, N
+PIPE_ROWS = 18
 SAMPLE_FIELDS = ("time", "torque", "weight", "angular_velocity", "depth_of_cut", "rate_of_penetration", "depth",
                  "surface_torque", "surface_speed", "hook_load", "mode", "severity", "stick_fraction", "mse",
                  "motor_torque", "hook_velocity")
@@ -128,17 +152,173 @@ def top_drive_torque(drive, dt, error, integral):
 
 
 @njit(**STEP)
-def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torque, z_t, string_force, z_a):
+def normal_force(weight_term, bend_term, curvature_term, tension):
+    """Soft-string normal force per metre n = |w (g - (g.t) t) + T dt/ds| (Johancsik et al. 1984, sign-free).
+    Both terms are normal to t, so n^2 = w^2 sin^2(theta) + 2 w T (g . dt/ds) + T^2 kappa^2: the path gives
+    the three terms (wellbore.normal_force_terms), the live tension T the rest."""
+    return math.sqrt(max(0.0, weight_term + 2.0 * bend_term * tension + curvature_term * tension * tension))
+
+
+@njit(**STEP)
+def drag_slopes(tension, axial_weight, weight_term, bend_term, curvature_term, axial_friction, torque_friction):
+    """Going up a soft string: dT/du = w cos(theta) + mu_a n(T) and dtau/du = mu r n(T)."""
+    normal = normal_force(weight_term, bend_term, curvature_term, tension)
+    return axial_weight + axial_friction * normal, torque_friction * normal
+
+
+@njit(**JIT)
+def soft_string(axial_weight, weight_term, bend_term, curvature_term, axial_friction, torque_friction, step,
+                bottom_tension, tension):
+    """Static torque and drag of a soft string (Johancsik et al. 1984) over one stretch of uniform step, from
+    its bottom up, by RK4 on ``drag_slopes``. The inputs hold the stretch at half steps, index 0 at its top
+    (2M + 1 points); mu_a is signed (+mu pulling out, -mu slacking off, 0 rotating). Fills ``tension`` at
+    the M + 1 full steps and returns the torque the stretch adds."""
+    value, torque = bottom_tension, 0.0
+    last = axial_weight.shape[0] - 1
+    tension[last // 2] = value
+    for bottom in range(last, 1, -2):
+        slopes = []
+        for point, guess_step in ((bottom, 0.0), (bottom - 1, 0.5), (bottom - 1, 0.5), (bottom - 2, 1.0)):
+            guess = value + guess_step * step * slopes[-1][0] if slopes else value
+            slopes.append(drag_slopes(guess, axial_weight[point], weight_term[point], bend_term[point],
+                                      curvature_term[point], axial_friction[point], torque_friction[point]))
+        value += step / 6.0 * (slopes[0][0] + 2.0 * slopes[1][0] + 2.0 * slopes[2][0] + slopes[3][0])
+        torque += step / 6.0 * (slopes[0][1] + 2.0 * slopes[1][1] + 2.0 * slopes[2][1] + slopes[3][1])
+        tension[(bottom - 2) // 2] = value
+    return torque
+
+
+@njit(**STEP)
+def sliding_friction(static, kinetic, speed, stribeck_speed, exponential):
+    """The wall's coefficient mu(u) at sliding speed u: step (mu_s below u_c, mu_k above) or exponential
+    mu_k + (mu_s - mu_k) exp(-u/u_c)."""
+    if exponential:
+        return kinetic + (static - kinetic) * math.exp(-speed / stribeck_speed)
+    return static if speed < stribeck_speed else kinetic
+
+
+@njit(**STEP)
+def coulomb_junction(down_in, up_in, impedance, static_capacity, kinetic_capacity):
+    """Speed of a massless pipe node between two wave segments under Coulomb friction: it holds (0 exactly)
+    while the waves' imbalance |D_in - U_in| is within the static capacity, else slides at the free speed
+    (D_in - U_in)/(2 Z) less kinetic capacity/(2 Z), never past rest."""
+    imbalance = down_in - up_in
+    if abs(imbalance) <= static_capacity:
+        return 0.0
+    slip = max(0.0, abs(imbalance) - kinetic_capacity) / (2.0 * impedance)
+    return slip if imbalance > 0.0 else -slip
+
+
+@njit(**STEP)
+def coulomb_body(free, previous, static_change, kinetic_change):
+    """Speed of a rigid body after a step under Coulomb friction, given its speed ``free`` without it: at rest
+    it stays while the static friction covers the change; moving, it slides against the kinetic force and
+    stops rather than reverse."""
+    limit = static_change if previous == 0.0 else kinetic_change
+    if abs(free) <= limit:
+        return 0.0
+    return free - kinetic_change if free > 0.0 else free + kinetic_change
+
+
+@njit(**STEP)
+def sliding_shares(axial, tangential, coupled):
+    """The shares of the wall force along each component of the sliding velocity (v, r omega): for
+    ``coupled`` friction the force opposes the 2-D velocity, so (|v|/u, |r omega|/u); each takes all of it
+    when decoupled or at rest. Also returns the sliding speed u of each mode for mu(u)."""
+    if not coupled:
+        return 1.0, 1.0, abs(axial), abs(tangential)
+    speed = math.sqrt(axial * axial + tangential * tangential)
+    if speed == 0.0:
+        return 1.0, 1.0, 0.0, 0.0
+    return abs(axial) / speed, abs(tangential) / speed, speed, speed
+
+
+@njit(**STEP)
+def bha_wall(p, tension, v, omega):
+    """The wall's hold on the rigid BHA as (static torque, kinetic torque, static force, kinetic force):
+    Coulomb at r_b from the normal force over its length, with the terms at its middle and the tension there."""
+    normal = p[P_BHA_LENGTH] * normal_force(p[P_BHA_WEIGHT_TERM], p[P_BHA_BEND_TERM], p[P_BHA_CURVATURE_TERM],
+                                            tension)
+    radius = p[P_BHA_RADIUS]
+    share_a, share_t, speed_a, speed_t = sliding_shares(v, radius * omega, p[P_COUPLED] != 0.0)
+    static, kinetic, u_c, exponential = p[P_BHA_STATIC], p[P_BHA_KINETIC], p[P_STRIBECK], p[P_EXPONENTIAL] != 0.0
+    torque = normal * radius * share_t
+    force = normal * share_a
+    return (static * torque, sliding_friction(static, kinetic, speed_t, u_c, exponential) * torque,
+            static * force, sliding_friction(static, kinetic, speed_a, u_c, exponential) * force)
+
+
+@njit(**STEP)
+def interpolated(row, position, last):
+    """``row`` (indexed by node 0..last) at a fractional node ``position``."""
+    node = int(position)
+    if node >= last:
+        return row[last]
+    return row[node] + (position - node) * (row[node + 1] - row[node])
+
+
+@njit(**JIT)
+def wall_friction(p, pipe, step):
+    """Coulomb friction of the wall at every interior node of both pipe modes, in place on the invariants.
+
+    Each node is a massless junction (``coulomb_junction``): with D_in from above and U_in from below it
+    sends on D_out = U_in + 2 Z omega and U_out = D_in - 2 Z omega. The normal force comes from the tension
+    of the axial grid; for coupled friction the other mode's speed at that depth sets the direction of the
+    sliding velocity. Torsion takes the axial state of the last step, the axial mode the torsional speeds
+    just resolved. The stored axial invariants are shifted by the weight picked up (see ``advance``)."""
+    nodes_t, nodes_a, mask = int(p[P_NODES_T]), int(p[P_NODES_A]), int(p[P_PIPE_MASK])
+    z_t, z_a, gravity = p[P_Z_T], p[P_Z_A], p[P_PIPE_GRAVITY]
+    coupled, exponential, u_c, r_c = p[P_COUPLED] != 0.0, p[P_EXPONENTIAL] != 0.0, p[P_STRIBECK], p[P_CONTACT_RADIUS]
+    torque_cell, force_cell, t_to_a, a_to_t = p[P_TORQUE_CELL], p[P_FORCE_CELL], p[P_T_TO_A], p[P_A_TO_T]
+    downs, ups, speeds, static, kinetic = pipe[D_T], pipe[U_T], pipe[SPEED_T], pipe[STATIC_T], pipe[KINETIC_T]
+    weight, bend, curvature = pipe[WEIGHT_T], pipe[BEND_T], pipe[CURVATURE_T]
+    axial_speeds, forces = pipe[SPEED_A], pipe[FORCE_A]
+    for node in range(1, nodes_t):
+        down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
+        down_in, up_in = downs[down], ups[up]
+        depth = node * t_to_a
+        normal = normal_force(weight[node], bend[node], curvature[node], -interpolated(forces, depth, nodes_a))
+        free = (down_in - up_in) / (2.0 * z_t)
+        _, share, _, speed = sliding_shares(interpolated(axial_speeds, depth, nodes_a), r_c * free, coupled)
+        capacity = normal * torque_cell * share
+        omega = coulomb_junction(down_in, up_in, z_t, static[node] * capacity,
+                                 sliding_friction(static[node], kinetic[node], speed, u_c, exponential) * capacity)
+        downs[down] = up_in + 2.0 * z_t * omega
+        ups[up] = down_in - 2.0 * z_t * omega
+        speeds[node] = omega
+    downs, ups, static, kinetic, shift = pipe[D_A], pipe[U_A], pipe[STATIC_A], pipe[KINETIC_A], pipe[GRAVITY_A]
+    weight, bend, curvature = pipe[WEIGHT_A], pipe[BEND_A], pipe[CURVATURE_A]
+    for node in range(1, nodes_a):
+        down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
+        # Stored D_a - G_j and U_a + (G_N - G_j): the real imbalance is stored D - U + G_N.
+        down_in, up_in = downs[down] + gravity, ups[up]
+        force = 0.5 * (downs[down] + up_in) + shift[node] - 0.5 * gravity
+        normal = normal_force(weight[node], bend[node], curvature[node], -force)
+        free = (down_in - up_in) / (2.0 * z_a)
+        share, _, speed, _ = sliding_shares(free, r_c * interpolated(speeds, node * a_to_t, nodes_t), coupled)
+        capacity = normal * force_cell * share
+        v = coulomb_junction(down_in, up_in, z_a, static[node] * capacity,
+                             sliding_friction(static[node], kinetic[node], speed, u_c, exponential) * capacity)
+        downs[down] = up_in - gravity + 2.0 * z_a * v
+        ups[up] = down_in - 2.0 * z_a * v
+        axial_speeds[node] = v
+        forces[node] = force
+
+
+@njit(**STEP)
+def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torque, z_t, string_force, z_a, wall):
     """One step of the rigid BHA and the bit on the rock.
 
     The string acts on the BHA with the torque ``string_torque - z_t * Omega_mean`` and the force
     ``string_force - z_a * V_mean``: for the lumped spring z = 0 and these are C (Phi_top - Phi) and
     W_o; for the distributed pipe they are D(L) and D_a(L) + W_b, and the z terms, the energy radiated
     into the pipe, are taken with the trapezoidal rule.
+    ``wall`` is the wall's hold on the BHA in a deviated well (``bha_wall``), zeros in a vertical one.
     Returns (U, V, Phi, Omega, stuck, T, W, d, g, Omega_mean, V_mean).
     """
     blades, cut_w, cut_t, flat_w, flat_t = bit
-    dt, dt_m, dt_i, c_t, c_a, rigid = bha
+    dt, dt_m, dt_i, c_t, c_a, rigid, on_wall = bha
+    static_torque, kinetic_torque, static_force, kinetic_force = wall
     cells, mask, delta, inv_delta = grid
     # Depth of cut: the rock under a blade is what the previous blade left at the same angle,
     # read one sector (cells) behind by linear interpolation; d = n (U - z).
@@ -157,17 +337,22 @@ def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torq
     # Implicit share of the radiation terms: M dV = (F - z V_mean - ...) dt gives these divisors.
     axial_divisor = 1.0 + dt_m * z_a * 0.5
     torsion_divisor = 1.0 + dt_i * z_t * 0.5
-    if stuck and string_torque <= t_c + t_f:
-        # Torsional stick: the bit holds the string torque; on bottom U is frozen and W is the
-        # string's force (W_o for the lumped string) as long as it pushes down.
+    if stuck and string_torque <= t_c + t_f + static_torque:
+        # Torsional stick: the bit (and the wall, on the BHA) hold the string torque; on bottom U is
+        # frozen and W is the string's force (W_o for the lumped string) as long as it pushes down.
+        bit_torque = min(string_torque, t_c + t_f)
         if d >= 0.0 and string_force >= 0.0:
-            return u, 0.0, phi, omega, True, string_torque, string_force, d, 1.0, 0.0, 0.0
+            return u, 0.0, phi, omega, True, bit_torque, string_force, d, 1.0, 0.0, 0.0
         v_new = (v + dt_m * (string_force - z_a * 0.5 * v - c_a * v)) / axial_divisor
-        return u + v_new * dt, v_new, phi, omega, True, string_torque, 0.0, d, 0.0, 0.0, 0.5 * (v + v_new)
+        if on_wall:  # the wall's Coulomb force on the BHA
+            v_new = coulomb_body(v_new, v, dt_m * static_force / axial_divisor, dt_m * kinetic_force / axial_divisor)
+        return u + v_new * dt, v_new, phi, omega, True, bit_torque, 0.0, d, 0.0, 0.0, 0.5 * (v + v_new)
     # Axial motion with the set-valued wear-flat contact, resolved at the velocity level:
     # full friction if the bit still moves down with it, none if it moves up without it,
     # else V = 0 with the contact fraction g that balances the forces.
     v_free = (v + dt_m * (string_force - z_a * 0.5 * v - w_c - c_a * v)) / axial_divisor
+    if on_wall:  # the wall's Coulomb force on the BHA, before the wear flats take what is left
+        v_free = coulomb_body(v_free, v, dt_m * static_force / axial_divisor, dt_m * kinetic_force / axial_divisor)
     if w_f > 0.0:
         v_full = v_free - dt_m * w_f / axial_divisor
         if v_full > 0.0:
@@ -184,7 +369,7 @@ def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torq
     if rigid:
         omega_new, stuck = omega_o, False
     else:
-        omega_new = (omega + dt_i * (string_torque - z_t * 0.5 * omega - t - c_t * omega)) / torsion_divisor
+        omega_new = (omega + dt_i * (string_torque - z_t * 0.5 * omega - t - c_t * omega - kinetic_torque)) / torsion_divisor
         stuck = omega_new <= 0.0
         if stuck:
             omega_new = 0.0
@@ -241,7 +426,9 @@ def pipe_losses(pipe, row_down, row_up, nodes, mask, step, loss, impedance, offs
 def advance(p, s, ring, pipe, steps):
     """``steps`` fixed steps of one member at its current setpoints, the state held in locals."""
     bit = (p[P_BLADES], p[P_CUT_W], p[P_CUT_T], p[P_FLAT_W], p[P_FLAT_T])
-    bha = (p[P_DT], p[P_DT_M], p[P_DT_I], p[P_C_T], p[P_C_A], p[P_RIGID] != 0.0)
+    on_wall = p[P_WALL_FRICTION] != 0.0
+    bha = (p[P_DT], p[P_DT_M], p[P_DT_I], p[P_C_T], p[P_C_A], p[P_RIGID] != 0.0, on_wall)
+    no_wall = (0.0, 0.0, 0.0, 0.0)
     grid = (int(p[P_CELLS]), int(p[P_RING_MASK]), p[P_DELTA], p[P_INV_DELTA])
     drive = (p[P_KP], p[P_KI], p[P_TAU_MAX], p[P_TAU_MIN], p[P_DT_TD])
     dt, pi_drive, stiffness = p[P_DT], p[P_PI_DRIVE] != 0.0, p[P_STIFFNESS]
@@ -253,18 +440,21 @@ def advance(p, s, ring, pipe, steps):
     step = int(s[S_STEP])
     if p[P_STRING_MODEL] == DISTRIBUTED:
         # A wave-carrying pipe between the top drive and the rigid BHA (DESIGN 1b). D = tau + Z_T omega
-        # travels down and U = tau - Z_T omega up, one node per step. Axially D_a = f + Z_A v gains w dx
-        # per node on the way down and U_a = f - Z_A v loses w dx on the way up; the rows store
-        # D_a - j w dx and U_a + (N_A - j) w dx, which the lossless pipe carries unchanged (O(1) a step).
+        # travels down and U = tau - Z_T omega up, one node per step. Axially D_a = f + Z_A v gains the
+        # weight w cos(theta) dx of each node on the way down and U_a = f - Z_A v loses it on the way up; the
+        # rows store D_a - G_j and U_a + (G_N - G_j), G_j the axial weight above node j, which the lossless
+        # pipe carries unchanged (O(1) a step).
         nodes_t, nodes_a, mask = int(p[P_NODES_T]), int(p[P_NODES_A]), int(p[P_PIPE_MASK])
         z_t, z_a, loss_t, loss_a = p[P_Z_T], p[P_Z_A], p[P_LOSS_T], p[P_LOSS_A]
-        gravity = nodes_a * p[P_WEIGHT_NODE]
+        gravity = p[P_PIPE_GRAVITY]
         bha_weight, submerged_weight, dt_td = p[P_BHA_WEIGHT], p[P_SUBMERGED_WEIGHT], p[P_DT_TD]
         for _ in range(steps):
             if loss_t > 0.0:
                 pipe_losses(pipe, D_T, U_T, nodes_t, mask, step, loss_t, z_t, 0.0)
             if loss_a > 0.0:
                 pipe_losses(pipe, D_A, U_A, nodes_a, mask, step, loss_a, z_a, gravity)
+            if on_wall:  # a deviated well: the pipe drags on the wall at every node (DESIGN 1c)
+                wall_friction(p, pipe, step)
             # After this step D and D_a arrive at the BHA (node N) and U and U_a at the top (node 0);
             # the slots they leave free take the new D(0), D_a(0) and U(L), U_a(L).
             arrive_t, top_t = pipe_slot_down(nodes_t, step + 1, mask), pipe_slot_down(0, step + 1, mask)
@@ -290,10 +480,18 @@ def advance(p, s, ring, pipe, steps):
             hook_velocity = (-hook_load - force_up) / z_a
             # Bottom: the BHA and bit under tau(L) = D(L) - Z_T Omega and f(L) + W_b = D_a(L) - Z_A V + W_b;
             # the reflected waves are U(L) = D(L) - 2 Z_T Omega_mean and U_a(L) = D_a(L) - 2 Z_A V_mean.
+            wall = no_wall
+            if on_wall:  # the tension at the BHA's middle: the pipe's pull less half the BHA's weight
+                wall = bha_wall(p, z_a * v - force_down - 0.5 * bha_weight, v, omega)
             u, v, phi, omega, stuck, t, w, d, g, omega_mean, v_mean = bit_step(
-                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, torque_down, z_t, force_down + bha_weight, z_a)
+                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, torque_down, z_t, force_down + bha_weight, z_a,
+                wall)
             pipe[U_T, bottom_t] = torque_down - 2.0 * z_t * omega_mean
             pipe[U_A, bottom_a] = force_down - 2.0 * z_a * v_mean
+            if on_wall:  # the ends' state, for the friction of the nodes next to them
+                pipe[SPEED_T, 0], pipe[SPEED_T, nodes_t] = top_mean, omega_mean
+                pipe[SPEED_A, 0], pipe[SPEED_A, nodes_a] = hook_velocity, v_mean
+                pipe[FORCE_A, 0], pipe[FORCE_A, nodes_a] = -hook_load, force_down - z_a * v_mean
             step += 1
     else:
         # The paper's string: a massless torsional spring C from the surface to a rigid BHA.
@@ -305,7 +503,7 @@ def advance(p, s, ring, pipe, steps):
             else:
                 omega_top = omega_o
             u, v, phi, omega, stuck, t, w, d, g, _, _ = bit_step(
-                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, stiffness * twist, 0.0, w_o, 0.0)
+                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, stiffness * twist, 0.0, w_o, 0.0, no_wall)
             # d(Phi_top - Phi)/dt = Omega_top - Omega
             twist += (omega_top - omega) * dt
             step += 1

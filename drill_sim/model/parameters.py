@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Union
 
-Value = Union[float, int, str]
+from .survey import survey_problem
+
+Value = Union[float, int, str, tuple[float, ...]]
 
 
 def printable(name: object) -> str:
@@ -51,12 +53,31 @@ class ParameterSpec:
             return "one of " + ", ".join(self.choices)
         if self.kind is str:
             return "a string"
+        if self.kind is tuple:
+            return f"a list of numbers in [{self._low()}, {self._high()}]"
         low = "-inf" if self.minimum is None else f"{self.minimum:g}"
         high = "inf" if self.maximum is None else f"{self.maximum:g}"
         return f"{'an integer' if self.kind is int else 'a number'} in [{low}, {high}]"
 
+    def _low(self) -> str:
+        return "-inf" if self.minimum is None else f"{self.minimum:g}"
+
+    def _high(self) -> str:
+        return "inf" if self.maximum is None else f"{self.maximum:g}"
+
     def validate(self, value: object) -> Value:
         """Return ``value`` converted to this parameter's type, or raise ParameterError."""
+        if self.kind is tuple:
+            if not isinstance(value, (list, tuple)):
+                raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r:.40}")
+            element = replace(self, default=0.0)
+            items = []
+            for number, item in enumerate(value, start=1):
+                try:
+                    items.append(float(element.validate(item)))
+                except ParameterError as error:
+                    raise ParameterError(self.name, f"item {number}: {error.reason}") from None
+            return tuple(items)
         if self.kind is str:
             if not isinstance(value, str):
                 raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r}")
@@ -132,7 +153,11 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("sim.real_time_factor", 1.0, "", "simulated seconds per wall second; 0 = as fast as possible",
        0.0, 10000.0, runtime=True),
     _p("sim.initial_state", "steady", "", "steady: drilling at the initial setpoints; rest: on bottom, "
-       "not turning, string relaxed", choices=("steady", "rest")),
+       "not turning, string relaxed; off_bottom: not turning, the bit sim.bit_clearance above the hole bottom, "
+       "the string hanging in the hook (W_o = 0 until a WOB or hook-load setpoint lowers it)",
+       choices=("steady", "rest", "off_bottom")),
+    _p("sim.bit_clearance", 0.5, "m", "height of the bit above the hole bottom for sim.initial_state: off_bottom",
+       0.0, 100.0),
     _p("sim.perturbation", 1e-3, "", "relative perturbation of the initial bit speed (steady start)", -0.5, 0.5),
     _p("limits.max_rpm", 400.0, "rev/min", "rpm setpoints above this are rejected", 0.0, 1000.0, runtime=True),
     _p("limits.max_hook_load", 0.0, "N", "hook-load setpoints above this are rejected; 0 = 2 * W_s",
@@ -149,6 +174,26 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("top_drive.ki", 0.0, "N*m/rad", "PI integral gain; 0 = 5 * I_TD", 0.0, 1e10),
     _p("top_drive.max_torque", 60e3, "N*m", "motor torque upper limit", 0.0, 1e7),
     _p("top_drive.min_torque", -60e3, "N*m", "motor torque lower limit", -1e7, 0.0),
+    _p("string.tool_joint_outer_diameter", 0.1651, "m", "tool-joint outer diameter: the pipe touches the wall "
+       "at half of it (wall friction of a deviated well)", 0.01, 1.0),
+    _p("wellbore.survey_md", (), "m", "survey stations: measured depth from 0, increasing; empty = vertical",
+       0.0, 20000.0),
+    _p("wellbore.survey_inclination", (), "deg", "survey stations: inclination from the vertical", 0.0, 180.0),
+    _p("wellbore.survey_azimuth", (), "deg", "survey stations: azimuth from north", 0.0, 360.0),
+    _p("wellbore.normal_force", "soft_string", "", "soft_string: n = |w (g - (g.t) t) + T dt/ds| from the live "
+       "tension; weight_only: n = w sin(inclination)", choices=("soft_string", "weight_only")),
+    _p("wellbore.friction_coupling", "coupled", "", "coupled: the wall force opposes the 2-D sliding velocity "
+       "(rotating lowers axial drag); decoupled: torque and axial force each on their own",
+       choices=("coupled", "decoupled")),
+    _p("wellbore.friction_law", "step", "", "step: static coefficient below wellbore.stribeck_speed, kinetic "
+       "above; exponential: mu_k + (mu_s - mu_k) exp(-u/u_c)", choices=("step", "exponential")),
+    _p("wellbore.stribeck_speed", 0.1, "m/s", "sliding speed u_c of the friction law", 1e-6, 100.0),
+    _p("wellbore.casing_shoe_depth", 0.0, "m", "measured depth of the casing shoe: cased hole above, open below",
+       0.0, 20000.0),
+    _p("wellbore.cased_static_friction", 0.30, "", "static wall friction coefficient in casing", 0.0, 2.0),
+    _p("wellbore.cased_kinetic_friction", 0.20, "", "kinetic wall friction coefficient in casing", 0.0, 2.0),
+    _p("wellbore.open_hole_static_friction", 0.35, "", "static wall friction coefficient in open hole", 0.0, 2.0),
+    _p("wellbore.open_hole_kinetic_friction", 0.25, "", "kinetic wall friction coefficient in open hole", 0.0, 2.0),
 )
 
 SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
@@ -192,5 +237,12 @@ def check_consistency(params: Mapping[str, Value]) -> None:
             if params[name] != 0:
                 raise ParameterError(name, "describes the lumped spring; the distributed string takes it from the "
                                            "pipe geometry (set it to 0 or use string.model: lumped)")
+    survey = tuple(params[f"wellbore.survey_{part}"] for part in ("md", "inclination", "azimuth"))
+    problem = survey_problem(*survey)  # type: ignore[arg-type]
+    if problem is not None:
+        raise ParameterError(*problem)
+    if params["string.model"] == "lumped" and any(inclination != 0.0 for inclination in survey[1]):
+        raise ParameterError("wellbore.survey_inclination", "a deviated well needs string.model: distributed (the "
+                                                            "lumped spring has no pipe to lie on the wall)")
     if params["surface.rpm"] > params["limits.max_rpm"]:
         raise ParameterError("surface.rpm", f"must not exceed limits.max_rpm ({params['limits.max_rpm']:g})")

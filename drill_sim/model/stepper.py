@@ -32,6 +32,15 @@ from .lumped import (
     steady_state,
 )
 from .parameters import Value
+from .wellbore import (
+    StringSection,
+    TorqueAndDrag,
+    WellPath,
+    normal_force_terms,
+    torque_and_drag,
+    wall_friction_at,
+    well_path_from,
+)
 
 MODE_NAMES = ("cutting", "stick", "contact_lost", "off_bottom")
 
@@ -95,8 +104,11 @@ class Stepper:
         self.dt = time_step(params, string)
         self.distributed = params["string.model"] == "distributed"
         self.pipe_grid: PipeGrid | None = pipe_grid_from(params, self.dt) if self.distributed else None
-        if self.pipe_grid is not None:  # the pipe's own weight on its grid
-            string = replace(string, submerged_weight=self.pipe_grid.submerged_weight)
+        self.path: WellPath = well_path_from(params)
+        self.on_wall = self.distributed and not self.path.vertical  # a deviated well: wall friction (DESIGN 1c)
+        if self.pipe_grid is not None:  # the pipe's own weight on its grid, along the well's axis
+            weight = self.pipe_gravity + self.bha_axial_weight if self.on_wall else self.pipe_grid.submerged_weight
+            string = replace(string, submerged_weight=weight)
         self.string: Drillstring = string
         self.rigid_torsion = rigid_torsion
         self.steps_per_sample = round(1.0 / (float(params["sim.publish_rate"]) * self.dt))
@@ -128,10 +140,76 @@ class Stepper:
             p[k.P_PIPE_MASK] = ring_length(1 + max(grid.torsional_nodes, grid.axial_nodes)) - 1
             p[k.P_LOSS_T] = grid.torsional_damping * grid.torsional_node_length
             p[k.P_LOSS_A] = grid.axial_damping * grid.axial_node_length
-            p[k.P_WEIGHT_NODE] = grid.weight_per_length * grid.axial_node_length
-            p[k.P_BHA_WEIGHT] = grid.bha_weight
+            p[k.P_PIPE_GRAVITY] = self.pipe_gravity
+            p[k.P_BHA_WEIGHT] = self.bha_axial_weight
+            if self.on_wall:
+                self._wall_constants(p)
         self._write_bit_constants(p)
         return p
+
+    @property
+    def pipe_gravity(self) -> float:
+        """G_N: the pipe's buoyant weight along its axis on the axial grid, N."""
+        grid = self.pipe_grid
+        if not self.on_wall:
+            return grid.axial_nodes * (grid.weight_per_length * grid.axial_node_length)
+        return grid.weight_per_length * float(self.path.terms([grid.axial_length]).tvd[0])
+
+    @property
+    def bha_axial_weight(self) -> float:
+        """The BHA's buoyant weight along the well's axis: W_b times its rise in TVD over its length, N."""
+        grid = self.pipe_grid
+        if not self.on_wall:
+            return grid.bha_weight
+        length = float(self.params["string.bha_length"])
+        tvd = self.path.terms([grid.length, grid.length + length]).tvd
+        return grid.bha_weight * float(tvd[1] - tvd[0]) / length
+
+    def _wall_constants(self, p: np.ndarray) -> None:
+        """The well's terms at the BHA into ``p``; those at the pipe nodes go into the pipe's rows (reset)."""
+        params, grid = self.params, self.pipe_grid
+        radius = 0.5 * float(params["string.tool_joint_outer_diameter"])
+        p[k.P_WALL_FRICTION] = 1.0
+        p[k.P_COUPLED] = 1.0 if params["wellbore.friction_coupling"] == "coupled" else 0.0
+        p[k.P_EXPONENTIAL] = 1.0 if params["wellbore.friction_law"] == "exponential" else 0.0
+        p[k.P_STRIBECK] = float(params["wellbore.stribeck_speed"])
+        p[k.P_CONTACT_RADIUS] = radius
+        p[k.P_TORQUE_CELL], p[k.P_FORCE_CELL] = radius * grid.torsional_node_length, grid.axial_node_length
+        p[k.P_T_TO_A] = grid.torsional_node_length / grid.axial_node_length
+        p[k.P_A_TO_T] = grid.axial_node_length / grid.torsional_node_length
+        length = float(params["string.bha_length"])
+        middle = np.array([grid.length + 0.5 * length])
+        p[k.P_BHA_RADIUS], p[k.P_BHA_LENGTH] = 0.5 * float(params["string.bha_outer_diameter"]), length
+        terms = normal_force_terms(params, self.path.terms(middle), grid.bha_weight / length)
+        p[k.P_BHA_WEIGHT_TERM], p[k.P_BHA_BEND_TERM], p[k.P_BHA_CURVATURE_TERM] = (float(t[0]) for t in terms)
+        friction = wall_friction_at(params, middle)
+        p[k.P_BHA_STATIC], p[k.P_BHA_KINETIC] = float(friction.static[0]), float(friction.kinetic[0])
+
+    def _wall_rows(self) -> None:
+        """The well at every pipe node: normal-force terms, friction coefficients, the axial weight above."""
+        grid, pipe = self.pipe_grid, self.pipe
+        for nodes, step, rows, friction_rows in (
+                (grid.torsional_nodes, grid.torsional_node_length, (k.WEIGHT_T, k.BEND_T, k.CURVATURE_T),
+                 (k.STATIC_T, k.KINETIC_T)),
+                (grid.axial_nodes, grid.axial_node_length, (k.WEIGHT_A, k.BEND_A, k.CURVATURE_A),
+                 (k.STATIC_A, k.KINETIC_A))):
+            md = np.arange(nodes + 1) * step
+            terms = self.path.terms(md)
+            for row, values in zip(rows, normal_force_terms(self.params, terms, grid.weight_per_length)):
+                pipe[row, : nodes + 1] = values
+            friction = wall_friction_at(self.params, md)
+            pipe[friction_rows[0], : nodes + 1], pipe[friction_rows[1], : nodes + 1] = friction.static, friction.kinetic
+            if rows[0] == k.WEIGHT_A:
+                pipe[k.GRAVITY_A, : nodes + 1] = grid.weight_per_length * terms.tvd
+
+    def torque_and_drag(self) -> TorqueAndDrag:
+        """The soft-string torque-and-drag summary of the distributed string in its well, off bottom."""
+        params, grid = self.params, self.pipe_grid
+        length = float(params["string.bha_length"])
+        return torque_and_drag(params, self.path, (
+            StringSection(0.0, grid.length, grid.weight_per_length, 0.5 * float(params["string.tool_joint_outer_diameter"])),
+            StringSection(grid.length, grid.length + length, grid.bha_weight / length,
+                          0.5 * float(params["string.bha_outer_diameter"]))))
 
     def _write_bit_constants(self, p: np.ndarray) -> None:
         bit = self.bit
@@ -162,9 +240,15 @@ class Stepper:
         self.set_applied_weight(float(self.params["surface.wob"]))
         self.surface = ring = np.zeros(int(self.p[k.P_RING_MASK]) + 1)
         grid = self.pipe_grid
-        self.pipe = np.zeros((4, int(self.p[k.P_PIPE_MASK]) + 1))
+        self.pipe = np.zeros((k.PIPE_ROWS, int(self.p[k.P_PIPE_MASK]) + 1))
+        if self.on_wall:
+            self._wall_rows()
+        initial_state = self.params["sim.initial_state"]
+        if initial_state == "off_bottom":  # hanging in the hook above the hole bottom
+            self.set_applied_weight(0.0)
+            s[k.S_U] = -float(self.params["sim.bit_clearance"])
         speed, weight = self.surface_speed, self.applied_weight
-        if self.params["sim.initial_state"] == "rest":
+        if initial_state in ("rest", "off_bottom"):
             s[k.S_OMEGA_TOP] = 0.0 if self.top_drive is not None else speed
             s[k.S_STUCK] = 1.0
             steady_torque = steady_rate = pipe_speed = 0.0
@@ -201,8 +285,11 @@ class Stepper:
             pipe[k.D_T, node] = tau + z_t * speed
             pipe[k.U_T, node] = tau - z_t * speed
         hook_load = self.string.submerged_weight - self.applied_weight
+        gravity = self.p[k.P_PIPE_GRAVITY] if self.on_wall else nodes_a * grid.weight_per_length * grid.axial_node_length
         pipe[k.D_A, : nodes_a + 1] = -hook_load + z_a * rate
-        pipe[k.U_A, : nodes_a + 1] = -hook_load + nodes_a * grid.weight_per_length * grid.axial_node_length - z_a * rate
+        pipe[k.U_A, : nodes_a + 1] = -hook_load + gravity - z_a * rate
+        pipe[k.SPEED_T, : nodes_t + 1], pipe[k.SPEED_A, : nodes_a + 1] = speed, rate
+        pipe[k.FORCE_A, : nodes_a + 1] = -hook_load + pipe[k.GRAVITY_A, : nodes_a + 1]  # read in a deviated well only
         s[k.S_SURFACE_TORQUE] = torque + nodes_t * loss
 
     @property

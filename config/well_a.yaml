@@ -1,0 +1,36 @@
+# Well A, the benchmark well of Aarsnes, di Meglio & Shor (IFAC 2018): vertical to 1500 m, a build of
+# 3 deg/30 m to 60 deg (end of build at 2100 m MD), tangent to 2500 m MD; casing shoe at 1000 m, 8 1/2" hole.
+# 2270 m of 5" x 4.276" drill pipe touching the wall at its body (tool-joint diameter = 5") on 230 m of
+# 5 3/4" x 2 13/16" collars; mud 1200 kg/m^3; wall friction cased 0.40/0.22, open hole 0.45/0.25.
+# The bit hangs off bottom and the stiff top drive (2000 kg m^2) turns the string at 60 rpm: the drag along
+# the string, not the bit, makes the stick-slip. `drill_sim info --params config/well_a.yaml` prints the
+# torque and drag.
+/**:
+  ros__parameters:
+    string:
+      model: distributed
+      pipe_outer_diameter: 0.127
+      pipe_inner_diameter: 0.1086
+      pipe_length: 2270.0
+      bha_outer_diameter: 0.14605
+      bha_inner_diameter: 0.0714375
+      bha_length: 230.0
+      mud_density: 1200.0
+      tool_joint_outer_diameter: 0.127
+    wellbore:
+      survey_md: [0.0, 1500.0, 2100.0, 2500.0]
+      survey_inclination: [0.0, 0.0, 60.0, 60.0]
+      survey_azimuth: [0.0, 0.0, 0.0, 0.0]
+      casing_shoe_depth: 1000.0
+      cased_static_friction: 0.40
+      cased_kinetic_friction: 0.22
+      open_hole_static_friction: 0.45
+      open_hole_kinetic_friction: 0.25
+    surface:
+      rpm: 60.0
+    sim:
+      initial_state: off_bottom
+      time_step: 0.002
+    top_drive:
+      model: pi
+      inertia: 2000.0

@@ -1,0 +1,43 @@
+# Well B of Aarsnes & Shor (J. Pet. Sci. Eng. 2018) with their model: friction from the weight alone
+# (weight_only), torque and axial force decoupled, a step from static to kinetic friction; friction loads
+# the weight in air (mud density 0). 146.5/123.0 mm pipe, G = 61 GPa, 2500 m MD with 230 m of collars as one
+# rigid BHA of the same area and mean radius (194.3/92.9 mm). Inclination 0 to 500 m, building linearly to
+# 60 deg at 1600 m, then 60 deg. mu_s = 0.3, mu_k = 0.65 mu_s, the static coefficient held below 1.5 rad/s
+# (u_c = 1.5 r_c), contact at the pipe's outer radius; top drive 2900 kg m^2 with PI gains 38e3 N m s/rad
+# and 1e5 N m/rad; off bottom, 40 rpm.
+/**:
+  ros__parameters:
+    string:
+      model: distributed
+      pipe_outer_diameter: 0.1465
+      pipe_inner_diameter: 0.123
+      pipe_length: 2270.0
+      bha_outer_diameter: 0.1943
+      bha_inner_diameter: 0.0929
+      bha_length: 230.0
+      shear_modulus: 61.0e9
+      mud_density: 0.0
+      tool_joint_outer_diameter: 0.1465
+    wellbore:
+      survey_md: [0.0, 500.0, 1600.0, 2500.0]
+      survey_inclination: [0.0, 0.0, 60.0, 60.0]
+      survey_azimuth: [0.0, 0.0, 0.0, 0.0]
+      normal_force: weight_only
+      friction_coupling: decoupled
+      friction_law: step
+      stribeck_speed: 0.109875
+      casing_shoe_depth: 0.0
+      cased_static_friction: 0.3
+      cased_kinetic_friction: 0.195
+      open_hole_static_friction: 0.3
+      open_hole_kinetic_friction: 0.195
+    surface:
+      rpm: 40.0
+    sim:
+      initial_state: off_bottom
+      time_step: 0.002
+    top_drive:
+      model: pi
+      inertia: 2900.0
+      kp: 38000.0
+      ki: 100000.0
