@@ -32,7 +32,6 @@ from drill_sim.model.lumped import (
     dimensionless_groups,
     steady_state,
 )
-from drill_sim.model.scenario import Scenario
 from drill_sim.model.simulation import Simulation
 from drill_sim.report import phase_summaries, summary_line
 from drill_sim.topics import FLOAT64, SAMPLE_TOPICS
@@ -53,12 +52,20 @@ class Mismatch(Exception):
 def _add_params_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", metavar="FILE",
                         help="ROS params YAML (e.g. config/default.yaml); defaults when omitted")
+    parser.add_argument("--survey", metavar="FILE.csv",
+                        help="the well's survey (columns MD, INC, AZI in m and degrees): the wellbore.survey_* "
+                             "parameters, after the params file and before --set")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override one parameter, e.g. --set surface.rpm=120 (repeatable)")
 
 
+def params_of(args: argparse.Namespace) -> dict:
+    """The parameters of --params, --survey and --set."""
+    return load_params(args.params, args.set, survey=args.survey)
+
+
 def cmd_info(args: argparse.Namespace) -> None:
-    params = load_params(args.params, args.set)
+    params = params_of(args)
     sim = Simulation(params)
     stepper = sim.stepper
     bit, string = stepper.bit, stepper.string
@@ -174,7 +181,7 @@ def say_if_compiling(dispatcher: Callable[..., object]) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
-    params = load_params(args.params, args.set)
+    params = params_of(args)
     if not args.duration > 0:
         raise UsageError(f"--duration: {args.duration:g} is out of range: expected a number > 0")
     sim = Simulation(params)
@@ -182,8 +189,7 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     scenario = None
     if args.scenario:
         entries = load_scenario(args.scenario, params, stepper.string.submerged_weight)
-        scenario = Scenario(entries, float(params["surface.rpm"]), float(params["surface.wob"]),
-                            stepper.string.submerged_weight)
+        scenario = stepper.scenario(entries)
     total = max(1, round(args.duration * sim.publish_rate))
     batch = max(1, round(10 * sim.publish_rate))  # 10 simulated s a call: the kernel and the bag writer work on arrays
     counts = [min(batch, total - done) for done in range(0, total, batch)]
@@ -365,7 +371,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
         write_csv,
     )
 
-    params = load_params(args.params, args.set)
+    params = params_of(args)
     axes = [parse_range(label, name, text) for label, name, text in
             (("rpm", "surface.rpm", args.rpm), ("wob", "surface.wob", args.wob)) if text is not None]
     axes += [parse_vary(text) for text in args.vary] + [parse_vary(text, "--param") for text in args.param]

@@ -6,6 +6,7 @@ Every problem is a ConfigError whose one-line message names the file and key.
 """
 from __future__ import annotations
 
+import csv
 import math
 import re
 from pathlib import Path
@@ -14,6 +15,7 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from drill_sim.model.parameters import ParameterError, Value, printable, resolve, validate_value
+from drill_sim.model.survey import survey_problem
 from drill_sim.model.scenario import (
     SETPOINT_KINDS,
     ScenarioEntry,
@@ -104,11 +106,60 @@ def parse_override(text: str) -> tuple[str, Any]:
     return name.strip(), value
 
 
+SURVEY_COLUMNS = {"md": "wellbore.survey_md", "inc": "wellbore.survey_inclination", "azi": "wellbore.survey_azimuth"}
+
+
+def survey_from_csv(path: str | Path) -> dict[str, tuple[float, ...]]:
+    """The usual survey export: columns MD, INC, AZI (any case, in any order, other columns ignored), m and
+    degrees, one station a row; as the three wellbore.survey_* parameters."""
+    try:
+        with open(path, newline="", encoding="utf-8") as file:
+            rows = list(csv.reader(file))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise ConfigError(f"{path}: cannot read a survey: {error}") from None
+    if not rows:
+        raise ConfigError(f"{path}: empty; expected a header row with MD, INC, AZI")
+    header = [name.strip().lower() for name in rows[0]]
+    columns = {}
+    for short in SURVEY_COLUMNS:
+        if short not in header:
+            raise ConfigError(f"{path}: row 1: no {short.upper()} column (the header has {', '.join(rows[0])})")
+        columns[short] = header.index(short)
+    stations: dict[str, list[float]] = {name: [] for name in SURVEY_COLUMNS.values()}
+    for number, row in enumerate(rows[1:], start=2):
+        if not any(cell.strip() for cell in row):
+            continue
+        for short, name in SURVEY_COLUMNS.items():
+            cell = row[columns[short]].strip() if columns[short] < len(row) else ""
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ConfigError(f"{path}: row {number}, column {short.upper()}: {cell!r:.40} is not a number") from None
+            if not math.isfinite(value):
+                raise ConfigError(f"{path}: row {number}, column {short.upper()}: expected a finite number")
+            stations[name].append(value)
+    return {name: tuple(values) for name, values in stations.items()}
+
+
 def load_params(path: str | Path | None, overrides: Sequence[str] = (),
-                base: Mapping[str, Value] | None = None) -> dict[str, Value]:
-    """``base`` (or the defaults), then the file, then ``--set`` overrides; every value checked."""
+                base: Mapping[str, Value] | None = None, survey: str | Path | None = None) -> dict[str, Value]:
+    """``base`` (or the defaults), then the file, then a survey file's stations, then ``--set`` overrides;
+    every value checked."""
     values: dict[str, Any] = dict(base or {})
     values.update(params_from_file(path) if path else {})
+    if survey is not None:
+        stations = survey_from_csv(survey)
+        values.update(stations)
+        try:
+            for name, value in stations.items():
+                validate_value(name, value)
+            problem = survey_problem(*stations.values())
+        except ParameterError as error:
+            raise ConfigError(f"{survey}: {error}") from None
+        if problem is not None:
+            raise ConfigError(f"{survey}: {problem[1]}")
     source = str(path) if path else "--set"
     for text in overrides:
         name, value = parse_override(text)

@@ -20,10 +20,9 @@ from std_msgs.msg import Float64
 from drill_sim.arguments import OneLineParser
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.lifecycle import StopRequest, split_ros_args
-from drill_sim.model.lumped import drillstring_from
 from drill_sim.model.scenario import Scenario
 from drill_sim.model.simulation import SAMPLE_DTYPE
-from drill_sim.model.stepper import CUTTING, STICK
+from drill_sim.model.stepper import CUTTING, STICK, Stepper
 from drill_sim.report import phase_summaries, summary_line
 from drill_sim.topics import (
     BIT_TWIST,
@@ -98,9 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(ros_args)
     try:
         params = load_params(args.params, args.set)
-        submerged_weight = drillstring_from(params).submerged_weight
-        scenario = Scenario(load_scenario(args.scenario, params, submerged_weight), float(params["surface.rpm"]),
-                            float(params["surface.wob"]), submerged_weight)
+        stepper = Stepper(params)  # the simulator's W_s and initial setpoints
+        submerged_weight = stepper.string.submerged_weight
+        scenario = stepper.scenario(load_scenario(args.scenario, params, submerged_weight))
     except ConfigError as error:
         print(f"drill_sim_scenario: {error}", file=sys.stderr)
         return 2

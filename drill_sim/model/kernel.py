@@ -198,14 +198,28 @@ def sliding_friction(static, kinetic, speed, stribeck_speed, exponential):
 
 
 @njit(**STEP)
-def coulomb_junction(down_in, up_in, impedance, static_capacity, kinetic_capacity):
-    """Speed of a massless pipe node between two wave segments under Coulomb friction: it holds (0 exactly)
-    while the waves' imbalance |D_in - U_in| is within the static capacity, else slides at the free speed
-    (D_in - U_in)/(2 Z) less kinetic capacity/(2 Z), never past rest."""
-    imbalance = down_in - up_in
-    if abs(imbalance) <= static_capacity:
+def coulomb_junction(imbalance, impedance, capacity, static, kinetic, radius, other, stribeck_speed, exponential):
+    """Speed of a massless pipe node between two wave segments under Coulomb friction (DESIGN 1c numerics).
+
+    With D_in from above and U_in from below, the free speed is (D_in - U_in)/(2 Z). The node holds (0
+    exactly) while the imbalance |D_in - U_in| is within the static capacity mu_s n dx (times r_c for torsion);
+    else it slides at the free speed less mu(u) n dx/(2 Z), never past rest. mu(u) is taken at the node's own
+    sliding speed u = |(other, radius * speed)|, resolved at the velocity level: the step law slides at mu_s
+    while that keeps u below u_c, else at mu_k; the exponential law takes the slowest speed consistent with
+    mu(u) (fixed-point iterations from the static one, which rise monotonically towards it).
+    ``capacity`` is n dx (r_c) times this mode's share of the wall force; ``other`` the other component of the
+    sliding velocity (0 when decoupled)."""
+    gap = abs(imbalance)
+    if gap <= static * capacity:
         return 0.0
-    slip = max(0.0, abs(imbalance) - kinetic_capacity) / (2.0 * impedance)
+    slip = max(0.0, gap - static * capacity) / (2.0 * impedance)
+    if exponential:
+        for _ in range(3):
+            speed = math.sqrt(other * other + radius * radius * slip * slip)
+            friction = kinetic + (static - kinetic) * math.exp(-speed / stribeck_speed)
+            slip = max(0.0, gap - friction * capacity) / (2.0 * impedance)
+    elif math.sqrt(other * other + radius * radius * slip * slip) >= stribeck_speed:
+        slip = max(0.0, gap - kinetic * capacity) / (2.0 * impedance)
     return slip if imbalance > 0.0 else -slip
 
 
@@ -278,11 +292,10 @@ def wall_friction(p, pipe, step):
         down_in, up_in = downs[down], ups[up]
         depth = node * t_to_a
         normal = normal_force(weight[node], bend[node], curvature[node], -interpolated(forces, depth, nodes_a))
-        free = (down_in - up_in) / (2.0 * z_t)
-        _, share, _, speed = sliding_shares(interpolated(axial_speeds, depth, nodes_a), r_c * free, coupled)
-        capacity = normal * torque_cell * share
-        omega = coulomb_junction(down_in, up_in, z_t, static[node] * capacity,
-                                 sliding_friction(static[node], kinetic[node], speed, u_c, exponential) * capacity)
+        other = interpolated(axial_speeds, depth, nodes_a) if coupled else 0.0
+        _, share, _, _ = sliding_shares(other, r_c * (down_in - up_in) / (2.0 * z_t), coupled)
+        omega = coulomb_junction(down_in - up_in, z_t, normal * torque_cell * share, static[node], kinetic[node],
+                                 r_c, other, u_c, exponential)
         downs[down] = up_in + 2.0 * z_t * omega
         ups[up] = down_in - 2.0 * z_t * omega
         speeds[node] = omega
@@ -294,11 +307,10 @@ def wall_friction(p, pipe, step):
         down_in, up_in = downs[down] + gravity, ups[up]
         force = 0.5 * (downs[down] + up_in) + shift[node] - 0.5 * gravity
         normal = normal_force(weight[node], bend[node], curvature[node], -force)
-        free = (down_in - up_in) / (2.0 * z_a)
-        share, _, speed, _ = sliding_shares(free, r_c * interpolated(speeds, node * a_to_t, nodes_t), coupled)
-        capacity = normal * force_cell * share
-        v = coulomb_junction(down_in, up_in, z_a, static[node] * capacity,
-                             sliding_friction(static[node], kinetic[node], speed, u_c, exponential) * capacity)
+        other = r_c * interpolated(speeds, node * a_to_t, nodes_t) if coupled else 0.0
+        share, _, _, _ = sliding_shares((down_in - up_in) / (2.0 * z_a), other, coupled)
+        v = coulomb_junction(down_in - up_in, z_a, normal * force_cell * share, static[node], kinetic[node],
+                             1.0, other, u_c, exponential)
         downs[down] = up_in - gravity + 2.0 * z_a * v
         ups[up] = down_in - 2.0 * z_a * v
         axial_speeds[node] = v

@@ -14,7 +14,7 @@ cut) and is off bottom when d < 0.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -32,6 +32,7 @@ from .lumped import (
     steady_state,
 )
 from .parameters import Value
+from .scenario import Scenario, ScenarioEntry
 from .wellbore import (
     StringSection,
     TorqueAndDrag,
@@ -201,6 +202,11 @@ class Stepper:
             pipe[friction_rows[0], : nodes + 1], pipe[friction_rows[1], : nodes + 1] = friction.static, friction.kinetic
             if rows[0] == k.WEIGHT_A:
                 pipe[k.GRAVITY_A, : nodes + 1] = grid.weight_per_length * terms.tvd
+
+    def scenario(self, entries: Sequence[ScenarioEntry]) -> Scenario:
+        """A scenario's setpoints over time, starting from this run's initial setpoints (an off-bottom start
+        holds W_o = 0 whatever surface.wob says) with its W_s (along the well's axis, on the pipe's grid)."""
+        return Scenario(entries, self.surface_speed / RPM_TO_RAD_S, self.applied_weight, self.string.submerged_weight)
 
     def torque_and_drag(self) -> TorqueAndDrag:
         """The soft-string torque-and-drag summary of the distributed string in its well, off bottom."""

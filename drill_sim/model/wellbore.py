@@ -77,13 +77,18 @@ class WellPath:
             return 0.0
         return float(np.max(np.degrees(self.doglegs) * DOGLEG_LENGTH / np.diff(self.md)))
 
-    def terms(self, md: np.ndarray) -> PathTerms:
-        """The path terms at measured depths ``md`` (m, from 0)."""
+    def station_before(self, md: float) -> int:
+        """The survey interval holding ``md``: the index of the station at or above it."""
+        return min(max(int(np.searchsorted(self.md, md, side="right")) - 1, 0), len(self.md) - 1)
+
+    def terms(self, md: np.ndarray, station: int | None = None) -> PathTerms:
+        """The path terms at measured depths ``md`` (m, from 0); ``station`` takes them all on the arc below
+        that station, ends included (the curvature steps at a station)."""
         md = np.asarray(md, dtype=float)
         tvd, cos_i, sin2, bend, curv2 = (np.empty(len(md)) for _ in range(5))
         last = len(self.md) - 1
         for index, s in enumerate(md):
-            j = min(max(int(np.searchsorted(self.md, s, side="right")) - 1, 0), last)
+            j = self.station_before(s) if station is None else station
             if j == last:  # straight on along the last tangent
                 tangent, change = self.tangents[last], np.zeros(3)
                 position = self.positions[last] + (s - self.md[last]) * tangent
@@ -177,8 +182,9 @@ def drag_profile(params: Mapping[str, Value], path: WellPath, sections: Sequence
     for top, bottom, section in reversed(stretches):
         steps = max(1, math.ceil((bottom - top) / TORQUE_AND_DRAG_STEP))
         md = np.linspace(top, bottom, 2 * steps + 1)
-        terms = path.terms(md)
-        friction = wall_friction_at(params, md)
+        middle = 0.5 * (top + bottom)  # a stretch lies within one survey interval, cased or open
+        terms = path.terms(md, path.station_before(middle))
+        friction = wall_friction_at(params, np.full(len(md), middle))
         weight, bend, curvature = normal_force_terms(params, terms, section.weight_per_length)
         kinetic = friction.kinetic
         profile = np.empty(steps + 1)

@@ -1,0 +1,345 @@
+"""Deviated wells and wall friction (DESIGN §1c): facts W1-W8 against closed forms worked out here, energy
+bookkeeping and second runs; the survey as a user gives it."""
+from __future__ import annotations
+
+import math
+import subprocess
+
+import numpy as np
+import pytest
+from helpers import cli_env, config
+
+from drill_sim.config import load_params, load_scenario
+from drill_sim.model import kernel
+from drill_sim.model.simulation import Simulation
+from drill_sim.model.stepper import STICK, Stepper
+
+GRAVITY = 9.80665
+STEEL = 7850.0
+
+
+def buoyant_weight(outer: float, inner: float, mud: float) -> float:
+    """N/m of a steel tube in mud, by hand."""
+    return STEEL * math.pi / 4 * (outer ** 2 - inner ** 2) * GRAVITY * (1 - mud / STEEL)
+
+
+def run_scenario(tmp_path, name: str, entries: str, seconds: float, *overrides: str) -> tuple[Simulation, np.ndarray]:
+    params = load_params(config(name), overrides)
+    sim = Simulation(params)
+    path = tmp_path / "scenario.yaml"
+    path.write_text(entries)
+    scenario = sim.stepper.scenario(load_scenario(path, params, sim.stepper.string.submerged_weight))
+    return sim, sim.run(round(seconds * sim.publish_rate), scenario)
+
+
+STARTUP = "- {t: 0, rpm: 0}\n- {t: 1, rpm: %g, ramp: %g}\n"
+
+
+# --- W1 -------------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["default.yaml", "default_distributed.yaml"])
+def test_a_vertical_survey_changes_nothing_whatever_the_friction(name):
+    plain = Simulation(load_params(config(name), [])).run(1500)
+    vertical = Simulation(load_params(config(name), [
+        "wellbore.survey_md=[0, 400, 2000]", "wellbore.survey_inclination=[0, 0, 0]",
+        "wellbore.survey_azimuth=[0, 120, 240]", "wellbore.open_hole_static_friction=1.5",
+        "wellbore.open_hole_kinetic_friction=1.0", "wellbore.casing_shoe_depth=300"])).run(1500)
+    assert plain.tobytes() == vertical.tobytes()
+
+
+def test_a_deviated_well_needs_the_distributed_string():
+    with pytest.raises(Exception, match="wellbore.survey_inclination: a deviated well needs string.model: distributed"):
+        load_params(config("default.yaml"), ["wellbore.survey_md=[0, 900]", "wellbore.survey_inclination=[0, 20]",
+                                             "wellbore.survey_azimuth=[0, 0]"])
+
+
+# --- W2: torque and drag against closed forms -------------------------------------------------------------------
+PIPE_W = buoyant_weight(0.127, 0.1086, 1200.0)
+PIPE_R = 0.1651 / 2
+STRAIGHT = ["wellbore.survey_md=[0, 3000]", "wellbore.survey_inclination=[35, 35]", "wellbore.survey_azimuth=[40, 40]"]
+
+
+def test_torque_and_drag_on_a_straight_inclined_hole_equal_the_closed_forms():
+    stepper = Stepper(load_params(config("default_distributed.yaml"), STRAIGHT))
+    summary = stepper.torque_and_drag()
+    theta, mu_s, mu_k = math.radians(35), 0.35, 0.25  # open hole from the surface (shoe at 0)
+    w_b = buoyant_weight(0.17145, 0.0714, 1200.0)
+    weight = PIPE_W * 1000 + w_b * 200
+    assert summary.rotating_hook_load == pytest.approx(weight * math.cos(theta), rel=1e-6)
+    assert summary.pick_up == pytest.approx(weight * (math.cos(theta) + mu_k * math.sin(theta)), rel=1e-6)
+    assert summary.slack_off == pytest.approx(weight * (math.cos(theta) - mu_k * math.sin(theta)), rel=1e-6)
+    torque_per_mu = math.sin(theta) * (PIPE_W * 1000 * PIPE_R + w_b * 200 * 0.17145 / 2)
+    assert summary.rotating_torque == pytest.approx(mu_k * torque_per_mu, rel=1e-6)
+    assert summary.break_off_torque == pytest.approx(mu_s * torque_per_mu, rel=1e-6)
+
+
+def arc(tension: float, w: float, kappa: float, theta_bottom: float, theta_top: float, m: float) -> float:
+    """Tension at the top of a constant-build arc in a vertical plane, weight-dominated (n = w sin - kappa T),
+    axial drag m = +-mu (0 rotating): dT/dtheta = -(w/kappa)(cos + m sin) + m T, solved in closed form."""
+    a = 2 * m * w / (kappa * (1 + m * m))
+    b = w * (m * m - 1) / (kappa * (1 + m * m))
+    c = (tension - a * math.cos(theta_bottom) - b * math.sin(theta_bottom)) * math.exp(-m * theta_bottom)
+    return a * math.cos(theta_top) + b * math.sin(theta_top) + c * math.exp(m * theta_top)
+
+
+def arc_torque(tension: float, w: float, kappa: float, theta_bottom: float, theta_top: float, mu_r: float) -> float:
+    """Torque an arc adds when rotating: the integral of mu r (w sin - kappa T) with T of the rotating case."""
+    return mu_r / kappa * (2 * w * (math.cos(theta_top) - math.cos(theta_bottom))
+                           - (kappa * tension + w * math.sin(theta_bottom)) * (theta_bottom - theta_top))
+
+
+def test_torque_and_drag_on_a_constant_build_arc_equal_the_closed_forms():
+    # straight at 30 deg to 400 m, then building to 38 deg at 1200 m; the bit at 1100 m MD (37 deg), BHA 100 m
+    survey = ["wellbore.survey_md=[0, 400, 1200]", "wellbore.survey_inclination=[30, 30, 38]",
+              "wellbore.survey_azimuth=[0, 0, 0]", "string.bha_length=100", "wellbore.casing_shoe_depth=200"]
+    stepper = Stepper(load_params(config("default_distributed.yaml"), survey))
+    summary = stepper.torque_and_drag()
+    kappa = math.radians(8) / 800
+    w_b, r_b = buoyant_weight(0.17145, 0.0714, 1200.0), 0.17145 / 2
+    theta = {md: math.radians(30) + kappa * (md - 400) for md in (400, 1000, 1100)}
+    open_s, open_k, cased_s, cased_k = 0.35, 0.25, 0.30, 0.20
+
+    def hook_load(m_open: float, m_cased: float) -> float:
+        tension = arc(0.0, w_b, kappa, theta[1100], theta[1000], m_open)
+        at_kick_off = arc(tension, PIPE_W, kappa, theta[1000], theta[400], m_open)
+        assert PIPE_W * math.sin(theta[400]) > kappa * at_kick_off  # weight-dominated: the closed form holds
+        s30, c30 = 0.5, math.cos(math.radians(30))
+        return at_kick_off + PIPE_W * (200 * (c30 + m_open * s30) + 200 * (c30 + m_cased * s30))
+
+    assert summary.pick_up == pytest.approx(hook_load(open_k, cased_k), rel=1e-6)
+    assert summary.slack_off == pytest.approx(hook_load(-open_k, -cased_k), rel=1e-6)
+    assert summary.rotating_hook_load == pytest.approx(hook_load(0.0, 0.0), rel=1e-6)
+
+    def torque(m_open: float, m_cased: float) -> float:
+        at_bha = arc(0.0, w_b, kappa, theta[1100], theta[1000], 0.0)
+        along_arcs = (arc_torque(0.0, w_b, kappa, theta[1100], theta[1000], m_open * r_b)
+                      + arc_torque(at_bha, PIPE_W, kappa, theta[1000], theta[400], m_open * PIPE_R))
+        return along_arcs + PIPE_W * 0.5 * 200 * PIPE_R * (m_open + m_cased)
+
+    assert summary.rotating_torque == pytest.approx(torque(open_k, cased_k), rel=1e-6)
+    assert summary.break_off_torque == pytest.approx(torque(open_s, cased_s), rel=1e-6)
+    info = subprocess.run(["drill_sim", "info", "--params", str(config("default_distributed.yaml")),
+                           *[f"--set={s}" for s in survey]], capture_output=True, text=True, env=cli_env())
+    assert info.returncode == 0, info.stderr
+    assert f"static break-off torque tau_s = {summary.break_off_torque:.6g} N m" in info.stdout
+    assert f"pick-up {summary.pick_up:.6g} N, slack-off {summary.slack_off:.6g} N" in info.stdout
+
+
+def test_info_gives_the_well_a_path_and_flags_compression_in_a_bend():
+    result = subprocess.run(["drill_sim", "info", "--params", str(config("well_a.yaml"))], capture_output=True,
+                            text=True, env=cli_env())
+    assert result.returncode == 0, result.stderr
+    # 1500 m vertical, a 600 m arc to 60 deg (radius 600/(pi/3): TVD + 496.2 m), 400 m at 60 deg (+ 200 m)
+    tvd = 1500 + 600 / (math.pi / 3) * math.sin(math.pi / 3) + 400 * 0.5
+    assert f"bit at MD 2500 m, TVD {tvd:.6g} m, largest dogleg severity 3 deg/30 m" in result.stdout
+    assert "buckling" not in result.stdout
+    heavy = subprocess.run(["drill_sim", "info", "--params", str(config("well_a.yaml")), "--set",
+                            "wellbore.open_hole_kinetic_friction=0.9", "--set", "wellbore.cased_kinetic_friction=0.9"],
+                           capture_output=True, text=True, env=cli_env())
+    assert "in compression over a curved section at MD" in heavy.stdout and "buckling is not modelled" in heavy.stdout
+
+
+# --- W3, W6: break-off ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name,rpm,ramp", [("well_a.yaml", 60, 60), ("well_b.yaml", 40, 60)])
+def test_the_bit_turns_only_once_the_surface_torque_reaches_the_break_off_torque(tmp_path, name, rpm, ramp):
+    sim, rows = run_scenario(tmp_path, name, STARTUP % (rpm, ramp), ramp + 15)
+    break_off = sim.stepper.torque_and_drag().break_off_torque
+    moving = np.flatnonzero(rows["angular_velocity"] > 1e-9)
+    assert len(moving), "the bit never turned"
+    first = moving[0]
+    assert np.all(rows["angular_velocity"][:first] == 0.0)
+    reached = rows["surface_torque"][: first + 1].max()
+    assert 0.95 * break_off < reached < 1.05 * break_off, (reached, break_off)
+
+
+def test_a_stuck_pipe_node_turns_at_exactly_zero():
+    """Loaded but held, a node's speed is 0.0, not a creep: while the deep string breaks free, its nodes hold
+    every torque imbalance up to their static friction mu_s n r_c dx at exactly zero speed and move only past
+    it (a regularised law would creep as soon as they are loaded)."""
+    stepper = Stepper(load_params(config("well_b.yaml"), []))
+    stepper.set_surface_rpm(0.0)
+    grid, mask = stepper.pipe_grid, int(stepper.p[kernel.P_PIPE_MASK])
+    deep = np.arange(grid.torsional_nodes * 3 // 4, grid.torsional_nodes)
+    # weight_only, 60 deg there: n = w sin 60, static capacity mu_s n r_c dx
+    capacity = 0.3 * buoyant_weight(0.1465, 0.123, 0.0) * math.sin(math.pi / 3) * 0.1465 / 2 * grid.torsional_node_length
+    speeds, imbalances = [], []
+    for _ in range(round(8.0 / stepper.dt)):  # the surface ramped to 40 rpm over 8 s, step by step
+        stepper.set_surface_rpm(min(40.0, stepper.time * 5.0))
+        stepper.advance(1)
+        step = stepper.step_index
+        speeds.append(stepper.pipe[kernel.SPEED_T, deep])
+        imbalances.append(stepper.pipe[kernel.D_T, (deep - step) & mask] - stepper.pipe[kernel.U_T, (deep + step) & mask])
+    # what meets at a node after one step is what its junction resolves in the next
+    met, speed = np.abs(np.array(imbalances))[:-1], np.array(speeds)[1:]
+    held = speed == 0.0
+    assert np.all(met[held] <= capacity * (1 + 1e-9)) and np.all(met[~held] > capacity)
+    assert np.sum(held & (met > 0.5 * capacity)) >= 100  # loaded, and not creeping
+    assert np.all(np.abs(speed[met <= capacity]) == 0.0)
+
+
+# --- W4: the off-bottom limit cycle ------------------------------------------------------------------------------
+def slips(rows: np.ndarray) -> np.ndarray:
+    stuck = rows["mode"] == STICK
+    return rows["time"][1:][stuck[:-1] & ~stuck[1:]]
+
+
+def test_off_bottom_stick_slip_persists_and_swings_the_surface_torque(tmp_path):
+    sim, rows = run_scenario(tmp_path, "well_b.yaml", STARTUP % (40, 10), 80)
+    break_off = sim.stepper.torque_and_drag().break_off_torque
+    cycle = rows[rows["time"] > 40]
+    assert len(slips(cycle)) >= 4
+    assert 0.2 < np.mean(cycle["mode"] == STICK) < 0.8
+    assert cycle["surface_torque"].max() > break_off
+    f_rat = 0.195 / 0.3
+    assert np.ptp(cycle["surface_torque"]) >= 2 * break_off * (1 - f_rat)
+    _, equal = run_scenario(tmp_path, "well_b.yaml", STARTUP % (40, 10), 80, "wellbore.open_hole_kinetic_friction=0.3",
+                            "wellbore.cased_kinetic_friction=0.3")
+    assert not np.any(equal[equal["time"] > 40]["mode"] == STICK)
+
+
+@pytest.mark.parametrize("name,kinetic", [("well_a.yaml", ("0.45", "0.40")), ("well_b.yaml", ("0.3", "0.3"))])
+def test_turning_steadily_the_surface_torque_is_the_rotating_torque_of_torque_and_drag(name, kinetic):
+    """With kinetic = static friction the string turns without sticking; its mean surface torque is the wall's
+    drag at every node and on the BHA (from the live tension), which the soft-string integration of ``info``
+    gives another way."""
+    sim = Simulation(load_params(config(name), [f"wellbore.open_hole_kinetic_friction={kinetic[0]}",
+                                                f"wellbore.cased_kinetic_friction={kinetic[1]}"]))
+    rows = sim.run(6000)[-1000:]
+    assert not np.any(rows["mode"] == STICK)
+    assert np.mean(rows["surface_torque"]) == pytest.approx(sim.stepper.torque_and_drag().rotating_torque, rel=0.01)
+
+
+# --- W5: passivity -----------------------------------------------------------------------------------------------
+def torsional_energy(stepper: Stepper) -> float:
+    """Waves in flight in the pipe, (D^2 + U^2) dt / (4 Z) each (the kinetic and strain energy they carry),
+    plus the BHA's kinetic energy."""
+    grid, pipe, step, mask = stepper.pipe_grid, stepper.pipe, stepper.step_index, int(stepper.p[kernel.P_PIPE_MASK])
+    nodes = grid.torsional_nodes
+    downs = pipe[kernel.D_T, [(j - step) & mask for j in range(0, nodes)]]
+    ups = pipe[kernel.U_T, [(j + step) & mask for j in range(1, nodes + 1)]]
+    waves = (np.sum(downs ** 2) + np.sum(ups ** 2)) * stepper.dt / (4 * grid.torsional_impedance)
+    return waves + 0.5 * stepper.string.bha_inertia * stepper.angular_velocity ** 2
+
+
+def test_friction_only_takes_energy_and_the_string_comes_to_rest_held_by_it():
+    stepper = Stepper(load_params(config("well_b.yaml"), ["top_drive.model=ideal"]))
+    stepper.advance(round(15 / stepper.dt))  # the top at 40 rpm from the start: the string twisted up and slipping
+    assert stepper.angular_velocity > 0 or stepper.surface_torque > 5000
+    stepper.set_surface_rpm(0.0)  # the top held at rest
+    energies = [torsional_energy(stepper)]
+    for _ in range(round(20 / stepper.dt)):
+        stepper.advance(1)
+        energies.append(torsional_energy(stepper))
+    energies = np.array(energies)
+    assert energies[0] > 1e3
+    assert np.all(np.diff(energies) <= 1e-9 * energies[0])
+    nodes, dx = stepper.pipe_grid.torsional_nodes, stepper.pipe_grid.torsional_node_length
+    md = np.arange(1, nodes) * dx
+    speeds = stepper.pipe[kernel.SPEED_T, 1:nodes]
+    # where the pipe touches the wall (below the vertical 500 m, which has no friction to stop its lossless
+    # waves) it has come to rest
+    assert np.all(speeds[md > 500] == 0.0) and stepper.angular_velocity == 0.0
+    assert np.any(speeds[md < 500] != 0.0)
+    # at rest the torque steps across a node by what meets there, D_in - U_in: mu_s n r_c dx at most,
+    # n = w sin(theta) (weight_only), theta rising linearly from 0 at 500 m to 60 deg at 1600 m
+    mask, step = int(stepper.p[kernel.P_PIPE_MASK]), stepper.step_index
+    nodes_j = np.arange(1, nodes)
+    jumps = np.abs(stepper.pipe[kernel.D_T, (nodes_j - step) & mask] - stepper.pipe[kernel.U_T, (nodes_j + step) & mask])
+    theta = np.radians(np.clip((md - 500) / 1100 * 60, 0, 60))
+    w = buoyant_weight(0.1465, 0.123, 0.0)
+    allowed = 0.3 * w * np.sin(theta) * 0.1465 / 2 * dx
+    held = md > 500
+    assert np.all(jumps[held] <= allowed[held] * (1 + 1e-9))
+    assert np.max(jumps[held] / allowed[held]) > 0.5  # the friction is what holds the twist
+
+
+# --- W7: axial drag ----------------------------------------------------------------------------------------------
+def terminal(name: str, rpm: float, *overrides: str) -> tuple[float, float]:
+    """(drag term, speed) of the string sliding down off bottom at 300 kN of its weight, turning at ``rpm``
+    (steadily: kinetic = static friction): W_s - H less the viscous k_a L_p v, at the mean speed of the last 5 s."""
+    params = load_params(config(name), ["sim.bit_clearance=100", "string.pipe_axial_damping=200",
+                                        f"surface.rpm={rpm:g}", *overrides])
+    sim = Simulation(params)
+    sim.run(2000)
+    sim.apply("wob", 300e3)
+    rows = sim.run(2500)
+    speed = float(np.mean(rows["rate_of_penetration"][-500:]))
+    assert np.ptp(rows["rate_of_penetration"][-500:]) < 0.05 * speed  # terminal
+    assert rows["depth"][-1] < 0  # still off bottom
+    return 300e3 - 200 * sim.stepper.pipe_grid.length * speed, speed
+
+
+def test_sliding_down_the_drag_balances_the_weight_at_the_terminal_speed():
+    drag, speed = terminal("well_b.yaml", 0)
+    # weight_only: n = w sin(theta); the pipe's horizontal reach: the arc R (1 - cos 60) + 670 m at 60 deg
+    w, w_b = buoyant_weight(0.1465, 0.123, 0.0), buoyant_weight(0.1943, 0.0929, 0.0)
+    reach = 1100 / (math.pi / 3) * 0.5 + 670 * math.sin(math.pi / 3)
+    expected = 0.195 * (w * reach + w_b * 230 * math.sin(math.pi / 3))
+    assert speed > 0.11  # above u_c: kinetic friction
+    assert drag == pytest.approx(expected, rel=0.005)
+
+
+EVEN = ("wellbore.open_hole_kinetic_friction=0.3", "wellbore.cased_kinetic_friction=0.3")  # no stick-slip
+
+
+@pytest.mark.parametrize("coupling", ["coupled", "decoupled"])
+def test_turning_the_string_lowers_its_axial_drag_only_with_coupled_friction(coupling):
+    still_drag, still_speed = terminal("well_b.yaml", 0, f"wellbore.friction_coupling={coupling}", *EVEN)
+    turning_drag, turning_speed = terminal("well_b.yaml", 60, f"wellbore.friction_coupling={coupling}", *EVEN)
+    if coupling == "coupled":
+        assert turning_drag < 0.8 * still_drag
+    else:
+        assert turning_speed == pytest.approx(still_speed, rel=1e-9)
+
+
+# --- W8: convergence in dt ---------------------------------------------------------------------------------------
+def test_halving_the_time_step_keeps_the_break_off_and_the_cycle(tmp_path):
+    results = []
+    for step in ("0.002", "0.001"):
+        _, rows = run_scenario(tmp_path, "well_b.yaml", STARTUP % (40, 10), 80, f"sim.time_step={step}")
+        first = np.argmax(rows["angular_velocity"] > 1e-9)
+        cycle = rows[rows["time"] > 40]
+        results.append((rows["surface_torque"][: first + 1].max(), np.ptp(cycle["surface_torque"]),
+                        np.mean(np.diff(slips(cycle)))))
+    (break_a, swing_a, period_a), (break_b, swing_b, period_b) = results
+    assert break_b == pytest.approx(break_a, rel=0.01)
+    assert swing_b == pytest.approx(swing_a, rel=0.03)
+    assert period_b == pytest.approx(period_a, rel=0.05)
+
+
+# --- the survey as a user gives it -------------------------------------------------------------------------------
+def drill_sim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["drill_sim", *args], capture_output=True, text=True, env=cli_env(), timeout=120)
+
+
+def test_a_survey_file_gives_the_same_well_as_the_params(tmp_path):
+    survey = tmp_path / "survey.csv"
+    survey.write_text("Md,Inc,Azi,TVD\n0,0,0,0\n1500,0,0,1500\n2100,60,0,1996.2\n2500,60,0,2196.2\n")
+    params = load_params(config("well_a.yaml"), [], survey=survey)
+    assert params["wellbore.survey_md"] == (0.0, 1500.0, 2100.0, 2500.0)
+    from_file = drill_sim("info", "--params", str(config("well_a.yaml")), "--survey", str(survey))
+    assert from_file.returncode == 0, from_file.stderr
+    assert from_file.stdout == drill_sim("info", "--params", str(config("well_a.yaml"))).stdout
+
+
+@pytest.mark.parametrize("text,words", [
+    ("MD,INC,AZI\n0,0,0\n900,10,0\n800,12,0\n", "survey.csv: station 3 (MD 800 m) is not deeper than station 2"),
+    ("MD,INC,AZI\n0,0,0\n10,40,0\n", "survey.csv: station 2 (MD 10 m): a dogleg of 120 deg/30 m from station 1 "
+                                     "cannot be drilled"),
+    ("MD,INC,AZI\n0,0,0\n900,190,0\n", "survey.csv: wellbore.survey_inclination: item 2: 190.0 is out of range"),
+    ("MD,INC\n0,0\n", "survey.csv: row 1: no AZI column"),
+    ("MD,INC,AZI\n0,0,0\n900,ten,0\n", "survey.csv: row 3, column INC: 'ten' is not a number"),
+])
+def test_a_bad_survey_is_one_line_naming_the_station(tmp_path, text, words):
+    survey = tmp_path / "survey.csv"
+    survey.write_text(text)
+    result = drill_sim("info", "--params", str(config("well_a.yaml")), "--survey", str(survey))
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert words in result.stderr, result.stderr
+
+
+def test_the_survey_arrays_must_agree(tmp_path):
+    result = drill_sim("info", "--params", str(config("well_a.yaml")), "--set", "wellbore.survey_azimuth=[0, 0]")
+    assert result.returncode == 2 and result.stderr.count("\n") == 1
+    assert "the survey arrays differ in length (survey_md 4, survey_inclination 4, survey_azimuth 2 stations)" \
+        in result.stderr
