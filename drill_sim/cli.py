@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -328,7 +329,7 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def cmd_plot(args: argparse.Namespace) -> None:
-    from drill_sim.plots import PANELS, plot_run
+    from drill_sim.plots import PANELS, STRING_PANELS, plot_run
 
     size = parse_size(args.size)
     unknown = [panel for panel in args.topics if panel not in PANELS]
@@ -346,7 +347,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
     if not keep.any():
         raise UsageError(f"{args.bag}: no output samples between --start and --end")
     panels = args.topics or PANELS
-    profiles = recorded.profiles if "string" in panels else None
+    profiles = recorded.profiles if set(panels) & set(STRING_PANELS) else None
     drawn = plot_run(rows[keep], params, Path(args.output), size, panels, title=str(args.bag), profiles=profiles)
     print(f"wrote {args.output} ({size[0]}x{size[1]} px, {int(keep.sum())} samples; panels: {', '.join(drawn)})")
 
@@ -489,7 +490,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--start", type=float, default=None, metavar="S", help="crop: from S seconds")
     plot.add_argument("--end", type=float, default=None, metavar="S", help="crop: up to S seconds")
     plot.add_argument("--topics", nargs="+", default=[], metavar="PANEL",
-                      help="panels to draw: speed torque wob depth_of_cut mode string es (default all with data)")
+                      help="panels to draw: speed torque wob depth_of_cut mode string string_speed string_normal_force es "
+                           "(default all with data)")
     plot.add_argument("--size", default="1600x900", metavar="WxH", help="pixels (default 1600x900)")
     plot.set_defaults(func=cmd_plot)
 
@@ -533,6 +535,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"drill_sim {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (| head): nothing more to say, and no traceback at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     return 0
 
 

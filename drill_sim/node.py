@@ -92,6 +92,10 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     elif spec.kind is int:
         desc.type = ParameterType.PARAMETER_INTEGER
         desc.integer_range = [IntegerRange(from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
+    elif spec.kind is tuple:
+        # An empty default has no element type for rclpy to infer: typed by the table's own check instead,
+        # so that a params file may write [0, 1500] as well as [0.0, 1500.0].
+        desc.dynamic_typing = True
     else:
         desc.type = ParameterType.PARAMETER_STRING
     return desc
@@ -274,7 +278,7 @@ class DrillSimNode(Node):
         self.published += len(samples)
         if profiles:
             label = profile_label(self.params)
-            for publisher, column in zip(self.profile_publishers, range(2)):
+            for column, publisher in enumerate(self.profile_publishers):
                 for data in multi_array_batch(label, np.stack([profile[column] for _, profile in profiles])):
                     publisher.publish(data.tobytes())
         if self.recorder is not None:

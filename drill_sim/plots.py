@@ -12,37 +12,41 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Patch
 
-from drill_sim.bags.simulation_bag import TorqueProfiles
+from drill_sim.bags.simulation_bag import StringProfiles
 from drill_sim.model.lumped import RPM_TO_RAD_S, bit_rock_from
 from drill_sim.model.parameters import Value
 from drill_sim.model.stepper import MODE_NAMES
 
-PANELS = ("speed", "torque", "wob", "depth_of_cut", "mode", "string", "es")
+PANELS = ("speed", "torque", "wob", "depth_of_cut", "mode", "string", "string_speed", "string_normal_force", "es")
+# the space-time pictures along a distributed pipe: panel -> (StringProfiles field, scale, colour-bar label)
+STRING_PANELS = {"string": ("torque", 1e-3, "torque, kN m"), "string_speed": ("speed", 1 / RPM_TO_RAD_S, "speed, rpm"),
+                 "string_normal_force": ("normal_force", 1.0, "normal force, N/m")}
 MODE_COLOURS = ("#4c9a2a", "#d62728", "#ff7f0e", "#7f7f7f")  # cutting, stick, contact lost, off bottom
 DPI = 100
 
 
 PANEL_COLUMNS = {"speed": ("angular_velocity",), "torque": ("torque",), "wob": ("weight",),
                  "depth_of_cut": ("depth_of_cut",), "mode": ("angular_velocity",),
-                 "string": (), "es": ("weight", "torque", "depth_of_cut")}
+                 "string": (), "string_speed": (), "string_normal_force": (), "es": ("weight", "torque", "depth_of_cut")}
 
 
 def run_picture_data(rows: np.ndarray, params: Mapping[str, Value], panels: Sequence[str] = PANELS,
-                     profiles: TorqueProfiles | None = None) -> dict[str, dict[str, np.ndarray]]:
+                     profiles: StringProfiles | None = None) -> dict[str, dict[str, np.ndarray]]:
     """What ``plot_run`` draws, panel by panel, in the units of the axes. A panel whose columns the
-    bag does not hold (all NaN) is left out, never drawn empty; so is the space-time picture of the
-    torque along the pipe ("string") without profiles in the time span of ``rows``."""
+    bag does not hold (all NaN) is left out, never drawn empty; so are the space-time pictures along the
+    pipe (torque, speed, wall normal force) without their profiles in the time span of ``rows``."""
     have = {name: bool(np.isfinite(rows[name]).any()) if name != "mode" else True for name in rows.dtype.names}
     t = rows["time"]
     data: dict[str, dict[str, np.ndarray]] = {}
     for panel in panels:
         if not all(have[column] for column in PANEL_COLUMNS[panel]):
             continue
-        if panel == "string":
-            inside = (profiles.time >= t[0] - 1e-9) & (profiles.time <= t[-1] + 1e-9) if profiles and len(t) else []
+        if panel in STRING_PANELS:
+            quantity, scale, _ = STRING_PANELS[panel]
+            values = getattr(profiles, quantity) if profiles is not None else None
+            inside = (profiles.time >= t[0] - 1e-9) & (profiles.time <= t[-1] + 1e-9) if values is not None and len(t) else []
             if np.count_nonzero(inside) >= 2:
-                data[panel] = {"time": profiles.time[inside], "depth": profiles.depth,
-                               "torque": profiles.torque[inside] / 1e3}
+                data[panel] = {"time": profiles.time[inside], "depth": profiles.depth, "values": values[inside] * scale}
         elif panel == "speed":
             data[panel] = {"time": t, "bit": rows["angular_velocity"] / RPM_TO_RAD_S}
             if have["surface_speed"]:
@@ -67,9 +71,9 @@ def run_picture_data(rows: np.ndarray, params: Mapping[str, Value], panels: Sequ
 
 
 def plot_run(rows: np.ndarray, params: Mapping[str, Value], path: Path, size: tuple[int, int],
-             panels: Sequence[str] = PANELS, title: str = "", profiles: TorqueProfiles | None = None) -> list[str]:
-    """Time traces on a shared axis (speeds, torques, WOB, depth of cut, mode band, the torque along
-    the pipe) and the E-S diagram; returns the panels drawn."""
+             panels: Sequence[str] = PANELS, title: str = "", profiles: StringProfiles | None = None) -> list[str]:
+    """Time traces on a shared axis (speeds, torques, WOB, depth of cut, mode band, the torque, speed and
+    wall normal force along the pipe) and the E-S diagram; returns the panels drawn."""
     data = run_picture_data(rows, params, panels, profiles)
     time_panels = [p for p in PANELS[:-1] if p in data]
     with_es = "es" in data
@@ -90,12 +94,12 @@ def plot_run(rows: np.ndarray, params: Mapping[str, Value], path: Path, size: tu
             axis.set_ylabel("mode")
             axis.legend(handles=[Patch(color=c, label=n.replace("_", " ")) for c, n in zip(MODE_COLOURS, MODE_NAMES)],
                         loc="upper right", ncol=4, fontsize="x-small")
-        elif panel == "string":
-            mesh = axis.pcolormesh(t, series["depth"], series["torque"].T, shading="nearest", cmap="viridis")
+        elif panel in STRING_PANELS:
+            mesh = axis.pcolormesh(t, series["depth"], series["values"].T, shading="nearest", cmap="viridis")
             axis.set_ylim(series["depth"][-1], series["depth"][0])  # the top of the pipe at the top
             axis.set_ylabel("depth, m")
             bar = figure.colorbar(mesh, cax=axis.inset_axes((1.005, 0.0, 0.012, 1.0)))
-            bar.set_label("torque, kN m", fontsize="x-small")
+            bar.set_label(STRING_PANELS[panel][2], fontsize="x-small")
             bar.ax.tick_params(labelsize="x-small")
         else:
             for label, values in series.items():

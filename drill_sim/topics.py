@@ -63,7 +63,9 @@ DIAGNOSTICS = Topic("/diagnostics", DIAGNOSTIC_ARRAY, "1 Hz node status")
 # Distributed string only, 10 per simulated second: 64 evenly spaced points from the top to the BHA.
 TORQUE_PROFILE = Topic("string/torque_profile", FLOAT64_MULTI_ARRAY, "torque tau(x) along the pipe, N*m")
 SPEED_PROFILE = Topic("string/speed_profile", FLOAT64_MULTI_ARRAY, "angular velocity omega(x) along the pipe, rad/s")
-PROFILE_TOPICS = (TORQUE_PROFILE, SPEED_PROFILE)
+NORMAL_FORCE_PROFILE = Topic("string/normal_force_profile", FLOAT64_MULTI_ARRAY,
+                             "normal force per metre n(x) with which the pipe presses on the wall, N/m")
+PROFILE_TOPICS = (TORQUE_PROFILE, SPEED_PROFILE, NORMAL_FORCE_PROFILE)  # the rows of kernel.fill_profile
 
 # Read by the reference controllers (drill_sim_controller), not by the simulator.
 RPM_REFERENCE = Topic("controller/rpm_reference", FLOAT64, "reference surface speed of a controller, rev/min")

@@ -313,9 +313,12 @@ def test_plot_draws_the_front_of_an_rpm_step_travelling_down_the_pipe(tmp_path):
                                 "-o", str(bag), "--quiet"], **common)
     assert simulated.returncode == 0, simulated.stderr
     plotted = subprocess.run(["drill_sim", "plot", str(bag), "-o", str(png)], **common)
-    assert plotted.returncode == 0 and "mode, string, es" in plotted.stdout, plotted.stdout + plotted.stderr
+    assert plotted.returncode == 0, plotted.stdout + plotted.stderr
+    assert "mode, string, string_speed, string_normal_force, es" in plotted.stdout
     recorded = read_samples(bag)
-    picture = run_picture_data(recorded.rows, recorded.params, profiles=recorded.profiles)["string"]
+    pictures = run_picture_data(recorded.rows, recorded.params, profiles=recorded.profiles)
+    picture, speeds = pictures["string"], pictures["string_speed"]
+    assert np.all(pictures["string_normal_force"]["values"] == 0.0)  # a vertical well: no wall contact
     depth, spacing = picture["depth"], 1000.0 / 63
     assert depth[0] == 0.0 and depth[-1] == 1000.0 and len(depth) == 64
     np.testing.assert_allclose(picture["time"], np.arange(1, 16) / 10, atol=1e-9)
@@ -323,9 +326,12 @@ def test_plot_draws_the_front_of_an_rpm_step_travelling_down_the_pipe(tmp_path):
     impedance = math.pi / 32 * (0.127 ** 4 - 0.1086 ** 4) * math.sqrt(79e9 * 7850)  # J_p sqrt(G rho) = 295.94
     steady, jump = 4512.6, impedance * 10 * 2 * math.pi / 60       # T_o by hand (test_d6), Z_T dOmega = 309.9
     for after in (0.1, 0.2):
-        torque = picture["torque"][round((1.0 + after) * 10) - 1] * 1e3
+        torque = picture["values"][round((1.0 + after) * 10) - 1] * 1e3
         front = wave_speed * after
         above, below = depth < front - 2 * spacing, depth > front + 2 * spacing
         assert above.sum() >= 10 and below.sum() >= 10
         np.testing.assert_allclose(torque[above], steady + jump, rtol=2e-4)
+        speed = speeds["values"][round((1.0 + after) * 10) - 1]  # rpm: the step has reached the pipe above
+        np.testing.assert_allclose(speed[above], 160.0, rtol=1e-6)
+        np.testing.assert_allclose(speed[below], 150.0, rtol=1e-6)
         np.testing.assert_allclose(torque[below], steady, rtol=2e-4)

@@ -343,3 +343,35 @@ def test_the_survey_arrays_must_agree(tmp_path):
     assert result.returncode == 2 and result.stderr.count("\n") == 1
     assert "the survey arrays differ in length (survey_md 4, survey_inclination 4, survey_azimuth 2 stations)" \
         in result.stderr
+
+
+# --- where the string drags: the normal-force profile -------------------------------------------------------------
+@pytest.mark.parametrize("name", ["well_a.yaml", "well_b.yaml"])
+def test_the_normal_force_profile_of_a_hanging_string_is_its_weight_against_the_wall(tmp_path, name):
+    """Off bottom and at rest, the tension at MD s is the axial weight below it; n = |w sin(theta) - T kappa|
+    in a build of curvature kappa (soft string, well_a), w sin(theta) with weight_only (well_b)."""
+    from drill_sim.bags.simulation_bag import read_samples
+    from drill_sim.plots import run_picture_data
+
+    bag = tmp_path / "hanging"
+    result = subprocess.run(["drill_sim", "simulate", "--params", str(config(name)), "--set", "surface.rpm=0",
+                             "--duration", "1", "-o", str(bag), "--quiet"], capture_output=True, text=True,
+                            env=cli_env(), timeout=300)
+    assert result.returncode == 0, result.stderr
+    recorded = read_samples(bag)
+    picture = run_picture_data(recorded.rows, recorded.params, profiles=recorded.profiles)["string_normal_force"]
+    grid = Stepper(recorded.params).pipe_grid
+    md = (np.arange(64) * grid.torsional_nodes + 31) // 63 * grid.torsional_node_length  # the profile's nodes
+    if name == "well_b.yaml":
+        theta = np.radians(np.clip((md - 500) / 1100 * 60, 0, 60))
+        expected = buoyant_weight(0.1465, 0.123, 0.0) * np.sin(theta)
+    else:
+        kappa, radius = math.pi / 1800, 1800 / math.pi  # 3 deg per 30 m from 1500 m MD
+        theta = np.clip((md - 1500) * kappa, 0, math.pi / 3)
+        tvd = np.where(md < 1500, md, 1500 + radius * np.sin(theta)) + np.clip(md - 2100, 0, None) * 0.5
+        end = 1500 + radius * math.sin(math.pi / 3) + (grid.axial_length - 2100) * 0.5  # the pipe's end on its grid
+        w = buoyant_weight(0.127, 0.1086, 1200.0)
+        tension = w * (end - tvd) + 0.5 * buoyant_weight(0.14605, 0.0714375, 1200.0) * 230
+        bending = np.where((md > 1500) & (md < 2100), kappa, 0.0)
+        expected = np.abs(w * np.sin(theta) - tension * bending)
+    np.testing.assert_allclose(picture["values"][-1], expected, rtol=1e-3, atol=1e-6)

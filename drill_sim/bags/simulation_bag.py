@@ -35,7 +35,9 @@ from drill_sim.topics import (
     PARAMETER_CHANGES,
     PROFILE_TOPICS,
     RPM_SETPOINT,
+    NORMAL_FORCE_PROFILE,
     SAMPLE_TOPICS,
+    SPEED_PROFILE,
     TORQUE_PROFILE,
     WOB_SETPOINT,
     Topic,
@@ -68,7 +70,9 @@ def encode_parameters(params: Mapping[str, Value]) -> dict[str, str]:
 
 
 def decode_parameters(data: Mapping[str, str]) -> dict[str, Value]:
-    return {name: json.loads(text) for name, text in data.items()}
+    """The stored values, lists (the survey) back as the tuples the table makes of them."""
+    values = {name: json.loads(text) for name, text in data.items()}
+    return {name: tuple(value) if isinstance(value, list) else value for name, value in values.items()}
 
 
 def stored_parameters(reader: BagReader) -> dict[str, Value]:
@@ -141,7 +145,7 @@ class SimulationBagWriter:
         self._write_if_due()
 
     def write_profiles(self, profiles: Sequence[tuple[float, np.ndarray]]) -> None:
-        """String profiles (time, [torque, speed] x points) of the distributed string."""
+        """String profiles (time, one row per PROFILE_TOPICS x points) of the distributed string."""
         if self.profile_channels:
             self._profiles.extend(profiles)
         self._write_if_due()
@@ -183,8 +187,7 @@ class SimulationBagWriter:
         times = np.array([stamp for stamp, _ in profiles])
         values = np.stack([profile for _, profile in profiles])
         self.bag.write_fixed(stamps_ns(times), self.profile_channels,
-                             [multi_array_batch(self.profile_label, values[:, 0]),
-                              multi_array_batch(self.profile_label, values[:, 1])])
+                             [multi_array_batch(self.profile_label, values[:, row]) for row in range(len(self.profile_channels))])
 
     def write_message(self, topic: Topic, namespace: str, log_time: int, data: bytes) -> None:
         """Any other message the node publishes (its diagnostics), on a channel made on first use;
@@ -260,13 +263,19 @@ def read_run(path: str | Path) -> RecordedRun:
     return RecordedRun(params, setpoints, samples, namespace)
 
 
-@dataclass
-class TorqueProfiles:
-    """The distributed string's torque along the pipe over time, as a bag holds it."""
+PROFILE_QUANTITIES = {TORQUE_PROFILE: "torque", SPEED_PROFILE: "speed", NORMAL_FORCE_PROFILE: "normal_force"}
 
-    time: np.ndarray    # s, simulated
-    depth: np.ndarray   # m from the top, the points of each profile
-    torque: np.ndarray  # N m, time x depth
+
+@dataclass
+class StringProfiles:
+    """The distributed string along the pipe over time, as a bag holds it: each quantity time x depth, on the
+    times of the torque profiles; a quantity the bag does not hold (or not at those times) is None."""
+
+    time: np.ndarray                   # s, simulated
+    depth: np.ndarray                  # m from the top, the points of each profile
+    torque: np.ndarray                 # N m
+    speed: np.ndarray | None = None    # rad/s
+    normal_force: np.ndarray | None = None  # N/m, on the wall
 
 
 @dataclass
@@ -276,14 +285,15 @@ class RecordedSamples:
     rows: np.ndarray                 # SAMPLE_DTYPE; a missing column is NaN
     params: dict[str, Value]         # stored parameters over the defaults
     missing: list[str]               # SAMPLE_DTYPE fields no topic of the bag gave
-    profile_messages: list[tuple[int, bytes]] = field(default_factory=list, repr=False)  # (log time, CDR)
+    profile_messages: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict, repr=False)  # quantity ->
+    # (log time, CDR)
     clock: list[tuple[int, int]] = field(default_factory=list, repr=False)  # (log time, stamp) of /clock
 
     @cached_property
-    def profiles(self) -> TorqueProfiles | None:
-        """string/torque_profile (distributed string) on simulated time, None without; decoded on first
-        use, as only the string panel of a plot needs them (~10 us a message)."""
-        return torque_profiles(self.profile_messages, self.clock, self.params)
+    def profiles(self) -> StringProfiles | None:
+        """The string/*_profile topics (distributed string) on simulated time, None without a torque profile;
+        decoded on first use, as only the string panels of a plot need them (~10 us a message)."""
+        return string_profiles(self.profile_messages, self.clock, self.params)
 
 
 def _clock_value(data: bytes) -> int:
@@ -397,7 +407,8 @@ def read_samples(path: str | Path) -> RecordedSamples:
         namespace = _simulator_namespace(reader)
         fields = {topic.in_namespace(namespace): spec for topic, spec in FLOAT64_FIELDS.items() if topic != BIT_RPM}
         stamped = {topic.in_namespace(namespace): pair for topic, pair in STAMPED_FIELDS.items()}
-        clock_topic, profile_topic = CLOCK.in_namespace(namespace), TORQUE_PROFILE.in_namespace(namespace)
+        clock_topic = CLOCK.in_namespace(namespace)
+        profile_topics = {topic.in_namespace(namespace): name for topic, name in PROFILE_QUANTITIES.items()}
         positions = {topic.in_namespace(namespace): position for position, topic in enumerate(SAMPLE_TOPICS)}
         vectors = stamped_vectors_dtype(BIT_FRAME)
         logged: dict[str, list[tuple[int, float, int]]] = {}  # field -> (log time, value, publish time)
@@ -406,14 +417,14 @@ def read_samples(path: str | Path) -> RecordedSamples:
         source_timed = False  # publish times of the publisher's own (a recorder's bag), not the log times again
         values: dict[str, dict[int, float]] = {}
         clock: list[tuple[int, int]] = []  # (log time, stamp) of /clock
-        profiles: list[tuple[int, bytes]] = []
+        profiles: dict[str, list[tuple[int, bytes]]] = {}
         for info, log_time, publish_time, data in reader.timed_messages():
             spec = fields.get(info.topic)
             if spec is not None:
                 logged.setdefault(spec[0], []).append((log_time, float64_value(data) * spec[1], publish_time))
                 continue
-            if info.topic == profile_topic:
-                profiles.append((log_time, data))
+            if info.topic in profile_topics:
+                profiles.setdefault(profile_topics[info.topic], []).append((log_time, data))
                 continue
             if info.topic == clock_topic:
                 stamp = _clock_value(data)
@@ -467,32 +478,38 @@ def read_samples(path: str | Path) -> RecordedSamples:
     return RecordedSamples(rows, params, missing, profiles, clock)
 
 
-def torque_profiles(messages: list[tuple[int, bytes]], clock: list[tuple[int, int]],
-                    params: Mapping[str, Value]) -> TorqueProfiles | None:
-    """The string/torque_profile messages (log time, CDR) of a bag on simulated time, or None if none.
+def string_profiles(messages: Mapping[str, list[tuple[int, bytes]]], clock: list[tuple[int, int]],
+                    params: Mapping[str, Value]) -> StringProfiles | None:
+    """The profile messages (quantity -> (log time, CDR)) of a bag on simulated time, or None without torque.
 
     Profiles carry no stamp: in the simulator's own bags their log time is the simulated time; in a
     recorder's bag it is the wall clock, put onto simulated time through /clock's log times (to within
     the recorder's delay, a sample or two; a picture at 10 per second does not show it).
     """
-    found: list[tuple[int, np.ndarray]] = []
+    decoded: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     label = ""
-    for log_time, data in messages:
-        try:
-            label, values = multi_array_values(data)
-        except ValueError:
-            continue
-        found.append((log_time, values))
-    found = [(log, values) for log, values in found if len(values) == len(found[-1][1])] if found else []
-    if not found:
+    for name, found_messages in messages.items():
+        found: list[tuple[int, np.ndarray]] = []
+        for log_time, data in found_messages:
+            try:
+                label_here, values = multi_array_values(data)
+            except ValueError:
+                continue
+            label = label_here if name == "torque" else label or label_here
+            found.append((log_time, values))
+        found = [(log, values) for log, values in found if len(values) == len(found[-1][1])] if found else []
+        if found:
+            decoded[name] = (np.array([log for log, _ in found], dtype=np.int64), np.stack([v for _, v in found]))
+    if "torque" not in decoded:
         return None
-    times = np.array([log for log, _ in found], dtype=np.float64)
+    logs, torque = decoded.pop("torque")
+    times = logs.astype(np.float64)
     if clock:
         clock = sorted(clock)
         times = np.interp(times, [log for log, _ in clock], [stamp for _, stamp in clock])
     length = profile_length(label) or float(params["string.pipe_length"])
-    return TorqueProfiles(times * 1e-9, np.linspace(0.0, length, len(found[0][1])),
-                          np.stack([values for _, values in found]))
+    others = {name: values for name, (_, values) in decoded.items() if values.shape == torque.shape}  # one a tick
+    return StringProfiles(times * 1e-9, np.linspace(0.0, length, torque.shape[1]), torque, **others)
 
 
 def _simulator_namespace(reader: BagReader) -> str:

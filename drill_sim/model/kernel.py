@@ -120,6 +120,7 @@ SAMPLE_FIELDS = ("time", "torque", "weight", "angular_velocity", "depth_of_cut",
                  "surface_torque", "surface_speed", "hook_load", "mode", "severity", "stick_fraction", "mse",
                  "motor_torque", "hook_velocity")
 PROFILE_POINTS = 64
+PROFILE_ROWS = 3  # torque, speed and wall normal force along the pipe
 
 # --- sliding metrics: m holds the sums, window the last samples, queues the running extremes
 M_COUNT, M_MAX_HEAD, M_MAX_LEN, M_MIN_HEAD, M_MIN_LEN, M_SPEED, M_STUCK, M_POWER, M_RATE = range(9)
@@ -603,7 +604,8 @@ def metrics_values(m, window, queues, area):
 
 @njit(**JIT)
 def fill_profile(p, s, pipe, profile):
-    """Torque tau = (D + U)/2 and speed omega = (D - U)/(2 Z_T) at PROFILE_POINTS nodes from the top to the BHA."""
+    """Torque tau = (D + U)/2, speed omega = (D - U)/(2 Z_T) and the wall's normal force per metre n (from
+    the tension of the axial grid; 0 in a vertical well) at PROFILE_POINTS nodes from the top to the BHA."""
     nodes, step, mask = int(p[P_NODES_T]), int(s[S_STEP]), int(p[P_PIPE_MASK])
     points = profile.shape[1]
     for k in range(points):
@@ -611,6 +613,8 @@ def fill_profile(p, s, pipe, profile):
         down, up = pipe[D_T, pipe_slot_down(node, step, mask)], pipe[U_T, pipe_slot_up(node, step, mask)]
         profile[0, k] = 0.5 * (down + up)
         profile[1, k] = (down - up) / (2.0 * p[P_Z_T])
+        tension = -interpolated(pipe[FORCE_A], node * p[P_T_TO_A], int(p[P_NODES_A]))
+        profile[2, k] = normal_force(pipe[WEIGHT_T, node], pipe[BEND_T, node], pipe[CURVATURE_T, node], tension)
 
 
 @njit(nogil=True, **JIT)

@@ -64,7 +64,7 @@ class Simulation:
         self.metrics_queues = np.zeros((2, length + 1, 2))
         self.profile_every = max(1, round(self.publish_rate / PROFILE_RATE)) if self.stepper.distributed else 0
         self.applied: list[AppliedSetpoint] = []
-        self.profiles: list[tuple[float, np.ndarray]] = []  # (time, [torque, speed] x PROFILE_POINTS) not yet taken
+        self.profiles: list[tuple[float, np.ndarray]] = []  # (time, PROFILE_ROWS x PROFILE_POINTS) not yet taken
         self.samples_done = 0
 
     @property
@@ -104,7 +104,7 @@ class Simulation:
         stepper, count = self.stepper, len(speeds)
         out = np.empty((count, len(SAMPLE_DTYPE.names)))
         room = count // self.profile_every + 1 if self.profile_every else 0
-        profiles = np.empty((room, 2, kernel.PROFILE_POINTS))
+        profiles = np.empty((room, kernel.PROFILE_ROWS, kernel.PROFILE_POINTS))
         first = self.samples_done
         filled = kernel.run_samples(stepper.p, stepper.s, stepper.surface, stepper.pipe, self.metrics_state,
                                     self.metrics_window, self.metrics_queues, speeds, weights, out,
