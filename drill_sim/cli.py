@@ -25,6 +25,7 @@ from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_sa
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.model import kernel
 from drill_sim.model.distributed import first_torsional_frequency, torsional_frequencies
+from drill_sim.model.drive import CONTROLLERS, tuning
 from drill_sim.model.lumped import (
     RPM_TO_RAD_S,
     axial_critical_speed,
@@ -100,7 +101,32 @@ def cmd_info(args: argparse.Namespace) -> None:
     ]
     if stepper.pipe_grid is not None:
         lines += distributed_info(stepper) + wellbore_info(stepper)
+    lines += drive_info(stepper)
     print("\n".join(line for line in lines if line))
+
+
+REFLECTION_TABLE = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)  # Hz
+
+
+def drive_info(stepper) -> list[str]:
+    """Each controller's gains and how much of a torsional wave it sends back down the pipe, |r(f)|."""
+    params = stepper.params
+    if stepper.top_drive is None:
+        return ["top drive: ideal (the surface turns at the setpoint and reflects every torsional wave, |r| = 1); "
+                "the controllers need top_drive.model: pi"]
+    frequency = float(params["top_drive.tuning_frequency"]) or stepper.first_mode
+    impedance = stepper.string.pipe_impedance
+    lines = [f"top drive: I_TD = {stepper.top_drive.inertia:g} kg m^2, controller {params['top_drive.controller']}, "
+             f"command {params['top_drive.command']}; zeta_p = {impedance:.6g} N m s/rad, first torsional mode "
+             f"f_c = {stepper.first_mode:.4g} Hz",
+             "  controller     Kp, N m s/rad   Ki, N m/rad   k    |r(f_c)|   |r| at " + " ".join(
+                 f"{f:g}" for f in REFLECTION_TABLE) + " Hz"]
+    for controller in CONTROLLERS:
+        tuned = tuning(params, controller, impedance, stepper.first_mode)
+        lines.append(f"  {controller:<13} {tuned.kp:13.6g} {tuned.ki:13.6g} {tuned.impedance_gain:5.3g} "
+                     f"{tuned.reflection(frequency):9.4f}   "
+                     + " ".join(f"{tuned.reflection(f):.3f}" for f in REFLECTION_TABLE))
+    return lines
 
 
 def wellbore_info(stepper) -> list[str]:

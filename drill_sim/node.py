@@ -48,12 +48,15 @@ from drill_sim.model.parameters import (
     Value,
     check_consistency,
 )
+from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
 from drill_sim.model.scenario import (
     HOOK_LOAD,
     RPM,
+    TORQUE,
     WOB,
     SetpointError,
     check_setpoint,
+    clip_torque_setpoint,
     setpoint_limit,
 )
 from drill_sim.model.simulation import ROCK_PROPERTIES, SAMPLE_DTYPE, Simulation
@@ -65,6 +68,7 @@ from drill_sim.topics import (
     PROFILE_TOPICS,
     RPM_SETPOINT,
     SAMPLE_TOPICS,
+    TORQUE_SETPOINT,
     WOB_SETPOINT,
 )
 from msg_adapters.cdr import SampleEncoder, multi_array_batch
@@ -126,8 +130,10 @@ class DrillSimNode(Node):
                                    for t in PROFILE_TOPICS] if self.sim.stepper.distributed else []
         self.diagnostics_publisher = self.create_publisher(message_class(DIAGNOSTICS.msgtype), DIAGNOSTICS.name, QOS,
                                                            event_callbacks=quiet)
-        self.rejected = {RPM: 0, HOOK_LOAD: 0, WOB: 0}
-        for kind, topic in ((RPM, RPM_SETPOINT), (HOOK_LOAD, HOOK_LOAD_SETPOINT), (WOB, WOB_SETPOINT)):
+        self.rejected = {RPM: 0, HOOK_LOAD: 0, WOB: 0, TORQUE: 0}
+        self.clipped_torques = 0
+        for kind, topic in ((RPM, RPM_SETPOINT), (HOOK_LOAD, HOOK_LOAD_SETPOINT), (WOB, WOB_SETPOINT),
+                            (TORQUE, TORQUE_SETPOINT)):
             self.create_subscription(Float64, topic.name,
                                      self._locked(lambda msg, kind=kind: self._on_setpoint(kind, msg.data)), QOS,
                                      event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
@@ -192,6 +198,8 @@ class DrillSimNode(Node):
         for name, kind in SETPOINT_PARAMETERS.items():
             if name in changed:
                 self.sim.apply(kind, float(updated[name]))
+        if CONTROLLER_PARAMETER in changed:
+            self.sim.apply(CONTROLLER_PARAMETER, float(CONTROLLERS.index(str(updated[CONTROLLER_PARAMETER]))))
         if "sim.real_time_factor" in changed:
             self.pacer.rebase(time.monotonic(), self.sim.time, float(updated["sim.real_time_factor"]))
             self._restart_rate_window()
@@ -199,6 +207,9 @@ class DrillSimNode(Node):
 
     # --- inputs and services -------------------------------------------------------------
     def _on_setpoint(self, kind: str, value: float) -> None:
+        if kind == TORQUE:
+            self._on_torque_setpoint(value)
+            return
         limit = setpoint_limit(kind, self.params, self.sim.stepper.string.submerged_weight)
         try:
             check_setpoint(kind, value, limit)
@@ -207,6 +218,27 @@ class DrillSimNode(Node):
             self._warn(f"rejected_{kind}", f"{error}; keeping the previous value ({self.rejected[kind]} rejected)")
             return
         self.sim.apply(kind, value)
+
+    def _on_torque_setpoint(self, value: float) -> None:
+        """A motor-torque command: applied with top_drive.command torque, clipped to the motor limits (and
+        counted when it is); refused and counted otherwise."""
+        if self.params["top_drive.command"] != "torque":
+            self.rejected[TORQUE] += 1
+            self._warn("rejected_torque", f"torque setpoint {value!r} ignored: top_drive.command is speed "
+                                          f"({self.rejected[TORQUE]} rejected)")
+            return
+        try:
+            torque, clipped = clip_torque_setpoint(value, float(self.params["top_drive.min_torque"]),
+                                                   float(self.params["top_drive.max_torque"]))
+        except SetpointError as error:
+            self.rejected[TORQUE] += 1
+            self._warn("rejected_torque", f"{error}; keeping the previous value ({self.rejected[TORQUE]} rejected)")
+            return
+        if clipped:
+            self.clipped_torques += 1
+            self._warn("clipped_torque", f"torque setpoint {value:g} N m clipped to the motor limit {torque:g} "
+                                         f"({self.clipped_torques} clipped)")
+        self.sim.apply(TORQUE, torque)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._close_bag()
@@ -314,6 +346,9 @@ class DrillSimNode(Node):
             "rejected_rpm_setpoints": self.rejected[RPM],
             "rejected_hook_load_setpoints": self.rejected[HOOK_LOAD],
             "rejected_wob_setpoints": self.rejected[WOB],
+            "rejected_torque_setpoints": self.rejected[TORQUE],
+            "clipped_torque_setpoints": self.clipped_torques,
+            "controller": str(self.params[CONTROLLER_PARAMETER]),
             "stick_slip_severity": self.sim.severity,
             "stick_fraction": self.sim.stick_fraction,
             "metrics_window_s": METRICS_WINDOW,

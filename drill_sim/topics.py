@@ -34,7 +34,9 @@ class Topic:
 RPM_SETPOINT = Topic("surface/rpm_setpoint", FLOAT64, "surface rotary speed setpoint, rev/min")
 HOOK_LOAD_SETPOINT = Topic("surface/hook_load_setpoint", FLOAT64, "hook load setpoint, N")
 WOB_SETPOINT = Topic("surface/wob_setpoint", FLOAT64, "applied weight W_o setpoint, N")
-INPUTS = (RPM_SETPOINT, HOOK_LOAD_SETPOINT, WOB_SETPOINT)
+TORQUE_SETPOINT = Topic("surface/torque_setpoint", FLOAT64, "top-drive motor torque command, N*m "
+                        "(top_drive.command: torque; clipped to the motor limits)")
+INPUTS = (RPM_SETPOINT, HOOK_LOAD_SETPOINT, WOB_SETPOINT, TORQUE_SETPOINT)
 
 BIT_TORQUE = Topic("bit/torque", FLOAT64, "torque on bit T, N*m")
 BIT_WEIGHT = Topic("bit/weight", FLOAT64, "weight on bit W, N")
@@ -70,7 +72,7 @@ PROFILE_TOPICS = (TORQUE_PROFILE, SPEED_PROFILE, NORMAL_FORCE_PROFILE)  # the ro
 # Read by the reference controllers (drill_sim_controller), not by the simulator.
 RPM_REFERENCE = Topic("controller/rpm_reference", FLOAT64, "reference surface speed of a controller, rev/min")
 
-# Bag only: runtime rock-parameter changes as "name=value", at the simulated time they took effect.
+# Bag only: runtime rock-parameter and controller changes as "name=value", at the simulated time they took effect.
 PARAMETER_CHANGES = Topic("drill_sim/parameter_changes", STRING, "runtime parameter change, name=value")
 
 # Published once per output sample, in this order, in the node and in bags.

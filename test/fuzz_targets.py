@@ -82,7 +82,9 @@ def check_params_file(path: Path, content: bytes) -> str:
         assert "\n" not in message and message.startswith(str(path)), message
         return "refused"
     for name, value in params.items():
-        if SPECS[name].kind is not str:
+        if SPECS[name].kind is tuple:
+            assert all(math.isfinite(item) for item in value), (name, value)
+        elif SPECS[name].kind is not str:
             assert math.isfinite(value), (name, value)
     return "accepted"
 

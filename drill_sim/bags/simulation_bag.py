@@ -18,7 +18,8 @@ import numpy as np
 
 from drill_sim.model.lumped import bit_rock_from
 from drill_sim.model.parameters import Value, defaults
-from drill_sim.model.scenario import HOOK_LOAD, RPM, WOB
+from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
+from drill_sim.model.scenario import HOOK_LOAD, RPM, TORQUE, WOB
 from drill_sim.model.simulation import (
     ROCK_PROPERTIES,
     SAMPLE_DTYPE,
@@ -39,6 +40,7 @@ from drill_sim.topics import (
     SAMPLE_TOPICS,
     SPEED_PROFILE,
     TORQUE_PROFILE,
+    TORQUE_SETPOINT,
     WOB_SETPOINT,
     Topic,
 )
@@ -61,7 +63,17 @@ from .reader import BagReader
 from .writer import BagWriter
 
 PARAMETERS_METADATA = "drill_sim.parameters"
-SETPOINT_TOPICS = {RPM: RPM_SETPOINT, WOB: WOB_SETPOINT, HOOK_LOAD: HOOK_LOAD_SETPOINT}
+SETPOINT_TOPICS = {RPM: RPM_SETPOINT, WOB: WOB_SETPOINT, HOOK_LOAD: HOOK_LOAD_SETPOINT, TORQUE: TORQUE_SETPOINT}
+
+
+def parameter_change_text(kind: str, value: float) -> str:
+    """A runtime parameter change as the bag's string message: "name=value", a controller by its name."""
+    return f"{kind}={CONTROLLERS[int(value)]}" if kind == CONTROLLER_PARAMETER else f"{kind}={value!r}"
+
+
+def parameter_change_value(name: str, text: str) -> float:
+    """The value ``Simulation.apply`` takes for a "name=value" message of the bag."""
+    return float(CONTROLLERS.index(text)) if name == CONTROLLER_PARAMETER else float(text)
 
 
 def encode_parameters(params: Mapping[str, Value]) -> dict[str, str]:
@@ -177,8 +189,9 @@ class SimulationBagWriter:
             self._write_samples(samples[done:upto])
             done = max(done, upto)
             log_time = int(stamps_ns(setpoint.time))
-            if setpoint.kind in ROCK_PROPERTIES:
-                self.bag.write(self.parameter_channel, log_time, string_cdr(f"{setpoint.kind}={setpoint.value!r}"))
+            if setpoint.kind in ROCK_PROPERTIES or setpoint.kind == CONTROLLER_PARAMETER:
+                self.bag.write(self.parameter_channel, log_time, string_cdr(parameter_change_text(setpoint.kind,
+                                                                                                  setpoint.value)))
             else:
                 self.bag.write(self.setpoint_channels[setpoint.kind], log_time, float64_cdr(setpoint.value))
         self._write_samples(samples[done:])
@@ -242,7 +255,10 @@ def read_run(path: str | Path) -> RecordedRun:
                 counts[info.topic] = counts.get(info.topic, 0) + 1
             elif info.topic.endswith("/" + PARAMETER_CHANGES.name):
                 name, _, value = string_value(data).partition("=")
-                logged.append((info.topic, log_time, name, float(value)))
+                try:
+                    logged.append((info.topic, log_time, name, parameter_change_value(name, value)))
+                except ValueError:
+                    raise BagError(reader.path, f"a damaged parameter change {name}={value:.40}") from None
             else:
                 kind = next((k for suffix, k in suffixes.items() if info.topic.endswith(suffix)), None)
                 if kind is not None:

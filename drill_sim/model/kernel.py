@@ -83,7 +83,12 @@ P_BHA_BEND_TERM = 47
 P_BHA_CURVATURE_TERM = 48
 P_BHA_STATIC = 49       # mu_s, mu_k of the wall at the BHA
 P_BHA_KINETIC = 50
-P_SIZE = 51
+P_TORQUE_COMMAND = 51   # 1: the motor torque is the commanded torque (top_drive.command: torque), clipped
+P_IMPEDANCE_GAIN = 52   # k of z_torque (0: the plain speed loop)
+P_PIPE_IMPEDANCE = 53   # zeta_p, N m s/rad
+P_HIGHPASS_DECAY = 54   # exp(-dt / T_high) of the band-pass's high-pass
+P_LOWPASS_DECAY = 55    # exp(-dt / T_low) of its low-pass
+P_SIZE = 56
 
 # --- s: state of one member --------------------------------------------------------------
 S_STEP = 0              # steps done
@@ -104,7 +109,11 @@ S_DEPTH_OF_CUT = 14     # last d, m
 S_CONTACT = 15          # last wear-flat contact fraction g
 S_SURFACE_TORQUE = 16   # torque at the top of the string, N m
 S_HOOK_VELOCITY = 17    # hook (top of the pipe) axial velocity, m/s (distributed)
-S_SIZE = 18
+S_TORQUE_SETPOINT = 18  # commanded motor torque, N m (top_drive.command: torque)
+S_TOP_PREVIOUS = 19     # surface speed one step before, rad/s (z_torque's estimate of dOmega_top/dt)
+S_HIGHPASS = 20         # z_torque: the slow part of the torque estimate, which the high-pass removes, N m
+S_BANDPASS = 21         # z_torque: the band-passed torque estimate, N m
+S_SIZE = 22
 
 # --- pipe rows and sample columns --------------------------------------------------------
 # Rows 0-3 are ring buffers indexed by slot; the rest are indexed by node (0 at the top). The speed and
@@ -115,7 +124,8 @@ WEIGHT_T, BEND_T, CURVATURE_T = 7, 8, 9       # normal-force terms at the torsio
 WEIGHT_A, BEND_A, CURVATURE_A = 10, 11, 12    # the same at the axial nodes
 STATIC_T, KINETIC_T, STATIC_A, KINETIC_A = 13, 14, 15, 16  # mu_s, mu_k of the wall at each node
 GRAVITY_A = 17                                # G_j: axial weight of the pipe above axial node j, N
-PIPE_ROWS = 18
+FORCE_AT_T, OTHER_T, OTHER_A = 18, 19, 20     # scratch of each step: f and the other mode's speed at each node
+PIPE_ROWS = 21
 SAMPLE_FIELDS = ("time", "torque", "weight", "angular_velocity", "depth_of_cut", "rate_of_penetration", "depth",
                  "surface_torque", "surface_speed", "hook_load", "mode", "severity", "stick_fraction", "mse",
                  "motor_torque", "hook_velocity")
@@ -150,6 +160,28 @@ def top_drive_torque(drive, dt, error, integral):
     else:
         integral += error * dt
     return tau_m, integral
+
+
+@njit(**STEP)
+def drive_step(drive, dt, omega_o, omega_top, controller):
+    """The top drive's motor torque for the next step; returns it and the controller's new state.
+
+    A commanded torque is clipped to the motor limits. Otherwise the speed loop (``top_drive_torque``)
+    follows the setpoint, or for z_torque (impedance gain k > 0) the reference omega_sp - k BP[tau]/zeta_p:
+    tau = tau_m - I_TD dOmega_top/dt estimates the pipe's torque on the drive from the motor torque and the
+    drive's acceleration of the last step, BP a first-order high-pass then low-pass, each advanced exactly
+    over dt. A commanded torque leaves the filters where they are."""
+    _, _, tau_max, tau_min, dt_td = drive
+    command, gain, impedance, highpass_decay, lowpass_decay, tau_m, integral, previous, slow, band, setpoint = controller
+    if command:
+        return min(tau_max, max(tau_min, setpoint)), integral, omega_top, slow, band
+    # The band-pass runs whatever the controller, so that z_torque switched on finds it settled.
+    estimate = tau_m - (omega_top - previous) / dt_td
+    slow += (1.0 - highpass_decay) * (estimate - slow)
+    band += (1.0 - lowpass_decay) * (estimate - slow - band)
+    reference = omega_o - gain * band / impedance if gain > 0.0 else omega_o
+    tau_m, integral = top_drive_torque(drive, dt, reference - omega_top, integral)
+    return tau_m, integral, omega_top, slow, band
 
 
 @njit(**STEP)
@@ -199,7 +231,7 @@ def sliding_friction(static, kinetic, speed, stribeck_speed, exponential):
 
 
 @njit(**STEP)
-def coulomb_junction(imbalance, impedance, capacity, static, kinetic, radius, other, stribeck_speed, exponential):
+def coulomb_junction(imbalance, inverse_2z, capacity, static, kinetic, radius, other, stribeck_speed, exponential):
     """Speed of a massless pipe node between two wave segments under Coulomb friction (DESIGN 1c numerics).
 
     With D_in from above and U_in from below, the free speed is (D_in - U_in)/(2 Z). The node holds (0
@@ -209,19 +241,51 @@ def coulomb_junction(imbalance, impedance, capacity, static, kinetic, radius, ot
     while that keeps u below u_c, else at mu_k; the exponential law takes the slowest speed consistent with
     mu(u) (fixed-point iterations from the static one, which rise monotonically towards it).
     ``capacity`` is n dx (r_c) times this mode's share of the wall force; ``other`` the other component of the
-    sliding velocity (0 when decoupled)."""
+    sliding velocity (0 when decoupled). Written without early exits, so that the node loop vectorises."""
     gap = abs(imbalance)
-    if gap <= static * capacity:
-        return 0.0
-    slip = max(0.0, gap - static * capacity) / (2.0 * impedance)
+    holds = gap <= static * capacity
+    slip = max(0.0, gap - static * capacity) * inverse_2z
     if exponential:
         for _ in range(3):
             speed = math.sqrt(other * other + radius * radius * slip * slip)
             friction = kinetic + (static - kinetic) * math.exp(-speed / stribeck_speed)
-            slip = max(0.0, gap - friction * capacity) / (2.0 * impedance)
-    elif math.sqrt(other * other + radius * radius * slip * slip) >= stribeck_speed:
-        slip = max(0.0, gap - kinetic * capacity) / (2.0 * impedance)
-    return slip if imbalance > 0.0 else -slip
+            slip = max(0.0, gap - friction * capacity) * inverse_2z
+    elif other * other + radius * radius * slip * slip >= stribeck_speed * stribeck_speed:
+        slip = max(0.0, gap - kinetic * capacity) * inverse_2z
+    return 0.0 if holds else math.copysign(slip, imbalance)
+
+
+@njit(**JIT)
+def wall_junctions(pipe, row_down, row_up, speed_row, force_row, other_row, terms, friction, nodes, mask, step,
+                   impedance, cell, radius, offset, stribeck_speed, exponential):
+    """The Coulomb junction (``coulomb_junction``) at every interior node of one pipe mode, in place on its
+    invariants: D_out = U_in + 2 Z v and U_out = D_in - 2 Z v, the stored rows shifted by ``offset`` (the
+    axial weight G_N; 0 for torsion). The node's normal force comes from the tension -f of ``force_row``, its
+    share of the wall force from the other mode's speed in ``other_row``. In runs of nodes whose ring slots
+    are contiguous, as ``pipe_losses``."""
+    downs, ups, speeds, forces, others = pipe[row_down], pipe[row_up], pipe[speed_row], pipe[force_row], pipe[other_row]
+    weight, bend, curvature, static, kinetic = pipe[terms], pipe[terms + 1], pipe[terms + 2], pipe[friction], pipe[friction + 1]
+    inverse_2z, two_z = 0.5 / impedance, 2.0 * impedance
+    node = 1
+    while node < nodes:
+        down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
+        run = min(nodes - node, mask + 1 - down, mask + 1 - up)
+        going_down, going_up = downs[down:down + run], ups[up:up + run]
+        for k in range(run):
+            j = node + k
+            down_in, up_in = going_down[k], going_up[k]
+            imbalance = down_in - up_in + offset
+            slide = radius * imbalance * inverse_2z  # the free sliding speed of this mode at the contact
+            other = others[j]
+            sliding2 = other * other + slide * slide
+            share = abs(slide) / math.sqrt(sliding2) if sliding2 > 0.0 else 1.0
+            capacity = normal_force(weight[j], bend[j], curvature[j], -forces[j]) * cell * share
+            v = coulomb_junction(imbalance, inverse_2z, capacity, static[j], kinetic[j], radius, other,
+                                 stribeck_speed, exponential)
+            going_down[k] = up_in - offset + two_z * v
+            going_up[k] = down_in + offset - two_z * v
+            speeds[j] = v
+        node += run
 
 
 @njit(**STEP)
@@ -274,48 +338,32 @@ def interpolated(row, position, last):
 
 @njit(**JIT)
 def wall_friction(p, pipe, step):
-    """Coulomb friction of the wall at every interior node of both pipe modes, in place on the invariants.
+    """Coulomb friction of the wall at every interior node of both pipe modes (``wall_junctions``).
 
-    Each node is a massless junction (``coulomb_junction``): with D_in from above and U_in from below it
-    sends on D_out = U_in + 2 Z omega and U_out = D_in - 2 Z omega. The normal force comes from the tension
-    of the axial grid; for coupled friction the other mode's speed at that depth sets the direction of the
-    sliding velocity. Torsion takes the axial state of the last step, the axial mode the torsional speeds
-    just resolved. The stored axial invariants are shifted by the weight picked up (see ``advance``)."""
+    The normal force comes from the tension of the axial grid; for coupled friction the other mode's speed
+    at that depth sets the direction of the sliding velocity. Torsion takes the axial state of the last
+    step (interpolated onto its nodes), the axial mode its own tension and the torsional speeds just
+    resolved. The stored axial invariants are shifted by the weight picked up (see ``advance``): the real
+    D_a - U_a is stored D - U + G_N, and f = (D_a + U_a)/2 = (stored D + U)/2 + G_j - G_N/2."""
     nodes_t, nodes_a, mask = int(p[P_NODES_T]), int(p[P_NODES_A]), int(p[P_PIPE_MASK])
-    z_t, z_a, gravity = p[P_Z_T], p[P_Z_A], p[P_PIPE_GRAVITY]
-    coupled, exponential, u_c, r_c = p[P_COUPLED] != 0.0, p[P_EXPONENTIAL] != 0.0, p[P_STRIBECK], p[P_CONTACT_RADIUS]
-    torque_cell, force_cell, t_to_a, a_to_t = p[P_TORQUE_CELL], p[P_FORCE_CELL], p[P_T_TO_A], p[P_A_TO_T]
-    downs, ups, speeds, static, kinetic = pipe[D_T], pipe[U_T], pipe[SPEED_T], pipe[STATIC_T], pipe[KINETIC_T]
-    weight, bend, curvature = pipe[WEIGHT_T], pipe[BEND_T], pipe[CURVATURE_T]
-    axial_speeds, forces = pipe[SPEED_A], pipe[FORCE_A]
+    gravity, coupled, r_c = p[P_PIPE_GRAVITY], p[P_COUPLED] != 0.0, p[P_CONTACT_RADIUS]
+    exponential, u_c, t_to_a, a_to_t = p[P_EXPONENTIAL] != 0.0, p[P_STRIBECK], p[P_T_TO_A], p[P_A_TO_T]
+    forces, axial_speeds, speeds = pipe[FORCE_A], pipe[SPEED_A], pipe[SPEED_T]
+    forces_t, others_t, others_a = pipe[FORCE_AT_T], pipe[OTHER_T], pipe[OTHER_A]
     for node in range(1, nodes_t):
-        down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
-        down_in, up_in = downs[down], ups[up]
-        depth = node * t_to_a
-        normal = normal_force(weight[node], bend[node], curvature[node], -interpolated(forces, depth, nodes_a))
-        other = interpolated(axial_speeds, depth, nodes_a) if coupled else 0.0
-        _, share, _, _ = sliding_shares(other, r_c * (down_in - up_in) / (2.0 * z_t), coupled)
-        omega = coulomb_junction(down_in - up_in, z_t, normal * torque_cell * share, static[node], kinetic[node],
-                                 r_c, other, u_c, exponential)
-        downs[down] = up_in + 2.0 * z_t * omega
-        ups[up] = down_in - 2.0 * z_t * omega
-        speeds[node] = omega
-    downs, ups, static, kinetic, shift = pipe[D_A], pipe[U_A], pipe[STATIC_A], pipe[KINETIC_A], pipe[GRAVITY_A]
-    weight, bend, curvature = pipe[WEIGHT_A], pipe[BEND_A], pipe[CURVATURE_A]
+        forces_t[node] = interpolated(forces, node * t_to_a, nodes_a)
+        if coupled:
+            others_t[node] = interpolated(axial_speeds, node * t_to_a, nodes_a)
+    wall_junctions(pipe, D_T, U_T, SPEED_T, FORCE_AT_T, OTHER_T, WEIGHT_T, STATIC_T, nodes_t, mask, step,
+                   p[P_Z_T], p[P_TORQUE_CELL], r_c, 0.0, u_c, exponential)
+    downs, ups, shift = pipe[D_A], pipe[U_A], pipe[GRAVITY_A]
     for node in range(1, nodes_a):
-        down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
-        # Stored D_a - G_j and U_a + (G_N - G_j): the real imbalance is stored D - U + G_N.
-        down_in, up_in = downs[down] + gravity, ups[up]
-        force = 0.5 * (downs[down] + up_in) + shift[node] - 0.5 * gravity
-        normal = normal_force(weight[node], bend[node], curvature[node], -force)
-        other = r_c * interpolated(speeds, node * a_to_t, nodes_t) if coupled else 0.0
-        share, _, _, _ = sliding_shares((down_in - up_in) / (2.0 * z_a), other, coupled)
-        v = coulomb_junction(down_in - up_in, z_a, normal * force_cell * share, static[node], kinetic[node],
-                             1.0, other, u_c, exponential)
-        downs[down] = up_in - gravity + 2.0 * z_a * v
-        ups[up] = down_in - 2.0 * z_a * v
-        axial_speeds[node] = v
-        forces[node] = force
+        forces[node] = 0.5 * (downs[pipe_slot_down(node, step, mask)] + ups[pipe_slot_up(node, step, mask)]) \
+            + shift[node] - 0.5 * gravity
+        if coupled:
+            others_a[node] = r_c * interpolated(speeds, node * a_to_t, nodes_t)
+    wall_junctions(pipe, D_A, U_A, SPEED_A, FORCE_A, OTHER_A, WEIGHT_A, STATIC_A, nodes_a, mask, step,
+                   p[P_Z_A], p[P_FORCE_CELL], 1.0, gravity, u_c, exponential)
 
 
 @njit(**STEP)
@@ -450,6 +498,9 @@ def advance(p, s, ring, pipe, steps):
     twist, omega_top, integral, tau_m = s[S_TWIST], s[S_OMEGA_TOP], s[S_INTEGRAL], s[S_TAU_M]
     t, w, d, g = s[S_TORQUE], s[S_WEIGHT], s[S_DEPTH_OF_CUT], s[S_CONTACT]
     surface_torque, hook_velocity = s[S_SURFACE_TORQUE], s[S_HOOK_VELOCITY]
+    command, gain, impedance = p[P_TORQUE_COMMAND] != 0.0, p[P_IMPEDANCE_GAIN], p[P_PIPE_IMPEDANCE]
+    highpass_decay, lowpass_decay = p[P_HIGHPASS_DECAY], p[P_LOWPASS_DECAY]
+    torque_setpoint, previous, slow, band = s[S_TORQUE_SETPOINT], s[S_TOP_PREVIOUS], s[S_HIGHPASS], s[S_BANDPASS]
     step = int(s[S_STEP])
     if p[P_STRING_MODEL] == DISTRIBUTED:
         # A wave-carrying pipe between the top drive and the rigid BHA (DESIGN 1b). D = tau + Z_T omega
@@ -479,7 +530,9 @@ def advance(p, s, ring, pipe, steps):
             # Top, torsion: the drive imposes omega(0) = Omega_top, so D(0) = U(0) + 2 Z_T Omega_top and
             # tau(0) = U(0) + Z_T Omega_top; the PI drive turns I_TD dOmega_top/dt = tau_m - tau(0).
             if pi_drive:
-                tau_m, integral = top_drive_torque(drive, dt, omega_o - omega_top, integral)
+                tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_o, omega_top, (
+                    command, gain, impedance, highpass_decay, lowpass_decay, tau_m, integral, previous, slow, band,
+                    torque_setpoint))
                 new_top = (omega_top + dt_td * (tau_m - torque_up - z_t * 0.5 * omega_top)) / (1.0 + dt_td * z_t * 0.5)
                 top_mean = 0.5 * (omega_top + new_top)
                 omega_top = new_top
@@ -511,7 +564,9 @@ def advance(p, s, ring, pipe, steps):
         for _ in range(steps):
             if pi_drive:
                 # I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)
-                tau_m, integral = top_drive_torque(drive, dt, omega_o - omega_top, integral)
+                tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_o, omega_top, (
+                    command, gain, impedance, highpass_decay, lowpass_decay, tau_m, integral, previous, slow, band,
+                    torque_setpoint))
                 omega_top += drive[4] * (tau_m - stiffness * twist)
             else:
                 omega_top = omega_o
@@ -526,6 +581,7 @@ def advance(p, s, ring, pipe, steps):
     s[S_TWIST], s[S_OMEGA_TOP], s[S_INTEGRAL], s[S_TAU_M] = twist, omega_top, integral, tau_m
     s[S_TORQUE], s[S_WEIGHT], s[S_DEPTH_OF_CUT], s[S_CONTACT] = t, w, d, g
     s[S_SURFACE_TORQUE], s[S_HOOK_VELOCITY] = surface_torque, hook_velocity
+    s[S_TOP_PREVIOUS], s[S_HIGHPASS], s[S_BANDPASS] = previous, slow, band
     s[S_STEP] = float(step)
 
 

@@ -170,10 +170,23 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("top_drive.model", "ideal", "", "ideal: the surface turns at the setpoint (the paper); pi: a PI speed "
        "loop on the top-drive inertia", choices=("ideal", "pi")),
     _p("top_drive.inertia", 2900.0, "kg*m^2", "top-drive rotating inertia I_TD", 1.0, 1e6),
-    _p("top_drive.kp", 0.0, "N*m*s/rad", "PI proportional gain; 0 = 50 * zeta_p (stiff)", 0.0, 1e9),
-    _p("top_drive.ki", 0.0, "N*m/rad", "PI integral gain; 0 = 5 * I_TD", 0.0, 1e10),
+    _p("top_drive.kp", 0.0, "N*m*s/rad", "proportional gain of the pi controller; 0 = 50 * zeta_p", 0.0, 1e9),
+    _p("top_drive.ki", 0.0, "N*m/rad", "integral gain of the pi controller; 0 = 5 * I_TD", 0.0, 1e10),
     _p("top_drive.max_torque", 60e3, "N*m", "motor torque upper limit", 0.0, 1e7),
     _p("top_drive.min_torque", -60e3, "N*m", "motor torque lower limit", -1e7, 0.0),
+    _p("top_drive.controller", "pi", "", "the drive's speed loop: pi (top_drive.kp, top_drive.ki), stiff "
+       "(100 zeta_p, 5 I_TD), soft_torque (4 zeta_p, (2 pi f_c)^2 I_TD: a damper at the first torsional mode) or "
+       "z_torque (the stiff loop with impedance matching); switchable while running",
+       runtime=True, choices=("pi", "stiff", "soft_torque", "z_torque")),
+    _p("top_drive.command", "speed", "", "speed: the loop follows the rpm setpoints; torque: the motor torque is "
+       "the last surface/torque_setpoint, clipped to the motor limits", choices=("speed", "torque")),
+    _p("top_drive.tuning_frequency", 0.0, "Hz", "frequency soft_torque is tuned at; 0 = the string's first "
+       "torsional mode f_c", 0.0, 100.0),
+    _p("top_drive.impedance_gain", 1.0, "", "gain k of z_torque's impedance feedback", 0.0, 10.0),
+    _p("top_drive.impedance_highpass", 10.0, "s", "time constant of the high-pass of z_torque's torque estimate",
+       1e-3, 1e4),
+    _p("top_drive.impedance_lowpass", 0.001, "s", "time constant of the low-pass of z_torque's torque estimate; "
+       "0 = none", 0.0, 10.0),
     _p("string.tool_joint_outer_diameter", 0.1651, "m", "tool-joint outer diameter: the pipe touches the wall "
        "at half of it (wall friction of a deviated well)", 0.01, 1.0),
     _p("wellbore.survey_md", (), "m", "survey stations: measured depth from 0, increasing; empty = vertical",
@@ -230,6 +243,11 @@ def check_consistency(params: Mapping[str, Value]) -> None:
     if params["string.mud_density"] >= params["string.steel_density"]:
         raise ParameterError("string.mud_density",
                              f"must be smaller than string.steel_density ({params['string.steel_density']:g})")
+    if params["top_drive.model"] == "ideal":
+        for name, plain in (("top_drive.controller", "pi"), ("top_drive.command", "speed")):
+            if params[name] != plain:
+                raise ParameterError(name, f"{params[name]} needs the drive with inertia (top_drive.model: pi); the "
+                                           "ideal drive turns the surface at the setpoint")
     if params["top_drive.min_torque"] >= params["top_drive.max_torque"]:
         raise ParameterError("top_drive.min_torque", "must be smaller than top_drive.max_torque")
     if params["string.model"] == "distributed":

@@ -9,8 +9,8 @@ import numpy as np
 
 from .parameters import Value
 
-RPM, WOB, HOOK_LOAD = "rpm", "wob", "hook_load"
-SETPOINT_KINDS = (RPM, WOB, HOOK_LOAD)
+RPM, WOB, HOOK_LOAD, TORQUE = "rpm", "wob", "hook_load", "torque"
+SETPOINT_KINDS = (RPM, WOB, HOOK_LOAD)  # what scenario files set; a motor torque comes from a controller's topic
 
 
 class SetpointError(ValueError):
@@ -24,6 +24,14 @@ def setpoint_limit(kind: str, params: Mapping[str, Value], submerged_weight: flo
     if kind == HOOK_LOAD:
         return float(params["limits.max_hook_load"]) or 2.0 * submerged_weight
     return submerged_weight
+
+
+def clip_torque_setpoint(value: float, low: float, high: float) -> tuple[float, bool]:
+    """A motor-torque command within the motor limits, and whether it had to be clipped; not finite is refused."""
+    if not math.isfinite(value):
+        raise SetpointError(f"{TORQUE} setpoint {value!r} is not a finite number")
+    clipped = min(high, max(low, value))
+    return clipped, clipped != value
 
 
 def check_setpoint(kind: str, value: float, limit: float) -> float:

@@ -15,7 +15,8 @@ from . import kernel
 from .lumped import RPM_TO_RAD_S
 from .metrics import METRICS_WINDOW
 from .parameters import Value
-from .scenario import HOOK_LOAD, RPM, WOB, Scenario
+from .drive import CONTROLLER_PARAMETER, CONTROLLERS
+from .scenario import HOOK_LOAD, RPM, TORQUE, WOB, Scenario
 from .stepper import Stepper
 
 SAMPLE_DTYPE = np.dtype([
@@ -85,7 +86,8 @@ class Simulation:
         return self.window_metrics()[1]
 
     def apply(self, kind: str, value: float) -> None:
-        """Apply a checked setpoint (rpm, wob, hook_load) or rock parameter from the next step on, and log it."""
+        """Apply a checked setpoint (rpm, wob, hook_load, torque), rock parameter or controller (its index in
+        CONTROLLERS) from the next step on, and log it."""
         stepper = self.stepper
         if kind == RPM:
             stepper.set_surface_rpm(value)
@@ -93,8 +95,12 @@ class Simulation:
             stepper.set_applied_weight(value)
         elif kind == HOOK_LOAD:
             stepper.set_hook_load(value)
+        elif kind == TORQUE:
+            stepper.set_torque_setpoint(value)
         elif kind in ROCK_PROPERTIES:
             stepper.set_rock(**{ROCK_PROPERTIES[kind]: value})
+        elif kind == CONTROLLER_PARAMETER:
+            stepper.set_controller(CONTROLLERS[int(value)])
         else:
             raise ValueError(f"unknown setpoint kind {kind!r}")
         self.applied.append(AppliedSetpoint(stepper.step_index, stepper.time, kind, value))

@@ -20,7 +20,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import kernel as k
-from .distributed import PipeGrid, pipe_grid_from
+from .distributed import PipeGrid, first_torsional_frequency, pipe_grid_from
+from .drive import DriveTuning, tuning
 from .kernel import CONTACT_LOST, CUTTING, OFF_BOTTOM, STICK  # noqa: F401  (the modes, named here for callers)
 from .lumped import (
     RPM_TO_RAD_S,
@@ -52,24 +53,36 @@ MIN_GRID_SPEED = 30.0 * RPM_TO_RAD_S  # rad/s, so that a slow start still gets a
 
 @dataclass(frozen=True)
 class TopDrive:
-    """A PI speed loop on an inertia: I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)."""
+    """The drive with inertia, I_TD dOmega_top/dt = tau_m - tau(0): its controller and motor limits."""
 
-    inertia: float      # I_TD, kg m^2
-    kp: float           # N m s/rad
-    ki: float           # N m/rad
-    max_torque: float   # N m
-    min_torque: float   # N m
+    tuning: DriveTuning   # the speed loop's gains (drive.py)
+    max_torque: float     # N m
+    min_torque: float     # N m
+    torque_command: bool  # the motor torque is commanded (surface/torque_setpoint), no speed loop
+
+    @property
+    def inertia(self) -> float:
+        return self.tuning.inertia
+
+    @property
+    def kp(self) -> float:
+        return self.tuning.kp
+
+    @property
+    def ki(self) -> float:
+        return self.tuning.ki
 
 
-def top_drive_from(params: Mapping[str, Value], string: Drillstring) -> TopDrive | None:
-    """None for the ideal drive (surface speed = setpoint); defaults Kp = 50 zeta_p, Ki = 5 I_TD."""
+def top_drive_from(params: Mapping[str, Value], string: Drillstring, first_mode: float,
+                   controller: str | None = None) -> TopDrive | None:
+    """None for the ideal drive (surface speed = setpoint); else ``controller`` (top_drive.controller) tuned
+    for the string's impedance and first torsional mode (Hz)."""
     if params["top_drive.model"] != "pi":
         return None
-    inertia = float(params["top_drive.inertia"])
-    return TopDrive(inertia=inertia, kp=float(params["top_drive.kp"]) or 50.0 * string.pipe_impedance,
-                    ki=float(params["top_drive.ki"]) or 5.0 * inertia,
-                    max_torque=float(params["top_drive.max_torque"]),
-                    min_torque=float(params["top_drive.min_torque"]))
+    tuned = tuning(params, controller or str(params["top_drive.controller"]), string.pipe_impedance, first_mode)
+    return TopDrive(tuning=tuned, max_torque=float(params["top_drive.max_torque"]),
+                    min_torque=float(params["top_drive.min_torque"]),
+                    torque_command=params["top_drive.command"] == "torque")
 
 
 def time_step(params: Mapping[str, Value], string: Drillstring) -> float:
@@ -115,7 +128,8 @@ class Stepper:
         self.steps_per_sample = round(1.0 / (float(params["sim.publish_rate"]) * self.dt))
         self.cells = cells_per_sector(self.bit.blades, float(params["surface.rpm"]) * RPM_TO_RAD_S, self.dt)
         self.delta = 2.0 * math.pi / (self.bit.blades * self.cells)
-        self.top_drive = top_drive_from(params, self.string)
+        self.first_mode = first_torsional_frequency(self.string, self.pipe_grid)  # f_c, Hz
+        self.top_drive = top_drive_from(params, self.string, self.first_mode)
         self.p = self._constants()
         self.reset()
 
@@ -132,8 +146,9 @@ class Stepper:
         p[k.P_STEPS_PER_SAMPLE] = self.steps_per_sample
         p[k.P_AREA] = math.pi * self.bit.bit_radius ** 2
         if drive is not None:
-            p[k.P_PI_DRIVE], p[k.P_KP], p[k.P_KI] = 1.0, drive.kp, drive.ki
+            p[k.P_PI_DRIVE], p[k.P_TORQUE_COMMAND] = 1.0, 1.0 if drive.torque_command else 0.0
             p[k.P_TAU_MAX], p[k.P_TAU_MIN], p[k.P_DT_TD] = drive.max_torque, drive.min_torque, dt / drive.inertia
+            self._write_controller(p, drive.tuning)
         if grid is not None:
             p[k.P_STRING_MODEL] = k.DISTRIBUTED
             p[k.P_Z_T], p[k.P_Z_A] = grid.torsional_impedance, grid.axial_impedance
@@ -217,6 +232,24 @@ class Stepper:
             StringSection(grid.length, grid.length + length, grid.bha_weight / length,
                           0.5 * float(params["string.bha_outer_diameter"]))))
 
+    def _write_controller(self, p: np.ndarray, tuned: DriveTuning) -> None:
+        p[k.P_KP], p[k.P_KI], p[k.P_IMPEDANCE_GAIN] = tuned.kp, tuned.ki, tuned.impedance_gain
+        p[k.P_PIPE_IMPEDANCE] = tuned.pipe_impedance
+        p[k.P_HIGHPASS_DECAY] = math.exp(-self.dt / tuned.highpass)
+        p[k.P_LOWPASS_DECAY] = math.exp(-self.dt / tuned.lowpass) if tuned.lowpass > 0 else 0.0
+
+    def set_controller(self, controller: str) -> None:
+        """Another of the drive's controllers from the next step on, bumplessly: the integral is rescaled so
+        that the motor torque carries on from what the old gains gave."""
+        old = self.top_drive
+        self.top_drive = top_drive_from(self.params, self.string, self.first_mode, controller)
+        self.s[k.S_INTEGRAL] *= old.ki / self.top_drive.ki
+        self._write_controller(self.p, self.top_drive.tuning)
+
+    def set_torque_setpoint(self, torque: float) -> None:
+        """The motor torque commanded (top_drive.command: torque); the kernel clips it to the motor limits."""
+        self.s[k.S_TORQUE_SETPOINT] = torque
+
     def _write_bit_constants(self, p: np.ndarray) -> None:
         bit = self.bit
         p[k.P_BLADES] = bit.blades
@@ -276,6 +309,8 @@ class Stepper:
             steady_torque, pipe_speed = steady.torque, speed
         s[k.S_SURFACE_TORQUE] = self.string.torsional_stiffness * s[k.S_TWIST]
         s[k.S_HOOK_VELOCITY] = s[k.S_V]
+        # the drive starts where it is: z_torque's filters settled on the motor torque, a command holding it
+        s[k.S_TOP_PREVIOUS], s[k.S_HIGHPASS], s[k.S_TORQUE_SETPOINT] = s[k.S_OMEGA_TOP], s[k.S_TAU_M], s[k.S_TAU_M]
         if grid is not None:
             self._steady_pipe(steady_torque, pipe_speed, steady_rate)
 

@@ -1,0 +1,172 @@
+"""The drive's stick-slip controllers and the torque command (DESIGN §1d): C1-C4 against values worked by
+hand, a wave reflected from the top of the pipe, and the well where they are benchmarked."""
+from __future__ import annotations
+
+import math
+import subprocess
+
+import numpy as np
+import pytest
+from helpers import cli_env, config
+
+from drill_sim.config import ConfigError, load_params
+from drill_sim.model import kernel
+from drill_sim.model.drive import CONTROLLERS, tuning
+from drill_sim.model.scenario import TORQUE
+from drill_sim.model.simulation import Simulation
+from drill_sim.model.stepper import STICK, Stepper
+
+RHO, G = 7850.0, 79e9
+ZETA = math.pi / 32 * (0.127 ** 4 - 0.1086 ** 4) * math.sqrt(G * RHO)  # J_p sqrt(G rho) of the 5" pipe
+PI_DRIVE = "top_drive.model=pi"
+
+
+def first_mode_by_newton(pipe_inertia: float, bha_inertia: float, length: float, wave_speed: float) -> float:
+    """The first root of x tan x = I_pipe / I by Newton's method, as f = x v_T / (2 pi L)."""
+    ratio, x = pipe_inertia / bha_inertia, 1.0
+    for _ in range(50):
+        x -= (x * math.tan(x) - ratio) / (math.tan(x) + x / math.cos(x) ** 2)
+    return x * wave_speed / (2 * math.pi * length)
+
+
+def pi_reflection(kp: float, ki: float, inertia: float, frequency: float) -> float:
+    """|r| of a plain PI drive: Z_d = Kp + i (I_TD w - Ki / w), r = (Z_d - zeta_p)/(Z_d + zeta_p)."""
+    w = 2 * math.pi * frequency
+    impedance = complex(kp, inertia * w - ki / w)
+    return abs((impedance - ZETA) / (impedance + ZETA))
+
+
+# --- C1 ---------------------------------------------------------------------------------------------------------
+def test_each_controller_is_tuned_by_its_rule_from_the_string():
+    stepper = Stepper(load_params(config("default_distributed.yaml"), [PI_DRIVE]))
+    bha_inertia = RHO * math.pi / 32 * (0.17145 ** 4 - 0.0714 ** 4) * 200
+    pipe_inertia = RHO * math.pi / 32 * (0.127 ** 4 - 0.1086 ** 4) * 1000
+    f_c = first_mode_by_newton(pipe_inertia, bha_inertia, 1000, math.sqrt(G / RHO))
+    assert stepper.first_mode == pytest.approx(f_c, rel=1e-9)
+    gains = {c: tuning(stepper.params, c, stepper.string.pipe_impedance, stepper.first_mode) for c in CONTROLLERS}
+    assert (gains["pi"].kp, gains["pi"].ki) == pytest.approx((50 * ZETA, 5 * 2900), rel=1e-9)
+    assert (gains["stiff"].kp, gains["stiff"].ki) == pytest.approx((100 * ZETA, 5 * 2900), rel=1e-9)
+    assert (gains["soft_torque"].kp, gains["soft_torque"].ki) == pytest.approx((4 * ZETA, (2 * math.pi * f_c) ** 2 * 2900),
+                                                                               rel=1e-9)
+    assert (gains["z_torque"].kp, gains["z_torque"].impedance_gain) == pytest.approx((100 * ZETA, 1.0))
+    assert gains["soft_torque"].reflection(f_c) == pytest.approx(0.6, rel=1e-9)  # (4 - 1)/(4 + 1): the inertia cancels
+    for controller in ("pi", "stiff"):
+        tuned = gains[controller]
+        assert tuned.reflection(f_c) == pytest.approx(pi_reflection(tuned.kp, tuned.ki, 2900, f_c), rel=1e-9)
+    assert gains["z_torque"].reflection(f_c) < 0.15  # matched to the pipe within its band
+
+
+def test_info_prints_the_gains_and_the_reflections():
+    result = subprocess.run(["drill_sim", "info", "--params", str(config("default_distributed.yaml")), "--set", PI_DRIVE],
+                            capture_output=True, text=True, env=cli_env())
+    assert result.returncode == 0, result.stderr
+    rows = {line.split()[0]: line.split() for line in result.stdout.splitlines() if line.startswith("  ")}
+    assert float(rows["soft_torque"][1]) == pytest.approx(4 * ZETA, rel=1e-5)
+    assert rows["soft_torque"][4] == "0.6000"
+    assert float(rows["stiff"][1]) == pytest.approx(100 * ZETA, rel=1e-5)
+    assert len(rows["z_torque"]) == 5 + 6  # |r| at 0.05-2 Hz
+
+
+def test_a_controller_needs_the_drive_with_inertia():
+    with pytest.raises(ConfigError, match="top_drive.controller: z_torque needs the drive with inertia"):
+        load_params(config("default.yaml"), ["top_drive.controller=z_torque"])
+    with pytest.raises(ConfigError, match="top_drive.command: torque needs the drive with inertia"):
+        load_params(config("default.yaml"), ["top_drive.command=torque"])
+
+
+# --- C2: a wave packet reflected from the top -----------------------------------------------------------------------
+PROBE = 2.0  # Hz: the drives tuned there, on a pipe long enough to hold a narrow-band packet at that frequency
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_a_narrow_band_packet_comes_back_from_the_top_with_the_reflection_coefficient(controller):
+    stepper = Stepper(load_params(config("default_distributed.yaml"), [
+        PI_DRIVE, f"top_drive.controller={controller}", f"top_drive.tuning_frequency={PROBE}", "top_drive.inertia=200",
+        "string.pipe_length=20000", "surface.wob=0", "sim.perturbation=0"]))
+    mask, nodes, dt = int(stepper.p[kernel.P_PIPE_MASK]), stepper.pipe_grid.torsional_nodes, stepper.dt
+    travel = nodes * dt  # the packet fills the pipe going up; what the top sends down is back after 2 travels
+    arrival = np.arange(nodes + 1) * dt
+    packet = 100.0 * np.exp(-0.5 * ((arrival - travel / 2) / 1.0) ** 2) * np.sin(2 * math.pi * PROBE * arrival)
+    stepper.pipe[kernel.U_T, np.arange(nodes + 1) & mask] += packet  # U travels up, one node a step
+    arriving, leaving = [], []
+    for _ in range(int(2 * travel / dt) - 5):
+        stepper.advance(1)
+        step = stepper.step_index
+        arriving.append(stepper.pipe[kernel.U_T, step & mask])
+        leaving.append(stepper.pipe[kernel.D_T, -step & mask])
+    arriving, leaving = np.array(arriving), np.array(leaving)
+    phase = np.exp(-2j * math.pi * PROBE * dt * np.arange(1, len(arriving) + 1))
+    ratio = abs(np.sum((leaving - leaving[0]) * phase) / np.sum((arriving - arriving[0]) * phase))
+    expected = stepper.top_drive.tuning.reflection(PROBE)
+    if controller == "soft_torque":
+        assert expected == pytest.approx(0.6, rel=1e-9)
+    assert abs(ratio - expected) < 0.02, (ratio, expected)  # within 2 % of the incident amplitude
+
+
+# --- C3: the benchmark well ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("controller,removed", [("stiff", False), ("z_torque", True)])
+def test_on_well_a_the_stiff_drive_keeps_the_stick_slip_and_z_torque_removes_it(controller, removed):
+    rows = Simulation(load_params(config("well_a.yaml"), [f"top_drive.controller={controller}"])).run(12000)
+    swing = np.ptp(rows["angular_velocity"][-2000:]) * 60 / (2 * math.pi)  # rpm over the last 20 s
+    if removed:
+        assert swing < 5.0
+    else:
+        assert swing > 100.0
+
+
+# --- C4: the torque command -------------------------------------------------------------------------------------------
+def test_a_constant_motor_torque_accelerates_the_drive_by_its_excess_over_the_pipe_torque():
+    sim = Simulation(load_params(config("default_distributed.yaml"), [PI_DRIVE, "top_drive.command=torque"]))
+    start = sim.run(100)
+    sim.apply(TORQUE, float(start["surface_torque"][-1]) + 3000.0)
+    rows = sim.run(50)
+    motor, pipe, speed = rows["motor_torque"], rows["surface_torque"], rows["surface_speed"]
+    assert np.all(motor == motor[0])
+    # per sample: I_TD (Omega(k+1) - Omega(k)) / dt_sample = tau_m - tau(0), tau(0) the mean over the sample
+    acceleration = np.diff(speed) / 0.01
+    expected = (motor[1:] - 0.5 * (pipe[1:] + pipe[:-1])) / 2900.0
+    np.testing.assert_allclose(acceleration, expected, rtol=0.01)
+    assert np.all(acceleration > 0)
+    sim.apply(TORQUE, 1e9)  # beyond the motor: clipped
+    assert np.all(sim.run(10)["motor_torque"] == 60e3)
+
+
+# --- C5: switched while running -------------------------------------------------------------------------------------
+def test_a_controller_switched_through_the_parameter_service_is_in_the_bag_and_resimulates(tmp_path):
+    from ros_helpers import Client, NodeProcess
+    from rosgraph_msgs.msg import Clock
+
+    from drill_sim.bags.simulation_bag import read_run, read_samples
+
+    bag = tmp_path / "switch"
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=10.0", f"record.path:={bag}", "top_drive.controller:=stiff",
+                       params="well_a.yaml")
+    client = Client("switch")
+    clock = client.subscribe("/clock", Clock)
+    now = lambda: (clock[-1][1].clock.sec + clock[-1][1].clock.nanosec * 1e-9) if clock else 0.0  # noqa: E731
+    try:
+        client.wait_for(lambda: now() > 40.0, 60.0, "t = 40 s")
+        refused = client.set_parameter("/drill_sim", "top_drive.controller", "soft")
+        assert not refused.successful and "soft_torque" in refused.reason
+        asked = now()
+        assert client.set_parameter("/drill_sim", "top_drive.controller", "z_torque").successful
+        answered = now()
+        client.wait_for(lambda: now() > 120.0, 60.0, "t = 120 s")
+    finally:
+        assert node.stop() == 0, node.output
+        client.close()
+    run = read_run(bag)
+    [switch] = [s for s in run.setpoints if s.kind == "top_drive.controller"]
+    assert switch.value == CONTROLLERS.index("z_torque")
+    assert asked - 0.05 <= switch.time <= answered + 0.05  # at the next sample after the call
+    assert round(switch.time * 100) == pytest.approx(switch.time * 100, abs=1e-6)  # on a sample boundary
+    rows = read_samples(bag).rows
+    before = rows[(rows["time"] > switch.time - 20) & (rows["time"] <= switch.time)]
+    after = rows[(rows["time"] > switch.time + 20) & (rows["time"] <= 120.0)]
+    assert np.ptp(before["angular_velocity"]) * 60 / (2 * math.pi) > 100 and np.any(before["mode"] == STICK)
+    # switched on in the middle of a cycle z_torque settles more slowly (offline, over switch times 40-43 s:
+    # 3-13 rpm at 120 s) than from the start (test above), but the sticking has gone
+    assert not np.any(after["mode"] == STICK) and np.ptp(after["angular_velocity"]) * 60 / (2 * math.pi) < 30
+    again = subprocess.run(["drill_sim", "resimulate", str(bag), "-o", str(tmp_path / "again")], capture_output=True,
+                           text=True, env=cli_env(), timeout=300)
+    assert again.returncode == 0 and "bit for bit" in again.stdout, again.stdout + again.stderr
