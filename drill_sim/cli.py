@@ -455,6 +455,46 @@ class ChunkProgress(Progress):
         super().__call__(done / total)
 
 
+def cmd_benchmark(args: argparse.Namespace) -> None:
+    from drill_sim.benchmark import BUILT_IN, run_benchmark, scenarios_from, write_scorecard
+    from drill_sim.plots import plot_benchmark
+
+    params = params_of(args)
+    controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    unknown = [name for name in controllers if name not in CONTROLLERS]
+    if unknown or not controllers:
+        raise UsageError(f"--controllers {args.controllers}: expected some of {', '.join(CONTROLLERS)}, "
+                         "separated by commas")
+    scenarios = scenarios_from([n.strip() for n in (args.scenarios or ",".join(BUILT_IN)).split(",") if n.strip()],
+                               params)
+    if not args.duration > 0 or not math.isfinite(args.duration):
+        raise UsageError(f"--duration: {args.duration:g} is out of range: expected a number > 0")
+    if args.workers < 0 or (args.workers and args.scheduler):
+        raise UsageError("--workers must be >= 0; give --workers N or --scheduler ADDRESS, not both")
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    say_if_compiling(kernel.run_samples)
+    started = time.monotonic()
+    progress = None if args.quiet else RunProgress()
+    runs = run_benchmark(params, controllers, scenarios, args.duration, args.workers, args.scheduler, progress)
+    title = Path(args.params).name if args.params else "defaults"
+    write_scorecard(out, runs, title)
+    for scenario in scenarios:
+        plot_benchmark(out / f"{scenario.name}.png", scenario.name,
+                       [(run.controller, run.rows) for run in runs if run.scenario == scenario.name], title)
+    print((out / "scorecard.md").read_text().rstrip())
+    print(f"{len(runs)} runs x {args.duration:g} s in {time.monotonic() - started:.1f} s; wrote {out / 'scorecard.csv'}, "
+          f"{out / 'scorecard.md'} and {len(scenarios)} figures")
+
+
+class RunProgress(Progress):
+    """The progress bar of a benchmark: runs done out of runs."""
+
+    def __call__(self, done: int, total: int) -> None:  # type: ignore[override]
+        self.label = f"  {done}/{total} runs"
+        super().__call__(done / total)
+
+
 def cmd_summary(args: argparse.Namespace) -> None:
     recorded = read_samples(args.bag)
     rows, params = recorded.rows, recorded.params
@@ -543,6 +583,20 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("-o", "--output", required=True, metavar="DIR", help="directory for sweep.csv and sweep.png")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)
+    benchmark = sub.add_parser("benchmark", help="the reference stick-slip controllers on the same scenarios, "
+                               "scored into scorecard.csv, scorecard.md and a figure per scenario")
+    _add_params_arguments(benchmark)
+    benchmark.add_argument("--controllers", default="stiff,soft_torque,z_torque", metavar="A,B,...",
+                           help="controllers to score (default stiff,soft_torque,z_torque; pi too)")
+    benchmark.add_argument("--scenarios", default=None, metavar="A,B,...",
+                           help="built-in scenarios (startup_off_bottom, tag_bottom, rpm_step, wob_step, formation: "
+                                "the default, all) and scenario files")
+    benchmark.add_argument("--duration", type=float, default=120.0, metavar="S", help="simulated s per run (120)")
+    benchmark.add_argument("--workers", type=int, default=0, metavar="N", help="a local Dask cluster of N processes")
+    benchmark.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask cluster")
+    benchmark.add_argument("-o", "--output", required=True, metavar="DIR")
+    benchmark.add_argument("--quiet", action="store_true", help="no progress bar")
+    benchmark.set_defaults(func=cmd_benchmark)
     return parser
 
 

@@ -16,7 +16,10 @@ import yaml
 
 from drill_sim.model.parameters import ParameterError, Value, printable, resolve, validate_value
 from drill_sim.model.survey import survey_problem
+from drill_sim.model.drive import CONTROLLERS
 from drill_sim.model.scenario import (
+    CONTROLLER_PARAMETER,
+    STEPPED,
     SETPOINT_KINDS,
     ScenarioEntry,
     SetpointError,
@@ -183,10 +186,10 @@ def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weigh
         where = f"{path}: entry {number}"
         if not isinstance(item, dict):
             raise ConfigError(f"{where}: expected a mapping like {{t: 40, rpm: 180, ramp: 5}}")
-        unknown = set(item) - {"t", "ramp", *SETPOINT_KINDS}
+        unknown = set(item) - {"t", "ramp", *SETPOINT_KINDS, *STEPPED}
         if unknown:
             raise ConfigError(f"{where}: unknown key {sorted(map(repr, unknown))[0]}; allowed: t, ramp, "
-                              + ", ".join(SETPOINT_KINDS))
+                              + ", ".join((*SETPOINT_KINDS, *STEPPED)))
         time = _number(item.get("t"), f"{where}: t", 0.0)
         if time < previous:
             raise ConfigError(f"{where}: t = {time:g} is earlier than the entry before ({previous:g})")
@@ -202,7 +205,15 @@ def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weigh
                     raise ConfigError(f"{where}: {kind}: {error}") from None
         if "wob" in targets and "hook_load" in targets:
             raise ConfigError(f"{where}: give wob or hook_load, not both")
-        entries.append(ScenarioEntry(time, targets, ramp))
+        steps = {}
+        for name in STEPPED:
+            if name in item:
+                try:
+                    value = validate_value(name, item[name])
+                except ParameterError as error:
+                    raise ConfigError(f"{where}: {error}") from None
+                steps[name] = float(CONTROLLERS.index(value)) if name == CONTROLLER_PARAMETER else float(value)
+        entries.append(ScenarioEntry(time, targets, ramp, steps))
     return entries
 
 

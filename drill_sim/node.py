@@ -59,7 +59,8 @@ from drill_sim.model.scenario import (
     clip_torque_setpoint,
     setpoint_limit,
 )
-from drill_sim.model.simulation import ROCK_PROPERTIES, SAMPLE_DTYPE, Simulation
+from drill_sim.model.scenario import ROCK_PROPERTIES
+from drill_sim.model.simulation import SAMPLE_DTYPE, Simulation
 from drill_sim.model.stepper import MODE_NAMES
 from drill_sim.pacing import Pacer
 from drill_sim.topics import (

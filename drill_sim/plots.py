@@ -205,3 +205,20 @@ def plot_samples(values: Sequence[float], name: str, table: Mapping[str, np.ndar
                         fontsize="small")
     figure.savefig(path, dpi=DPI)
     plt.close(figure)
+
+
+def plot_benchmark(path: Path, scenario: str, runs: Sequence[tuple[str, np.ndarray]], title: str = "") -> None:
+    """Bit speed over time, one line per controller, each with its surface speed (thin, dashed)."""
+    figure, axis = plt.subplots(figsize=(12, 5), dpi=DPI, constrained_layout=True)
+    for index, (controller, rows) in enumerate(runs):
+        colour = f"C{index}"
+        axis.plot(rows["time"], rows["angular_velocity"] / RPM_TO_RAD_S, color=colour, lw=0.8, label=f"{controller}: bit")
+        axis.plot(rows["time"], rows["surface_speed"] / RPM_TO_RAD_S, color=colour, lw=0.6, ls="--",
+                  label=f"{controller}: surface")
+    axis.set_xlabel("simulated time, s")
+    axis.set_ylabel("rpm")
+    axis.set_title(f"{scenario}" + (f" ({title})" if title else ""))
+    axis.legend(loc="upper right", fontsize="x-small", ncol=2)
+    axis.grid(alpha=0.3)
+    figure.savefig(path, dpi=DPI)
+    plt.close(figure)

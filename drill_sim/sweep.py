@@ -235,16 +235,16 @@ def run_cases(cases: Sequence[Mapping[str, Value]], duration: float, settle: flo
             if progress is not None:
                 progress(index + 1, len(chunks))
     else:
-        for index, result in _on_dask(chunks, duration, settle, workers, scheduler):
+        for index, result in on_dask(_dask_chunk, [(chunk, duration, settle) for chunk in chunks], workers, scheduler):
             results[index] = result
             if progress is not None:
                 progress(sum(r is not None for r in results), len(chunks))
     return {column: np.concatenate([r[column] for r in results]) for column in COLUMNS}
 
 
-def _on_dask(chunks: Sequence[Sequence[Mapping[str, Value]]], duration: float, settle: float, workers: int,
-             scheduler: str | None):
-    """(chunk index, result) as chunks finish; Dask reruns the chunk of a worker that dies."""
+def on_dask(function: Callable, tasks: Sequence[tuple], workers: int, scheduler: str | None):
+    """(task index, ``function(*task)``) as tasks finish, on a local Dask cluster of ``workers`` processes or
+    on the cluster at ``scheduler``; Dask reruns the task of a worker that dies."""
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -259,8 +259,8 @@ def _on_dask(chunks: Sequence[Sequence[Mapping[str, Value]]], duration: float, s
             except (OSError, TimeoutError, ValueError) as error:
                 raise ConfigError(f"--scheduler {scheduler}: cannot connect ({error})") from None
         with client:
-            futures = {client.submit(_dask_chunk, chunk, duration, settle, pure=False, retries=3): index
-                       for index, chunk in enumerate(chunks)}
+            futures = {client.submit(function, *task, pure=False, retries=3): index
+                       for index, task in enumerate(tasks)}
             for future in as_completed(futures):
                 yield futures[future], future.result()
     finally:

@@ -19,9 +19,8 @@ import numpy as np
 from drill_sim.model.lumped import bit_rock_from
 from drill_sim.model.parameters import Value, defaults
 from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
-from drill_sim.model.scenario import HOOK_LOAD, RPM, TORQUE, WOB
+from drill_sim.model.scenario import HOOK_LOAD, ROCK_PROPERTIES, RPM, TORQUE, WOB
 from drill_sim.model.simulation import (
-    ROCK_PROPERTIES,
     SAMPLE_DTYPE,
     AppliedSetpoint,
     Simulation,

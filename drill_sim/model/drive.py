@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 from .parameters import Value
 
+from .scenario import CONTROLLER_PARAMETER  # noqa: F401  (named here for callers too)
+
 CONTROLLERS = ("pi", "stiff", "soft_torque", "z_torque")
-CONTROLLER_PARAMETER = "top_drive.controller"
 
 
 @dataclass(frozen=True)

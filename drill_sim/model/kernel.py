@@ -179,7 +179,8 @@ def drive_step(drive, dt, omega_o, omega_top, controller):
     estimate = tau_m - (omega_top - previous) / dt_td
     slow += (1.0 - highpass_decay) * (estimate - slow)
     band += (1.0 - lowpass_decay) * (estimate - slow - band)
-    reference = omega_o - gain * band / impedance if gain > 0.0 else omega_o
+    # the impedance feedback slows the drive down to rest at most, never backwards
+    reference = max(0.0, omega_o - gain * band / impedance) if gain > 0.0 else omega_o
     tau_m, integral = top_drive_torque(drive, dt, reference - omega_top, integral)
     return tau_m, integral, omega_top, slow, band
 

@@ -18,6 +18,21 @@ def stick_slip_severity(angular_velocity: np.ndarray) -> float:
     return float(np.max(angular_velocity) - np.min(angular_velocity)) / (2.0 * mean)
 
 
+def rolling_severity(time: np.ndarray, angular_velocity: np.ndarray, window: float = METRICS_WINDOW) -> np.ndarray:
+    """``stick_slip_severity`` over the trailing ``window`` seconds at each sample (over the samples so far
+    until a whole window has passed), as the node publishes it; from the trace alone, so that it scores bags.
+    A bit that has not turned at all in the window is the worst case, inf (the published metric says 0)."""
+    speed = np.asarray(angular_velocity, dtype=float)
+    if len(speed) < 2:
+        return np.zeros(len(speed))
+    width = max(1, round(window / float(np.median(np.diff(time)))))
+    padded = np.concatenate([np.full(width - 1, np.nan), speed])
+    view = np.lib.stride_tricks.sliding_window_view(padded, width)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.nanmean(view, axis=1)
+        return np.where(mean > 0, (np.nanmax(view, axis=1) - np.nanmin(view, axis=1)) / (2.0 * mean), np.inf)
+
+
 def peak_to_peak_ratio(angular_velocity: np.ndarray) -> float:
     """(max - min) / mean of the bit speed, the other severity convention in the literature."""
     return 2.0 * stick_slip_severity(angular_velocity)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -11,6 +11,15 @@ from .parameters import Value
 
 RPM, WOB, HOOK_LOAD, TORQUE = "rpm", "wob", "hook_load", "torque"
 SETPOINT_KINDS = (RPM, WOB, HOOK_LOAD)  # what scenario files set; a motor torque comes from a controller's topic
+# Runtime-changeable rock parameters and the BitRock field each sets: changed while running (a new formation,
+# a scenario's step), they are logged and replayed like setpoints.
+ROCK_PROPERTIES = {
+    "rock.intrinsic_specific_energy": "intrinsic_specific_energy",
+    "rock.contact_stress": "contact_stress",
+    "rock.friction_coefficient": "friction_coefficient",
+}
+CONTROLLER_PARAMETER = "top_drive.controller"
+STEPPED = (*ROCK_PROPERTIES, CONTROLLER_PARAMETER)  # the runtime parameters a scenario may step
 
 
 class SetpointError(ValueError):
@@ -46,11 +55,13 @@ def check_setpoint(kind: str, value: float, limit: float) -> float:
 
 @dataclass(frozen=True)
 class ScenarioEntry:
-    """From ``time`` on, move the named setpoints to their targets over ``ramp`` seconds."""
+    """From ``time`` on, move the named setpoints to their targets over ``ramp`` seconds; runtime parameters
+    (STEPPED: the rock's, the drive's controller as its index in CONTROLLERS) step to theirs at ``time``."""
 
     time: float
     targets: Mapping[str, float]
     ramp: float = 0.0
+    steps: Mapping[str, float] = field(default_factory=dict)
 
 
 class _Ramp:
@@ -99,6 +110,11 @@ class Scenario:
                 self.applied_weight.add(entry.time, entry.ramp, entry.targets[WOB])
             if HOOK_LOAD in entry.targets:
                 self.applied_weight.add(entry.time, entry.ramp, submerged_weight - entry.targets[HOOK_LOAD])
+
+    @property
+    def parameter_steps(self) -> list[tuple[float, str, float]]:
+        """(time, parameter, value) of the runtime parameters' steps, in time order."""
+        return [(entry.time, name, value) for entry in self.entries for name, value in entry.steps.items()]
 
     @property
     def end_time(self) -> float:

@@ -16,7 +16,7 @@ from .lumped import RPM_TO_RAD_S
 from .metrics import METRICS_WINDOW
 from .parameters import Value
 from .drive import CONTROLLER_PARAMETER, CONTROLLERS
-from .scenario import HOOK_LOAD, RPM, TORQUE, WOB, Scenario
+from .scenario import HOOK_LOAD, ROCK_PROPERTIES, RPM, TORQUE, WOB, Scenario
 from .stepper import Stepper
 
 SAMPLE_DTYPE = np.dtype([
@@ -30,13 +30,6 @@ KERNEL_ROW = np.dtype([(name, "f8") for name in SAMPLE_DTYPE.names])  # a row of
 PROFILE_RATE = 10.0  # string profiles per simulated second (distributed string)
 
 
-# Runtime-changeable rock parameters and the BitRock field each sets: changed while running,
-# they are logged and replayed like setpoints.
-ROCK_PROPERTIES = {
-    "rock.intrinsic_specific_energy": "intrinsic_specific_energy",
-    "rock.contact_stress": "contact_stress",
-    "rock.friction_coefficient": "friction_coefficient",
-}
 
 
 @dataclass(frozen=True)
@@ -135,13 +128,20 @@ class Simulation:
         speeds = rpms * RPM_TO_RAD_S
         moved = np.flatnonzero((speeds != np.concatenate(([stepper.surface_speed], speeds[:-1])))
                                | (weights != np.concatenate(([stepper.applied_weight], weights[:-1]))))
+        # a parameter step at time t applies from the first sample starting at or after t
+        stepped: dict[int, list[tuple[str, float]]] = {}
+        for time, name, value in scenario.parameter_steps:
+            index = int(np.searchsorted(times, time - 1e-9))
+            if index < samples and (index > 0 or time >= times[0] - 1e-9):
+                stepped.setdefault(index, []).append((name, value))
+        moved = np.union1d(moved, np.array(sorted(stepped), dtype=np.int64))
         submerged = stepper.string.submerged_weight
         applied_speeds, applied_weights = np.empty(samples), np.empty(samples)
         rows, start = [], 0
         for i in moved.tolist():
             speed_changes = speeds[i] != stepper.surface_speed
             weight_changes = not math.isclose(weights[i], stepper.applied_weight, rel_tol=0.0, abs_tol=1e-9)
-            if not (speed_changes or weight_changes):
+            if not (speed_changes or weight_changes or i in stepped):
                 continue
             applied_speeds[start:i], applied_weights[start:i] = stepper.surface_speed, stepper.applied_weight
             if i > start:
@@ -151,6 +151,8 @@ class Simulation:
                 self.apply(RPM, float(rpms[i]))
             if weight_changes:
                 self.apply(HOOK_LOAD, submerged - float(weights[i]))
+            for name, value in stepped.get(i, ()):
+                self.apply(name, value)
         applied_speeds[start:], applied_weights[start:] = stepper.surface_speed, stepper.applied_weight
         rows.append(self._block(applied_speeds[start:], applied_weights[start:]))
         return np.concatenate(rows)

@@ -1,0 +1,200 @@
+"""``drill_sim benchmark``: the industry's reference controllers on the same scenarios, scored (DESIGN §5).
+
+Each controller of ``top_drive.controller`` runs each scenario on the drive with inertia, all runs together
+(threads of this process, the kernel releasing the GIL, or a Dask cluster as sweeps do), and every run is
+scored from its trace alone, so that a bag of any run (the live node's, a user's controller) scores the
+same way. Built-in scenarios, each ``DURATION`` s from the params' own setpoints (rpm_o, W_o):
+
+- ``startup_off_bottom``: hanging off bottom, the surface ramped from rest to rpm_o over 10 s, the
+  controller on from the start;
+- ``tag_bottom``: rotating off bottom at rpm_o, the controller on at 10 s, then slacked off to W_o over
+  20 s from 30 s;
+- ``rpm_step``: drilling at rpm_o and W_o, the controller on at 30 s, the rpm doubled over 5 s at 60 s;
+- ``wob_step``: the same with the weight raised by half over 2 s at 60 s;
+- ``formation``: the same with a hard stringer (intrinsic specific energy and contact stress doubled) 60-70 s.
+
+Until its switch-on a run turns on the stiff loop, as the rig did before the controller was switched on,
+so that the scores from switch-on (time to mitigate) measure the controller against an established cycle.
+A scenario file runs its controller from the start.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from drill_sim.config import ConfigError, load_scenario
+from drill_sim.model.lumped import RPM_TO_RAD_S
+from drill_sim.model.metrics import mechanical_specific_energy, rolling_severity, stick_fraction
+from drill_sim.model.parameters import Value, resolve
+from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
+from drill_sim.model.scenario import RPM, WOB, ScenarioEntry
+from drill_sim.model.simulation import Simulation
+from drill_sim.model.stepper import STICK, Stepper
+
+REFERENCES = ("stiff", "soft_torque", "z_torque")
+BASE_LOOP = "stiff"  # the drive's loop before a controller is switched on
+BUILT_IN = ("startup_off_bottom", "tag_bottom", "rpm_step", "wob_step", "formation")
+DURATION = 120.0
+MITIGATED = 0.5  # severity below which stick-slip counts as mitigated
+
+# (column, unit, heading of scorecard.md); the CSV names a column "name [unit]"
+SCORES = (("stick_fraction", "", "stick fraction"), ("severity", "", "severity, last 20 s"),
+          ("time_to_mitigate", "s", "time to mitigate, s"), ("peak_surface_torque", "kN m", "peak surface torque, kN m"),
+          ("peak_bit_rpm", "rpm", "peak bit rpm"), ("mean_rop", "m/h", "mean ROP, m/h"),
+          ("mse", "MPa", "MSE, MPa"), ("top_drive_energy", "MJ", "top-drive energy, MJ"))
+
+
+@dataclass(frozen=True)
+class BenchmarkScenario:
+    """Timed setpoints and the parameters they need (an off-bottom start), scored from ``switch_on``."""
+
+    name: str
+    entries: Sequence[ScenarioEntry]
+    overrides: Mapping[str, Value] = field(default_factory=dict)
+    switch_on: float = 0.0
+
+
+def built_in_scenarios(params: Mapping[str, Value]) -> dict[str, BenchmarkScenario]:
+    rpm, weight = float(params["surface.rpm"]), float(params["surface.wob"])
+    hanging = {"sim.initial_state": "off_bottom"}
+    drilling = ScenarioEntry(0.0, {RPM: rpm, WOB: weight})
+    rock = {name: 2.0 * float(params[name]) for name in ("rock.intrinsic_specific_energy", "rock.contact_stress")}
+    scenarios = [
+        BenchmarkScenario("startup_off_bottom", [ScenarioEntry(0.0, {RPM: 0.0}), ScenarioEntry(1.0, {RPM: rpm}, 10.0)],
+                          hanging),
+        BenchmarkScenario("tag_bottom", [ScenarioEntry(0.0, {RPM: rpm}), ScenarioEntry(30.0, {WOB: weight}, 20.0)],
+                          hanging, 10.0),
+        BenchmarkScenario("rpm_step", [drilling, ScenarioEntry(60.0, {RPM: 2.0 * rpm}, 5.0)], {}, 30.0),
+        BenchmarkScenario("wob_step", [drilling, ScenarioEntry(60.0, {WOB: 1.5 * weight}, 2.0)], {}, 30.0),
+        BenchmarkScenario("formation", [drilling, ScenarioEntry(60.0, {}, 0.0, rock), ScenarioEntry(
+            70.0, {}, 0.0, {name: float(params[name]) for name in rock})], {}, 30.0),
+    ]
+    return {scenario.name: scenario for scenario in scenarios}
+
+
+def scenarios_from(names: Sequence[str], params: Mapping[str, Value]) -> list[BenchmarkScenario]:
+    """Built-in scenarios by name, scenario files by path (named after the file)."""
+    built_in = built_in_scenarios(params)
+    chosen = []
+    for name in names:
+        if name in built_in:
+            chosen.append(built_in[name])
+        elif name.endswith((".yaml", ".yml")):
+            submerged = Stepper(params).string.submerged_weight
+            chosen.append(BenchmarkScenario(Path(name).stem, load_scenario(name, params, submerged)))
+        else:
+            raise ConfigError(f"--scenarios {name}: expected one of {', '.join(BUILT_IN)} or a scenario file (.yaml)")
+    return chosen
+
+
+def case_parameters(params: Mapping[str, Value], controller: str, scenario: BenchmarkScenario) -> dict[str, Value]:
+    """The params of one run: the drive with inertia, its loop at the start, what the scenario needs."""
+    first = controller if scenario.switch_on == 0 else BASE_LOOP
+    return resolve({**params, "top_drive.model": "pi", "top_drive.controller": first, **scenario.overrides})
+
+
+def run_case(params: Mapping[str, Value], controller: str, scenario: BenchmarkScenario, duration: float) -> np.ndarray:
+    """One scored run: the output samples of ``scenario`` for ``duration`` s, ``controller`` on at switch-on."""
+    sim = Simulation(params)
+    switch = [ScenarioEntry(scenario.switch_on, {}, 0.0, {CONTROLLER_PARAMETER: float(CONTROLLERS.index(controller))})]
+    entries = [*scenario.entries, *(switch if scenario.switch_on > 0 else [])]
+    return sim.run(round(duration * sim.publish_rate), sim.stepper.scenario(entries))
+
+
+def score(rows: np.ndarray, bit_radius: float, switch_on: float = 0.0) -> dict[str, float]:
+    """The scorecard's numbers of one run, from its samples after ``switch_on``: stick fraction; severity
+    (max - min)/(2 mean) of the bit speed over the last 20 s; the time from switch-on after which the 20-s
+    severity stays below 0.5 (inf if it does not at the end); peaks of surface torque and bit rpm; mean ROP;
+    MSE at the bit; the energy the top drive delivered, the integral of motor torque x surface speed."""
+    run = rows[rows["time"] >= switch_on]
+    time, speed = run["time"], run["angular_velocity"]
+    severity = rolling_severity(time, speed)
+    above = np.flatnonzero(severity >= MITIGATED)
+    if not len(above):
+        mitigated = 0.0
+    elif above[-1] == len(run) - 1:
+        mitigated = math.inf
+    else:
+        mitigated = float(time[above[-1] + 1] - switch_on)
+    interval = float(np.median(np.diff(time))) if len(time) > 1 else 0.0
+    power = run["motor_torque"] * run["surface_speed"]
+    return {
+        "stick_fraction": stick_fraction(run["mode"] == STICK),
+        "severity": float(severity[-1]),
+        "time_to_mitigate": mitigated,
+        "peak_surface_torque": float(np.max(run["surface_torque"])) / 1e3,
+        "peak_bit_rpm": float(np.max(speed)) / RPM_TO_RAD_S,
+        "mean_rop": float(np.mean(run["rate_of_penetration"])) * 3600.0,
+        "mse": mechanical_specific_energy(run["weight"], run["torque"], speed, run["rate_of_penetration"],
+                                          bit_radius) / 1e6,
+        "top_drive_energy": float(np.sum(power)) * interval / 1e6,
+    }
+
+
+@dataclass(frozen=True)
+class BenchmarkRun:
+    controller: str
+    scenario: str
+    rows: np.ndarray
+    scores: dict[str, float]
+
+
+def _run_task(params: Mapping[str, Value], controller: str, scenario: BenchmarkScenario, duration: float
+              ) -> np.ndarray:
+    return run_case(params, controller, scenario, duration)
+
+
+def run_benchmark(params: Mapping[str, Value], controllers: Sequence[str], scenarios: Sequence[BenchmarkScenario],
+                  duration: float = DURATION, workers: int = 0, scheduler: str | None = None,
+                  progress: Callable[[int, int], None] | None = None) -> list[BenchmarkRun]:
+    """Every controller on every scenario, scenario by scenario in the order given."""
+    cases = [(case_parameters(params, controller, scenario), controller, scenario)
+             for scenario in scenarios for controller in controllers]
+    tasks = [(case, controller, scenario, duration) for case, controller, scenario in cases]
+    results: list[np.ndarray | None] = [None] * len(tasks)
+
+    def done(index: int, rows: np.ndarray) -> None:
+        results[index] = rows
+        if progress is not None:
+            progress(sum(r is not None for r in results), len(tasks))
+
+    if workers or scheduler is not None:
+        from drill_sim.sweep import on_dask
+
+        for index, rows in on_dask(_run_task, tasks, workers, scheduler):
+            done(index, rows)
+    else:
+        with ThreadPoolExecutor(max_workers=2) as pool:  # the kernel runs without the GIL
+            for index, future in enumerate([pool.submit(_run_task, *task) for task in tasks]):
+                done(index, future.result())
+    radius = float(params["bit.radius"])
+    return [BenchmarkRun(controller, scenario.name, rows, score(rows, radius, scenario.switch_on))
+            for (_, controller, scenario), rows in zip(cases, results)]
+
+
+def write_scorecard(directory: Path, runs: Sequence[BenchmarkRun], title: str) -> None:
+    """scorecard.csv (a header row of names and units) and scorecard.md (one table, controller x scenario)."""
+    with open(directory / "scorecard.csv", "w", newline="") as file:
+        writer = csv.writer(file)
+        writer.writerow(["scenario", "controller"] + [f"{name} [{unit}]" if unit else name for name, unit, _ in SCORES])
+        for run in runs:
+            writer.writerow([run.scenario, run.controller] + [repr(run.scores[name]) for name, _, _ in SCORES])
+    lines = [f"# Controller benchmark: {title}", "",
+             "| scenario | controller | " + " | ".join(heading for _, _, heading in SCORES) + " |",
+             "|---|---|" + "---:|" * len(SCORES)]
+    for run in runs:
+        cells = [_cell(name, run.scores[name]) for name, _, _ in SCORES]
+        lines.append(f"| {run.scenario} | {run.controller} | " + " | ".join(cells) + " |")
+    (directory / "scorecard.md").write_text("\n".join(lines) + "\n")
+
+
+def _cell(name: str, value: float) -> str:
+    if math.isinf(value):
+        return "not mitigated" if name == "time_to_mitigate" else "-"
+    return f"{value:.2f}" if name in ("stick_fraction", "severity") else f"{value:.4g}"
