@@ -7,7 +7,7 @@ config at 60 rpm / 80 kN: stick-slip; lossless, and the 3000 m string with dampi
 End to end: `drill_sim simulate` as a new process (compile cache warm), every output topic at
 100 Hz into a bag, for --duration and for --long simulated seconds (the fixed costs of a process,
 ~0.6 s of start, imports and loading the cached kernel, weigh less in a long run). The old pure-Python
-stepper measured 915 ns/step on this machine.
+stepper measured 915 ns/step on this machine. The deviated wells add the wall friction's cost per pipe node.
 """
 from __future__ import annotations
 
@@ -32,6 +32,8 @@ CASES = {
     "distributed, lossless": ("default.yaml", ["string.model=distributed"]),
     "distributed 3000 m, k_t = 0.5, k_a = 50": ("field_3000m_distributed.yaml",
                                                 ["string.pipe_torsional_damping=0.5", "string.pipe_axial_damping=50"]),
+    "well_a, off bottom, stiff drive": ("well_a.yaml", ["top_drive.controller=stiff"]),
+    "well_b, off bottom": ("well_b.yaml", []),
 }
 
 
@@ -60,8 +62,13 @@ def main() -> None:
         started = time.perf_counter()
         stepper.advance(steps)
         elapsed = time.perf_counter() - started
+        per_node = ""
+        if stepper.on_wall:  # wall friction: the cost per pipe node and step, both modes' nodes counted
+            grid = stepper.pipe_grid
+            nodes = grid.torsional_nodes + grid.axial_nodes
+            per_node = f", {elapsed / steps * 1e9 / nodes:.2f} ns per node-step ({nodes} pipe nodes)"
         print(f"stepper, {name}: {elapsed / steps * 1e9:6.1f} ns per step, {args.duration / elapsed:8.0f}x real time "
-              f"({1 / stepper.dt:.0f} steps per simulated s)")
+              f"({1 / stepper.dt:.0f} steps per simulated s){per_node}")
     for duration in (args.duration, args.long):
         for name, (config, overrides) in CASES.items():
             elapsed, size = simulate(config, overrides, duration)

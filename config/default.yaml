@@ -1,4 +1,4 @@
-# The field case of DESIGN §3: 1000 m of 5" drill pipe (ID 4.276"), 200 m of 6 3/4" x 2.81" collars,
+# The field case of docs/interfaces.md: 1000 m of 5" drill pipe (ID 4.276"), 200 m of 6 3/4" x 2.81" collars,
 # an 8 1/2" six-blade PDC bit, 60 rpm and 80 kN on bit. `drill_sim info --params config/default.yaml`
 # prints t* = 0.371 s, psi = 17.9 and the axial instability below 126 rpm.
 /**:

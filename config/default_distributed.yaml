@@ -1,4 +1,4 @@
-# The default field case of config/default.yaml with the drill pipe as a wave-carrying body (DESIGN 1b):
+# The default field case of config/default.yaml with the drill pipe as a wave-carrying body (docs/distributed.md):
 # 1000 m of 5" pipe carrying torsional (3172 m/s) and axial (5135 m/s) waves, lossless, on the same 200 m
 # of collars and 8 1/2" bit at 60 rpm and 80 kN. First torsional mode 0.384 Hz against the lumped spring's
 # 0.429 Hz (`drill_sim info --params config/default_distributed.yaml` prints both).

@@ -1,4 +1,4 @@
-# 3000 m of the same 5" drill pipe as a wave-carrying body (DESIGN 1b) on the default collars and bit,
+# 3000 m of the same 5" drill pipe as a wave-carrying body (docs/distributed.md) on the default collars and bit,
 # at 120 rpm and 80 kN: the pipe's inertia (280 kg m^2) is twice the BHA's, the first torsional mode is
 # 0.21 Hz. The mud damps the pipe lightly (0.01 N m s/rad per m: a torsional wave keeps
 # exp(-0.01 * 3000 / (2 * 295.94)) = 95 % of its amplitude over one travel), and the string starts

@@ -2,9 +2,9 @@
 # 3 deg/30 m to 60 deg (end of build at 2100 m MD), tangent to 2500 m MD; casing shoe at 1000 m, 8 1/2" hole.
 # 2270 m of 5" x 4.276" drill pipe touching the wall at its body (tool-joint diameter = 5") on 230 m of
 # 5 3/4" x 2 13/16" collars; mud 1200 kg/m^3; wall friction cased 0.40/0.22, open hole 0.45/0.25.
-# The bit hangs off bottom and the stiff top drive (2000 kg m^2) turns the string at 60 rpm: the drag along
-# the string, not the bit, makes the stick-slip. `drill_sim info --params config/well_a.yaml` prints the
-# torque and drag.
+# The bit hangs off bottom and the stiff speed loop (top_drive.controller: stiff) of a 2000 kg m^2 top drive
+# turns the string at 60 rpm: the drag along the string, not the bit, makes the stick-slip.
+# `drill_sim info --params config/well_a.yaml` prints the torque and drag and each controller's reflection.
 /**:
   ros__parameters:
     string:
@@ -33,4 +33,5 @@
       time_step: 0.002
     top_drive:
       model: pi
+      controller: stiff
       inertia: 2000.0

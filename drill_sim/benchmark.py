@@ -1,4 +1,4 @@
-"""``drill_sim benchmark``: the industry's reference controllers on the same scenarios, scored (DESIGN §5).
+"""``drill_sim benchmark``: the industry's reference controllers on the same scenarios, scored (docs/tools.md).
 
 Each controller of ``top_drive.controller`` runs each scenario on the drive with inertia, all runs together
 (threads of this process, the kernel releasing the GIL, or a Dask cluster as sweeps do), and every run is

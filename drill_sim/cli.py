@@ -1,4 +1,4 @@
-"""``drill_sim``: the offline tools (DESIGN §5).
+"""``drill_sim``: the offline tools (docs/tools.md).
 
 Every user error ends in one line on stderr and exit status 2, never a traceback.
 """
@@ -130,7 +130,7 @@ def drive_info(stepper) -> list[str]:
 
 
 def wellbore_info(stepper) -> list[str]:
-    """The well's path and its soft-string torque and drag (DESIGN 1c), off bottom."""
+    """The well's path and its soft-string torque and drag (docs/wellbore.md), off bottom."""
     params, path, grid = stepper.params, stepper.path, stepper.pipe_grid
     bit_md = grid.length + float(params["string.bha_length"])
     if path.vertical:

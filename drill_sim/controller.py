@@ -53,7 +53,7 @@ from msg_adapters.ros import QOS
 MODES = ("passthrough", "torque_feedback")
 GEOMETRY_OVERRIDES = ("string.torsional_stiffness", "string.inertia")
 # Reader queue of surface/torque: 10 s of samples at 100 Hz. The simulator's writer keeps the last 10
-# (DESIGN §3); a reader queue that short loses samples whenever this process is held up for 10 samples
+# (docs/interfaces.md); a reader queue that short loses samples whenever this process is held up for 10 samples
 # (17 ms at real-time factor 6), and every lost sample bends the band-pass filter's time axis.
 TORQUE_QUEUE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=QOS.reliability,
                           durability=QOS.durability)

@@ -107,7 +107,7 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
 
 
 class DrillSimNode(Node):
-    """The simulator node; see DESIGN §3 for its topics, parameters and services."""
+    """The simulator node; see docs/interfaces.md for its topics, parameters and services."""
 
     def __init__(self) -> None:
         super().__init__("drill_sim")

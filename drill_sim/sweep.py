@@ -1,4 +1,4 @@
-"""``drill_sim sweep``: stick-slip over a grid or a Monte Carlo sample of parameter sets (DESIGN §8).
+"""``drill_sim sweep``: stick-slip over a grid or a Monte Carlo sample of parameter sets (docs/tools.md).
 
 Cases go out in chunks, each chunk one ensemble of the compiled kernel, in this
 process or on a Dask cluster, and come back into one table ordered by case. A case

@@ -1,4 +1,4 @@
-"""Every topic drill_sim reads or writes: its name, type and unit (DESIGN §3).
+"""Every topic drill_sim reads or writes: its name, type and unit (docs/interfaces.md).
 
 Names are relative so that ``-r __ns:=/rig1`` moves a whole rig; bags of the
 offline tools use the root namespace.

@@ -11,7 +11,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from msg_adapters.definitions import UnknownMessageType, split_type
 
-# DESIGN §3: reliable, keep-last 10, volatile for every drill_sim topic.
+# docs/interfaces.md: reliable, keep-last 10, volatile for every drill_sim topic.
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.VOLATILE)
 

@@ -158,7 +158,7 @@ def test_cdr_templates_equal_rclpy_serialization(msgtype):
 
 def test_the_node_encoder_gives_what_rclpy_serializes_and_the_bag_batch():
     """The node publishes one sample at a time through SampleEncoder: each topic's bytes are those of the
-    rclpy message built from the sample as DESIGN §3 describes the topic, and those of the bag's batch."""
+    rclpy message built from the sample as docs/interfaces.md describes the topic, and those of the bag's batch."""
     from geometry_msgs.msg import TwistStamped, WrenchStamped
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock

@@ -1,4 +1,4 @@
-"""`drill_sim info` and `simulate` from a user's point of view, bad input included (DESIGN §6)."""
+"""`drill_sim info` and `simulate` from a user's point of view, bad input included (README.md)."""
 from __future__ import annotations
 
 import subprocess

@@ -1,4 +1,4 @@
-"""Halving dt changes the statistics of the paper's case C by less than 0.5 % (DESIGN §1)."""
+"""Halving dt changes the statistics of the paper's case C by less than 0.5 % (docs/model.md)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""The distributed string of DESIGN §1b: facts D1-D6 against the frequency equation, wave travel,
+"""The distributed string of docs/distributed.md: facts D1-D6 against the frequency equation, wave travel,
 the lumped limit and the paper's averages."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The drive's stick-slip controllers and the torque command (DESIGN §1d): C1-C4 against values worked by
+"""The drive's stick-slip controllers and the torque command (docs/controllers.md): C1-C4 against values worked by
 hand, a wave reflected from the top of the pipe, and the well where they are benchmarked."""
 from __future__ import annotations
 
@@ -170,3 +170,35 @@ def test_a_controller_switched_through_the_parameter_service_is_in_the_bag_and_r
     again = subprocess.run(["drill_sim", "resimulate", str(bag), "-o", str(tmp_path / "again")], capture_output=True,
                            text=True, env=cli_env(), timeout=300)
     assert again.returncode == 0 and "bit for bit" in again.stdout, again.stdout + again.stderr
+
+
+def test_the_node_takes_motor_torques_clips_those_over_the_limit_and_counts_them(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ros_helpers import Client, NodeProcess
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+
+    from drill_sim.bags.simulation_bag import read_samples
+
+    bag = tmp_path / "torque"
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}", "top_drive.model:=pi",
+                       "top_drive.command:=torque", params="default_distributed.yaml")
+    client = Client("torque")
+    clock = client.subscribe("/clock", Clock)
+    status = client.subscribe("/diagnostics", DiagnosticArray)
+    command = client.publisher("/surface/torque_setpoint", Float64)
+    values = lambda: {v.key: v.value for v in status[-1][1].status[0].values} if status else {}  # noqa: E731
+    try:
+        client.wait_for(lambda: len(clock) > 100, 30.0, "/clock")
+        client.wait_for_subscribers(command)
+        for torque in (7000.0, float("nan"), 1e6):
+            command.publish(Float64(data=torque))
+        client.wait_for(lambda: values().get("clipped_torque_setpoints") == "1", 10.0, "the clipped torque counted")
+        assert values()["rejected_torque_setpoints"] == "1"
+    finally:
+        assert node.stop() == 0, node.output
+        client.close()
+    rows = read_samples(bag).rows
+    motor = rows["motor_torque"]
+    assert 7000.0 in motor and motor[-1] == 60e3  # the command, then the motor's limit
+    assert "torque setpoint 1e+06 N m clipped to the motor limit 60000" in node.output

@@ -1,4 +1,4 @@
-"""Fuzzing every input boundary with hypothesis (DESIGN §9), a fixed-seed subset; bench/fuzz.py runs
+"""Fuzzing every input boundary with hypothesis (docs/testing.md), a fixed-seed subset; bench/fuzz.py runs
 more than 1000 cases per boundary. Each case ends in a one-line reason (exit 2), the value refused and
 counted, or whatever could be read; never a traceback, never a NaN in an output."""
 from __future__ import annotations

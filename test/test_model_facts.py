@@ -1,4 +1,4 @@
-"""The facts of DESIGN §1 that the implementation must reproduce."""
+"""The facts of docs/model.md that the implementation must reproduce."""
 from __future__ import annotations
 
 import math

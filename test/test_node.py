@@ -1,4 +1,4 @@
-"""The live node: a real `drill_sim_node` process driven and read over real topics (DESIGN §3, §4, §6)."""
+"""The live node: a real `drill_sim_node` process driven and read over real topics (docs/interfaces.md, §4, §6)."""
 from __future__ import annotations
 
 import math
@@ -81,7 +81,8 @@ def driven(tmp_path_factory):
             if not data["/diagnostics"]:
                 return {}
             return {v.key: v.value for v in data["/diagnostics"][-1][1].status[0].values}
-        client.wait_for(lambda: rejected().get("rejected_setpoints") == "9", 10.0, "9 rejected setpoints")
+        # three bad values on each input, and a motor torque sent while the drive follows rpm setpoints
+        client.wait_for(lambda: rejected().get("rejected_setpoints") == "12", 10.0, "12 rejected setpoints")
         data["diagnostics"] = rejected()
         time.sleep(0.5)
         data["running_after_bad_input"] = node.process.poll() is None
@@ -120,7 +121,7 @@ def test_clock_is_monotonic_and_matches_the_stamps(driven):
 
 def test_client_receives_the_samples_in_order_and_all_but_one_in_a_thousand(driven):
     """Every sample from the first the client heard to the last published, in order, without repeats, but
-    for at most one in a thousand. The writers keep the last 10 (DESIGN §3): 10 ms at factor 10, so a
+    for at most one in a thousand. The writers keep the last 10 (docs/interfaces.md): 10 ms at factor 10, so a
     reader acknowledging later than that loses the sample, and on this VM a reader's DDS thread is
     sometimes held up that long (one fresh-clone run in some twenty-five lost one /bit/twist sample).
     That the node publishes every sample is the bag's to show
@@ -201,12 +202,14 @@ def test_bad_setpoints_are_rejected_and_counted(driven):
     assert diag["rejected_rpm_setpoints"] == "3"
     assert diag["rejected_hook_load_setpoints"] == "3"
     assert diag["rejected_wob_setpoints"] == "3"
+    assert diag["rejected_torque_setpoints"] == "3" and diag["clipped_torque_setpoints"] == "0"
     assert {"mode", "sim_time", "target_real_time_factor", "achieved_real_time_factor", "overruns",
             "stick_slip_severity"} <= set(diag)
     assert float(diag["target_real_time_factor"]) == FACTOR
     # one throttled warning per input names the first bad value
     for kind in ("rpm", "hook_load", "wob"):
         assert f"{kind} setpoint nan is not a finite number; keeping the previous value" in driven["output"]
+    assert "torque setpoint nan ignored: top_drive.command is speed" in driven["output"]
     assert driven["/surface/rpm"][-1][1].data == pytest.approx(180.0)
 
 

@@ -62,16 +62,23 @@ def test_colcon_build_puts_each_console_script_into_lib_drill_sim(tmp_path):
     assert (install / "share" / "drill_sim" / "config" / "scenarios" / "rpm_step.yaml").is_file()
 
 
-def test_readme_lists_every_parameter_and_topic():
-    from drill_sim.model.parameters import PARAMETERS
-    from drill_sim.topics import BAG_TOPICS, DIAGNOSTICS, PROFILE_TOPICS, RPM_REFERENCE
+def test_the_docs_list_every_parameter_and_topic():
+    """docs/interfaces.md is what docs/make_tables.py makes of the parameter table and topics.py, and the
+    README names every topic a user of the node meets."""
+    sys.path.insert(0, str(ROOT / "docs"))
+    from make_tables import tables
 
+    from drill_sim.model.parameters import PARAMETERS
+    from drill_sim.topics import DIAGNOSTICS, INPUTS, PROFILE_TOPICS, SAMPLE_TOPICS
+
+    interfaces = (ROOT / "docs" / "interfaces.md").read_text()
+    assert interfaces == tables(), "run .venv/bin/python docs/make_tables.py"
+    assert all(f"`{spec.name}`" in interfaces for spec in PARAMETERS)
     readme = (ROOT / "README.md").read_text()
     assert readme.index("make demo") < readme.index("make test") < readme.index("colcon build")
-    for spec in PARAMETERS:
-        assert f"`{spec.name}`" in readme, spec.name
-    for topic in BAG_TOPICS + PROFILE_TOPICS + (DIAGNOSTICS, RPM_REFERENCE):
-        assert f"`{topic.name}`" in readme, topic.name
+    for topic in INPUTS + SAMPLE_TOPICS + PROFILE_TOPICS + (DIAGNOSTICS,):
+        assert f"`{topic.name}`" in readme or f"{topic.name}`" in readme, topic.name
+    assert len(readme.splitlines()) <= 300 and "DESIGN" not in readme
 
 
 def test_no_unused_imports_or_undefined_names():
@@ -81,19 +88,23 @@ def test_no_unused_imports_or_undefined_names():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_readme_figures_are_the_benchmarks_output():
-    """Every quoted benchmark block of the README is the latest output of its script (bench/results),
+def test_the_docs_figures_are_the_benchmarks_output():
+    """Every quoted benchmark block of the README and docs/ is the latest output of its script (bench/results),
     its words are the script's own, and every topic count is the number of output topics."""
     import re
 
     from drill_sim.topics import SAMPLE_TOPICS
 
-    readme = (ROOT / "README.md").read_text()
-    blocks = re.findall(r"```text\n\$ \.venv/bin/python (bench/(\w+)\.py)\n(.*?)```", readme, re.S)
+    sys.path.insert(0, str(ROOT / "bench"))
+    from quote import documents
+
+    text = "".join(document.read_text() for document in documents())
+    blocks = re.findall(r"```text\n\$ \.venv/bin/python (bench/(\w+)\.py)\n(.*?)```", text, re.S)
     assert {name for _, name, _ in blocks} >= {"simulate_speed", "sweep_speed", "node_timing", "bag_throughput",
                                                "play_timing", "fuzz", "kills", "soak", "string_models",
-                                               "controller"}
+                                               "controller", "benchmark"}
     helpers = "".join((ROOT / "test" / name).read_text() for name in ("fuzz_targets.py", "kill_targets.py"))
+    helpers += (ROOT / "drill_sim" / "benchmark.py").read_text()  # the scorecard's headings
     for script, name, body in blocks:
         results = (ROOT / "bench" / "results" / f"{name}.txt").read_text().splitlines()
         source = (ROOT / script).read_text() + helpers

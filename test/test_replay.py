@@ -1,4 +1,4 @@
-"""Replay and recording tools with real processes and real topics (DESIGN §3, §4, §6)."""
+"""Replay and recording tools with real processes and real topics (docs/interfaces.md, §4, §6)."""
 from __future__ import annotations
 
 import os
@@ -132,7 +132,7 @@ def test_play_delivers_every_message_in_order_with_the_recorded_spacing(node_bag
     received = np.array([t for t, _ in clock])
     logged = np.array([t for t, _ in recorded["/clock"]]) * 1e-9
     error = np.abs(np.diff(received) - np.diff(logged) / rate)
-    # No absolute wall-clock figure (DESIGN §9): the spacing error is compared with the wake-up lag of a
+    # No absolute wall-clock figure (docs/testing.md): the spacing error is compared with the wake-up lag of a
     # bare Python sleep loop measured now, on the same machine, with the same subscriber spinning.
     baseline = sleep_loop_lag(0.01, 300)
     # The player has stalls of its own of about 25 ms at p99 on this machine (bench/play_timing.py; the
@@ -333,7 +333,7 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
 
 @pytest.mark.parametrize("delay", [0.3, 1.7, 4.1])
 def test_a_node_killed_at_any_moment_leaves_a_bag_that_repairs_and_resimulates(tmp_path, delay):
-    """DESIGN §4 and §9: after SIGKILL and repair the bag holds every sample up to 1 s before the
+    """docs/recordings.md and §9: after SIGKILL and repair the bag holds every sample up to 1 s before the
     kill and re-runs bit for bit up to its end (bench/kills.py does 10 random moments)."""
     from kill_targets import kill_and_repair
 

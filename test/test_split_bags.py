@@ -1,4 +1,4 @@
-"""Long recordings split like rosbag2 (DESIGN §9): NAME_0.mcap, NAME_1.mcap, ... in one bag directory,
+"""Long recordings split like rosbag2 (docs/testing.md): NAME_0.mcap, NAME_1.mcap, ... in one bag directory,
 each a complete MCAP file, all in metadata.yaml, and every tool reads them."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Sweeps at scale (DESIGN §8): chunks, Dask workers, a killed worker and Monte Carlo give one table."""
+"""Sweeps at scale (docs/tools.md): chunks, Dask workers, a killed worker and Monte Carlo give one table."""
 from __future__ import annotations
 
 import csv

@@ -1,4 +1,4 @@
-"""Deviated wells and wall friction (DESIGN §1c): facts W1-W8 against closed forms worked out here, energy
+"""Deviated wells and wall friction (docs/wellbore.md): facts W1-W8 against closed forms worked out here, energy
 bookkeeping and second runs; the survey as a user gives it."""
 from __future__ import annotations
 

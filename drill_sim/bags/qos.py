@@ -5,7 +5,7 @@ import yaml
 
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
-# DESIGN §3: reliable, keep-last 10, volatile, for every drill_sim topic.
+# docs/interfaces.md: reliable, keep-last 10, volatile, for every drill_sim topic.
 DEFAULT_QOS: list[dict] = [{
     "history": "keep_last",
     "depth": 10,

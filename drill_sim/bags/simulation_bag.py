@@ -120,7 +120,7 @@ class SimulationBagWriter:
     With a ``batch_period`` (wall s) samples, setpoints and profiles wait up to that long and go to
     the MCAP writer together: packing ten rows costs about what packing one does, and the node
     records one sample a tick (at 100 Hz, one row at a time was 2-3 % of a core). The wait adds to
-    the writer's flush interval; both together stay inside DESIGN §4's one second.
+    the writer's flush interval; both together stay inside docs/recordings.md's one second.
     """
 
     def __init__(self, path: str | Path, params: Mapping[str, Value], namespace: str = "/",

@@ -1,4 +1,4 @@
-"""Write rosbag2 bags: a directory with ``metadata.yaml`` and one MCAP file (DESIGN §4).
+"""Write rosbag2 bags: a directory with ``metadata.yaml`` and one MCAP file (docs/recordings.md).
 
 The MCAP records are written here rather than through the ``mcap`` package's
 writer because the simulator's bag path must keep up with the model: fixed-size

@@ -1,4 +1,4 @@
-"""The distributed drill pipe of DESIGN §1b: its grids, impedances and natural frequencies.
+"""The distributed drill pipe of docs/distributed.md: its grids, impedances and natural frequencies.
 
 The pipe carries torsional and axial waves; the kernel transports their Riemann
 invariants on one grid per mode with dx = v dt (Courant number 1), so the pipe

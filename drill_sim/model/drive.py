@@ -1,4 +1,4 @@
-"""The top drive's speed loop and the industry's stick-slip controllers (DESIGN §1d): gains in one place.
+"""The top drive's speed loop and the industry's stick-slip controllers (docs/controllers.md): gains in one place.
 
 Every controller is a PI speed loop K(s) = Kp + Ki/s on the drive's inertia I_TD, run by the kernel at
 the model's time step; they differ in their tuning and in what the loop tracks:

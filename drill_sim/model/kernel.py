@@ -1,4 +1,4 @@
-"""The one compiled implementation of the equations of DESIGN §1 and §1b.
+"""The one compiled implementation of the equations of docs/model.md and §1b.
 
 Every caller steps the model through these functions: one trajectory (the node,
 ``simulate``, ``resimulate``) through ``run_samples``, and many at once (sweeps)
@@ -16,7 +16,7 @@ and ``NUMBA_DISABLE_JIT=1`` runs the very same source as Python:
 
 Both rings have a power-of-two length, so that a slot is an index masked, not divided.
 
-Sign conventions follow DESIGN §1b: x down from the surface, tau the torque and f the
+Sign conventions follow docs/distributed.md: x down from the surface, tau the torque and f the
 axial force that the part above exerts on the part below (f = -tension).
 """
 from __future__ import annotations
@@ -67,7 +67,7 @@ P_AREA = 31             # pi a^2, m^2 (MSE)
 P_INV_DELTA = 32        # 1 / delta, 1/rad
 P_RING_MASK = 33        # rock ring length - 1 (a power of two, at least cells + 1 slots)
 P_PIPE_MASK = 34        # pipe ring length - 1 (a power of two, at least N + 1 slots per mode)
-P_WALL_FRICTION = 35    # 1: a deviated well, the pipe and BHA drag on the wall (DESIGN 1c)
+P_WALL_FRICTION = 35    # 1: a deviated well, the pipe and BHA drag on the wall (docs/wellbore.md)
 P_COUPLED = 36          # 1: the wall force opposes the 2-D sliding velocity (v, r_c omega)
 P_EXPONENTIAL = 37      # 1: mu(u) = mu_k + (mu_s - mu_k) exp(-u/u_c); 0: mu_s below u_c, mu_k above
 P_STRIBECK = 38         # u_c, m/s
@@ -233,7 +233,7 @@ def sliding_friction(static, kinetic, speed, stribeck_speed, exponential):
 
 @njit(**STEP)
 def coulomb_junction(imbalance, inverse_2z, capacity, static, kinetic, radius, other, stribeck_speed, exponential):
-    """Speed of a massless pipe node between two wave segments under Coulomb friction (DESIGN 1c numerics).
+    """Speed of a massless pipe node between two wave segments under Coulomb friction (docs/wellbore.md numerics).
 
     With D_in from above and U_in from below, the free speed is (D_in - U_in)/(2 Z). The node holds (0
     exactly) while the imbalance |D_in - U_in| is within the static capacity mu_s n dx (times r_c for torsion);
@@ -504,7 +504,7 @@ def advance(p, s, ring, pipe, steps):
     torque_setpoint, previous, slow, band = s[S_TORQUE_SETPOINT], s[S_TOP_PREVIOUS], s[S_HIGHPASS], s[S_BANDPASS]
     step = int(s[S_STEP])
     if p[P_STRING_MODEL] == DISTRIBUTED:
-        # A wave-carrying pipe between the top drive and the rigid BHA (DESIGN 1b). D = tau + Z_T omega
+        # A wave-carrying pipe between the top drive and the rigid BHA (docs/distributed.md). D = tau + Z_T omega
         # travels down and U = tau - Z_T omega up, one node per step. Axially D_a = f + Z_A v gains the
         # weight w cos(theta) dx of each node on the way down and U_a = f - Z_A v loses it on the way up; the
         # rows store D_a - G_j and U_a + (G_N - G_j), G_j the axial weight above node j, which the lossless
@@ -518,7 +518,7 @@ def advance(p, s, ring, pipe, steps):
                 pipe_losses(pipe, D_T, U_T, nodes_t, mask, step, loss_t, z_t, 0.0)
             if loss_a > 0.0:
                 pipe_losses(pipe, D_A, U_A, nodes_a, mask, step, loss_a, z_a, gravity)
-            if on_wall:  # a deviated well: the pipe drags on the wall at every node (DESIGN 1c)
+            if on_wall:  # a deviated well: the pipe drags on the wall at every node (docs/wellbore.md)
                 wall_friction(p, pipe, step)
             # After this step D and D_a arrive at the BHA (node N) and U and U_a at the top (node 0);
             # the slots they leave free take the new D(0), D_a(0) and U(L), U_a(L).

@@ -1,4 +1,4 @@
-"""Lumped parameters, scales, dimensionless groups and the steady state (DESIGN §1)."""
+"""Lumped parameters, scales, dimensionless groups and the steady state (docs/model.md)."""
 from __future__ import annotations
 
 import math

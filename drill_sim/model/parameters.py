@@ -1,4 +1,4 @@
-"""The one table of drill_sim parameters (DESIGN §3).
+"""The one table of drill_sim parameters (docs/interfaces.md).
 
 It feeds the ROS parameter declarations of the node, the offline validation of
 params files and the CLI's ``--set`` overrides, so a name, a unit or a range is
@@ -138,7 +138,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
        0.0, 1e9),
     _p("string.axial_damping", 0.0, "N*s/m", "viscous force -c_a*V on the BHA; 0 = the paper's model", 0.0, 1e9),
     _p("string.model", "lumped", "", "lumped: the paper's massless torsional spring; distributed: torsional and "
-       "axial waves in the drill pipe (DESIGN 1b)", choices=("lumped", "distributed")),
+       "axial waves in the drill pipe (docs/distributed.md)", choices=("lumped", "distributed")),
     _p("string.youngs_modulus", 207e9, "Pa", "steel Young's modulus E (axial waves of the distributed string)",
        1e9, 1e12),
     _p("string.pipe_torsional_damping", 0.0, "N*m*s/rad/m", "viscous torque per metre of pipe k_t (distributed "

@@ -1,4 +1,4 @@
-"""Timed setpoint schedules (DESIGN §5) and the setpoint limits of DESIGN §6."""
+"""Timed setpoint schedules (docs/tools.md) and the setpoint limits of README.md."""
 from __future__ import annotations
 
 import math

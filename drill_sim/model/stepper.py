@@ -2,7 +2,7 @@
 
 The equations are in ``kernel`` and only there; this module turns parameters into
 the kernel's arrays (``p``, ``s``, the rock ``ring`` and the ``pipe`` invariants),
-sets the initial state of DESIGN §1 / §1b and names the state for its readers.
+sets the initial state of docs/model.md and names the state for its readers.
 
 The rock surface of one blade sector lives on a uniform grid of angles in a ring
 buffer indexed by absolute angle cell; reading the previous blade's surface at Phi
@@ -119,7 +119,7 @@ class Stepper:
         self.distributed = params["string.model"] == "distributed"
         self.pipe_grid: PipeGrid | None = pipe_grid_from(params, self.dt) if self.distributed else None
         self.path: WellPath = well_path_from(params)
-        self.on_wall = self.distributed and not self.path.vertical  # a deviated well: wall friction (DESIGN 1c)
+        self.on_wall = self.distributed and not self.path.vertical  # a deviated well: wall friction (docs/wellbore.md)
         if self.pipe_grid is not None:  # the pipe's own weight on its grid, along the well's axis
             weight = self.pipe_gravity + self.bha_axial_weight if self.on_wall else self.pipe_grid.submerged_weight
             string = replace(string, submerged_weight=weight)

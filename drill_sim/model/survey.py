@@ -1,4 +1,4 @@
-"""Survey stations of a well and what makes them unusable (DESIGN §1c); plain Python, so the parameter table
+"""Survey stations of a well and what makes them unusable (docs/wellbore.md); plain Python, so the parameter table
 can check a survey without loading numpy."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The well's path and the inputs of wall friction (DESIGN §1c): survey, minimum curvature, normal-force terms.
+"""The well's path and the inputs of wall friction (docs/wellbore.md): survey, minimum curvature, normal-force terms.
 
 The path between survey stations is the minimum-curvature arc: constant curvature, the unit
 tangent interpolated on the great circle between the stations' tangents, as every survey
