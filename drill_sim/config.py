@@ -44,7 +44,7 @@ class ConfigError(ValueError):
     """A params or scenario file, or an override, that cannot be used."""
 
 
-def _read_yaml(path: str | Path) -> Any:
+def read_yaml(path: str | Path) -> Any:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -66,14 +66,15 @@ def _read_yaml(path: str | Path) -> Any:
 MAX_DEPTH = 8  # groups within groups in a params file (the table's names have two levels)
 
 
-def _flatten(tree: Mapping[str, Any], prefix: str = "", depth: int = 0) -> dict[str, Any]:
+def flatten(tree: Mapping[str, Any], prefix: str = "", depth: int = 0) -> dict[str, Any]:
+    """Nested groups of a params file as dotted names."""
     flat: dict[str, Any] = {}
     for key, value in tree.items():
         name = f"{prefix}{key}"
         if isinstance(value, dict):
             if depth >= MAX_DEPTH:
                 raise ConfigError(f"{printable(name)}: nested deeper than {MAX_DEPTH} groups; no parameter is")
-            flat.update(_flatten(value, name + ".", depth + 1))
+            flat.update(flatten(value, name + ".", depth + 1))
         else:
             flat[name] = value
     return flat
@@ -81,7 +82,7 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "", depth: int = 0) -> dict[
 
 def params_from_file(path: str | Path) -> dict[str, Any]:
     """The ``ros__parameters`` of a params file, flattened to dotted names (not yet validated)."""
-    tree = _read_yaml(path)
+    tree = read_yaml(path)
     if tree is None:
         return {}
     if not isinstance(tree, dict):
@@ -91,7 +92,7 @@ def params_from_file(path: str | Path) -> dict[str, Any]:
         if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
             raise ConfigError(f"{path}: {printable(node_name)}: expected a 'ros__parameters:' mapping")
         try:
-            flat.update(_flatten(section["ros__parameters"]))
+            flat.update(flatten(section["ros__parameters"]))
         except ConfigError as error:
             raise ConfigError(f"{path}: {error}") from None
     return flat
@@ -177,7 +178,7 @@ def load_params(path: str | Path | None, overrides: Sequence[str] = (),
 
 def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weight: float) -> list[ScenarioEntry]:
     """A YAML list of ``{t, rpm, wob, hook_load, ramp}`` entries, each checked like a live setpoint."""
-    items = _read_yaml(path)
+    items = read_yaml(path)
     if not isinstance(items, list) or not items:
         raise ConfigError(f"{path}: expected a non-empty list of entries like '- {{t: 0, rpm: 60, wob: 80000}}'")
     entries = []

@@ -22,6 +22,7 @@ queue (TORQUE_QUEUE): after a stall of this process the filter still sees every 
 """
 from __future__ import annotations
 
+import argparse
 import sys
 from typing import Sequence
 
@@ -38,6 +39,7 @@ from drill_sim.arguments import OneLineParser
 from drill_sim.config import ConfigError, load_params
 from drill_sim.feedback import BandPass, TorqueFeedback
 from drill_sim.lifecycle import StopRequest, split_ros_args
+from drill_sim.node_arguments import check_parameters, parse_ros_arguments, requested_parameters
 from drill_sim.model.distributed import first_torsional_frequency
 from drill_sim.model.lumped import drillstring_from
 from drill_sim.model.parameters import Value
@@ -51,6 +53,36 @@ from drill_sim.topics import (
 from msg_adapters.ros import QOS
 
 MODES = ("passthrough", "torque_feedback")
+# The controller's own ROS parameters: name -> (type, description); checked before ROS starts.
+ROS_PARAMETERS: dict[str, tuple[type, str]] = {
+    "enabled": (bool, "publish setpoints; switched off, the reference is sent once and nothing after"),
+    "rpm_reference": (float, "reference surface speed [rev/min]; also set by controller/rpm_reference"),
+    "impedance": (float, "Z [N*m*s/rad]; 0 = the pipe impedance zeta_p of the params file"),
+    "band_centre": (float, "centre of the band-pass on the surface torque [Hz]; 0 = the string's first torsional mode"),
+    "band_quality": (float, "quality factor of that band-pass (centre / bandwidth)"),
+    "rate": (float, "setpoints per simulated second [Hz]"),
+    "enable_at_time": (float, "off until the simulator's /clock reaches this, then on [s]; -1 = use enabled"),
+    "use_sim_time": (bool, "ROS's own"),
+}
+
+
+def check_ros_parameter(name: str, value: object) -> object:
+    """A -p value for this node: a known name and its type (an integer for a number)."""
+    if name not in ROS_PARAMETERS:
+        raise ValueError(f"{name}: unknown parameter (drill_sim_controller has {', '.join(ROS_PARAMETERS)})")
+    kind = ROS_PARAMETERS[name][0]
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{name}: expected true or false, got {value!r:.40}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name}: expected a number, got {value!r:.40}")
+    return float(value)
+
+
+def number(description: str) -> ParameterDescriptor:
+    """A number's descriptor: typed by ``check_ros_parameter`` (5 as well as 5.0), not by rclpy."""
+    return ParameterDescriptor(description=description, dynamic_typing=True)
 GEOMETRY_OVERRIDES = ("string.torsional_stiffness", "string.inertia")
 # Reader queue of surface/torque: 10 s of samples at 100 Hz. The simulator's writer keeps the last 10
 # (docs/interfaces.md); a reader queue that short loses samples whenever this process is held up for 10 samples
@@ -67,19 +99,12 @@ class ReferenceController(Node):
         self.mode = mode
         string = drillstring_from(sim_params)
         overridden = [name for name in GEOMETRY_OVERRIDES if float(sim_params[name])]
-        self.declare_parameter("enabled", True, ParameterDescriptor(
-            description="publish setpoints; switched off, the reference is sent once and nothing after"))
-        self.declare_parameter("rpm_reference", float(sim_params["surface.rpm"]), ParameterDescriptor(
-            description="reference surface speed [rev/min]; also set by controller/rpm_reference"))
-        self.declare_parameter("impedance", 0.0, ParameterDescriptor(
-            description="Z [N*m*s/rad]; 0 = the pipe impedance zeta_p of the params file"))
-        self.declare_parameter("band_centre", 0.0, ParameterDescriptor(
-            description="centre of the band-pass on the surface torque [Hz]; 0 = the string's first torsional mode"))
-        self.declare_parameter("band_quality", 0.7, ParameterDescriptor(
-            description="quality factor of that band-pass (centre / bandwidth)"))
-        self.declare_parameter("rate", 100.0, ParameterDescriptor(description="setpoints per simulated second [Hz]"))
-        self.declare_parameter("enable_at_time", -1.0, ParameterDescriptor(
-            description="off until the simulator's /clock reaches this, then on [s]; -1 = use enabled"))
+        defaults = {"enabled": True, "rpm_reference": float(sim_params["surface.rpm"]), "impedance": 0.0,
+                    "band_centre": 0.0, "band_quality": 0.7, "rate": 100.0, "enable_at_time": -1.0}
+        for name, default in defaults.items():
+            kind, description = ROS_PARAMETERS[name]
+            self.declare_parameter(name, default, number(description) if kind is float
+                                   else ParameterDescriptor(description=description))
         impedance = float(self.get_parameter("impedance").value)
         if impedance <= 0.0:
             if overridden and mode == "torque_feedback":
@@ -157,12 +182,20 @@ class ReferenceController(Node):
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     own, ros = split_ros_args(argv)
-    parser = OneLineParser(prog="drill_sim_controller", description=__doc__.splitlines()[0])
+    epilog = "ROS parameters (--ros-args -p NAME:=VALUE):\n" + "\n".join(
+        f"  {name}: {description}" for name, (_, description) in ROS_PARAMETERS.items() if name != "use_sim_time")
+    parser = OneLineParser(prog="drill_sim_controller", description=__doc__.splitlines()[0], epilog=epilog,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--mode", choices=MODES, required=True)
     parser.add_argument("--params", default=None, metavar="FILE",
                         help="the simulator's params file (for zeta_p, t*, the publish rate and limits)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args(own)
+    try:
+        check_parameters(requested_parameters(parse_ros_arguments(ros), "drill_sim_controller"), check_ros_parameter)
+    except ConfigError as error:
+        print(f"drill_sim_controller: {error}", file=sys.stderr)
+        return 2
     stop = StopRequest(["drill_sim_controller", *ros])
     controller = None
     status = 0

@@ -35,9 +35,11 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
+from drill_sim.bags.errors import BagError
 from drill_sim.bags.simulation_bag import SimulationBagWriter, profile_label
 from drill_sim.config import ConfigError
-from drill_sim.lifecycle import StopRequest
+from drill_sim.lifecycle import StopRequest, split_ros_args
+from drill_sim.node_arguments import check_parameters, parse_ros_arguments, requested_parameters
 from drill_sim.model import kernel
 from drill_sim.model.metrics import METRICS_WINDOW
 from drill_sim.model.parameters import (
@@ -47,6 +49,8 @@ from drill_sim.model.parameters import (
     ParameterSpec,
     Value,
     check_consistency,
+    resolve,
+    validate_value,
 )
 from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
 from drill_sim.model.scenario import (
@@ -91,15 +95,16 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     unit = f" [{spec.unit}]" if spec.unit else ""
     desc = ParameterDescriptor(name=spec.name, description=spec.description + unit, read_only=not spec.runtime,
                                additional_constraints=spec.range_text())
+    # Numbers are typed by the table's own check (``_on_set_parameters``, ``node_arguments``), not by rclpy's,
+    # so that 5 is a double wherever 5.0 is, as the offline tools read it (a file, -p, the parameter service);
+    # an empty survey has no element type for rclpy to infer either.
     if spec.kind is float:
-        desc.type = ParameterType.PARAMETER_DOUBLE
+        desc.dynamic_typing = True
         desc.floating_point_range = [FloatingPointRange(from_value=spec.minimum, to_value=spec.maximum, step=0.0)]
     elif spec.kind is int:
-        desc.type = ParameterType.PARAMETER_INTEGER
+        desc.dynamic_typing = True
         desc.integer_range = [IntegerRange(from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
     elif spec.kind is tuple:
-        # An empty default has no element type for rclpy to infer: typed by the table's own check instead,
-        # so that a params file may write [0, 1500] as well as [0.0, 1500.0].
         desc.dynamic_typing = True
     else:
         desc.type = ParameterType.PARAMETER_STRING
@@ -146,6 +151,7 @@ class DrillSimNode(Node):
         self.recorder: SimulationBagWriter | None = None
         self.published = 0  # samples published on each output topic since the bag opened
         self._open_bag()
+        self.sim.run(0)  # the kernel compiled (or loaded from its cache) before the real-time clock starts
         self.pacer = Pacer(float(self.params["sim.real_time_factor"]), time.monotonic())
         self.overruns = 0
         self._last_warning: dict[str, float] = {}
@@ -399,9 +405,43 @@ class DrillSimNode(Node):
         self._close_bag()
 
 
+USAGE = """usage: drill_sim_node [--help] --ros-args [--params-file FILE] [-p NAME:=VALUE ...] [-r __ns:=/NS]
+
+The drilling simulator as a ROS 2 node (docs/node.md): it steps the model in real time (sim.real_time_factor),
+takes setpoints on surface/rpm_setpoint, surface/hook_load_setpoint, surface/wob_setpoint and
+surface/torque_setpoint and publishes the bit's and the surface's outputs. Every parameter of the params file
+and of -p is checked before the node starts (one line naming the key and the allowed range, exit 2).
+
+ROS parameters (name [unit] default: range; * = changeable while running):"""
+
+
+def usage() -> str:
+    rows = [f"  {spec.name}{' *' if spec.runtime else ''} [{spec.unit or '-'}] {spec.default!r}: {spec.range_text()}"
+            for spec in PARAMETERS]
+    return "\n".join([USAGE, *rows])
+
+
+def checked_command_line(argv: list[str]) -> None:
+    """--help, arguments outside --ros-args, and every parameter the command line sets, before ROS starts."""
+    own, ros = split_ros_args(argv[1:])
+    if own in (["--help"], ["-h"]):
+        print(usage())
+        raise SystemExit(0)
+    if own:
+        hint = " (ROS arguments go after --ros-args)" if own[0] in ("--params-file", "-p", "-r") else ""
+        raise ConfigError(f"unrecognized arguments: {' '.join(own)}{hint}; see drill_sim_node --help")
+    check_parameters(requested_parameters(parse_ros_arguments(ros), "drill_sim"), validate_value, resolve)
+
+
 def main(args: list[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    try:
+        checked_command_line(argv)
+    except ConfigError as error:
+        print(f"drill_sim_node: {error}", file=sys.stderr)
+        return 2
     # Our own signal handling, so that the bag is closed and logged while the context is valid.
-    stop = StopRequest(args)
+    stop = StopRequest(argv)
     node = None
     status = 0
     try:
@@ -411,7 +451,7 @@ def main(args: list[str] | None = None) -> int:
         stop.spin(executor, period=NODE_SPIN_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ConfigError as error:
+    except (ConfigError, BagError) as error:
         print(f"drill_sim_node: {error}", file=sys.stderr)
         status = 2
     finally:

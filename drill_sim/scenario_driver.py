@@ -8,19 +8,23 @@ simulated time reaches ``--until``.
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 import rclpy
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 from drill_sim.arguments import OneLineParser
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.lifecycle import StopRequest, split_ros_args
-from drill_sim.model.scenario import Scenario
+from drill_sim.model.drive import CONTROLLERS
+from drill_sim.model.scenario import CONTROLLER_PARAMETER, Scenario
 from drill_sim.model.simulation import SAMPLE_DTYPE
 from drill_sim.model.stepper import CUTTING, STICK, Stepper
 from drill_sim.report import phase_summaries, summary_line
@@ -49,12 +53,22 @@ class ScenarioDriver(Node):
         self.twist: dict[int, tuple[float, float]] = {}
         self.wrench: dict[int, tuple[float, float]] = {}
         self.done = False
+        self.clock_seen = False
+        # runtime parameters the scenario steps (the rock's, the drive's controller), through the parameter service
+        self.steps = sorted(scenario.parameter_steps)
+        self.parameters = self.create_client(SetParameters, "drill_sim/set_parameters") if self.steps else None
         self.create_subscription(Clock, CLOCK.name, self._on_clock, QOS)
         self.create_subscription(TwistStamped, BIT_TWIST.name, self._on_twist, QOS)
         self.create_subscription(WrenchStamped, BIT_WRENCH.name, self._on_wrench, QOS)
 
     def _on_clock(self, msg: Clock) -> None:
         now = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.clock_seen = True
+        while self.steps and self.steps[0][0] <= now:
+            _, name, value = self.steps.pop(0)
+            named = CONTROLLERS[int(value)] if name == CONTROLLER_PARAMETER else value
+            request = SetParameters.Request(parameters=[Parameter(name, value=named).to_parameter_msg()])
+            self.parameters.call_async(request)
         rpm = self.scenario.rpm(now)
         if rpm != self.sent_rpm:
             self.rpm_publisher.publish(Float64(data=rpm))
@@ -77,6 +91,8 @@ class ScenarioDriver(Node):
         """What the bit did, as SAMPLE_DTYPE rows (stick where the bit speed is exactly 0)."""
         stamps = sorted(set(self.twist) & set(self.wrench))
         rows = np.zeros(len(stamps), dtype=SAMPLE_DTYPE)
+        if not stamps:
+            return rows
         rows["time"] = np.array(stamps) / 1e9
         rows["angular_velocity"], rows["rate_of_penetration"] = np.array([self.twist[s] for s in stamps]).T
         rows["weight"], rows["torque"] = np.array([self.wrench[s] for s in stamps]).T
@@ -94,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--until", type=float, default=None, metavar="S",
                         help="simulated time to stop at (default: 20 s after the last entry)")
+    parser.add_argument("--wait", type=float, default=30.0, metavar="S",
+                        help="give up when no /clock comes from the simulator within S wall seconds (default 30)")
     args = parser.parse_args(ros_args)
     try:
         params = load_params(args.params, args.set)
@@ -106,10 +124,18 @@ def main(argv: list[str] | None = None) -> int:
     until = args.until if args.until is not None else scenario.end_time + 20.0
     stop = StopRequest(["drill_sim_scenario", *ros])
     driver = ScenarioDriver(scenario, submerged_weight, until)
+    status = 0
     try:
         executor = SingleThreadedExecutor()
         executor.add_node(driver)
-        stop.spin(executor, done=lambda: driver.done)
+        print(f"drill_sim_scenario: waiting for /clock from the simulator (at most {args.wait:g} s)", file=sys.stderr)
+        stop.spin(executor, until=time.monotonic() + args.wait, done=lambda: driver.clock_seen)
+        if not driver.clock_seen and not stop.requested:
+            print(f"drill_sim_scenario: no /clock from a simulator within {args.wait:g} s (is drill_sim_node running, "
+                  f"in this ROS_DOMAIN_ID and namespace?)", file=sys.stderr)
+            status = 2
+        else:
+            stop.spin(executor, done=lambda: driver.done)
     except ExternalShutdownException:
         pass
     finally:
@@ -122,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             print(line)
         print(summary_line(f"as seen over topics ({len(rows)} samples, surface {driver.sent_rpm:.0f} rpm at the end)",
                            rows, radius))
-    return 0
+    return status
 
 
 if __name__ == "__main__":

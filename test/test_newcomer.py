@@ -1,0 +1,132 @@
+"""What a newcomer meets at the live executables: every bad input one line and exit 2, --help, integers
+for doubles, no traceback for a closed pipe (the offline tools' standard, README)."""
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+from helpers import cli_env, config
+
+PARAMS_HEAD = "/**:\n  ros__parameters:\n"
+GOOD = PARAMS_HEAD + "    surface:\n      rpm: 60.0\n"
+
+
+def node(*args: str, timeout: float = 30) -> subprocess.CompletedProcess:
+    return subprocess.run(["drill_sim_node", *args], capture_output=True, text=True, env=cli_env(), timeout=timeout)
+
+
+def write(tmp_path, name: str, text: str) -> str:
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("content,args,words", [
+    (PARAMS_HEAD + "    rock:\n      intrinsic_specfic_energy: 1.0e8\n", (),
+     "bad.yaml: rock.intrinsic_specfic_energy: unknown parameter"),
+    (PARAMS_HEAD + "    rocks:\n      intrinsic_specific_energy: 1.0e8\n", (), "bad.yaml: rocks.intrinsic_specific_energy: "
+                                                                              "unknown parameter"),
+    ("/drill_sm:\n  ros__parameters:\n    surface:\n      rpm: 90.0\n", (), "bad.yaml: /drill_sm: names no node here"),
+    (PARAMS_HEAD + "    bit: [\n", (), "bad.yaml: line 4 not valid YAML"),
+    (PARAMS_HEAD + "    bit:\n      radius: 7.0\n", (), "bad.yaml: bit.radius: 7.0 is out of range: expected a number in [0.01, 1]"),
+    (PARAMS_HEAD + "    wellbore:\n      survey_md: [0.0, 900.0, 800.0]\n      survey_inclination: [0, 1, 2]\n"
+     "      survey_azimuth: [0, 0, 0]\n    string:\n      model: distributed\n", (),
+     "wellbore.survey_md: station 3 (MD 800 m) is not deeper than station 2"),
+    (GOOD, ("-p", "enable_at:=30.0"), "-p: enable_at: unknown parameter"),
+    (GOOD, ("-p", "surface.rpm:=fast"), "-p: surface.rpm: expected a number in [0, 1000], got 'fast'"),
+    (GOOD, ("-p", "top_drive.controller:=z_torque"), "top_drive.controller: z_torque needs the drive with inertia"),
+])
+def test_a_bad_parameter_stops_the_node_with_one_line(tmp_path, content, args, words):
+    result = node("--ros-args", "--params-file", write(tmp_path, "bad.yaml", content), *args)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr and words in result.stderr, result.stderr
+    assert "simulating" not in result.stdout + result.stderr  # nothing started
+
+
+@pytest.mark.parametrize("args,words", [
+    (("--ros-args", "--params-file", "/no/such.yaml"), "/no/such.yaml: no such file"),
+    (("--params-file", str(config("default.yaml"))), "unrecognized arguments: --params-file"),
+    (("--bogus",), "unrecognized arguments: --bogus"),
+    (("--ros-args", "-p", f"record.path:={config('')}"), "already exists"),
+])
+def test_a_bad_command_line_is_one_line(args, words):
+    result = node(*args)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and words in result.stderr, result.stderr
+
+
+def test_node_help_lists_its_ros_parameters_and_starts_nothing():
+    result = node("--help", timeout=20)
+    assert result.returncode == 0 and result.stderr == ""
+    assert "usage: drill_sim_node" in result.stdout
+    assert "wellbore.survey_md [m] (): a list of numbers in [0, 20000]" in result.stdout
+    assert "top_drive.controller * [-] 'pi': one of pi, stiff, soft_torque, z_torque" in result.stdout
+
+
+def test_integers_are_doubles_in_the_file_on_the_command_line_and_at_run_time(tmp_path):
+    from ros_helpers import Client, NodeProcess
+    from rosgraph_msgs.msg import Clock
+
+    params = write(tmp_path, "ints.yaml", PARAMS_HEAD + "    sim:\n      real_time_factor: 5\n    surface:\n      wob: 70000\n")
+    process = NodeProcess(tmp_path, "surface.rpm:=70", extra_ros_args=("--params-file", params))
+    client = Client("ints")
+    clock = client.subscribe("/clock", Clock)
+    try:
+        client.wait_for(lambda: len(clock) > 20, 30.0, "/clock")
+        assert client.set_parameter("/drill_sim", "surface.rpm", 90).successful
+        refused = client.set_parameter("/drill_sim", "surface.rpm", "ninety")
+        assert not refused.successful and "surface.rpm" in refused.reason
+    finally:
+        assert process.stop() == 0, process.output
+        client.close()
+    assert "simulating at real-time factor 5" in process.output
+
+
+def test_a_closed_pipe_is_no_traceback(tmp_path):
+    bag = tmp_path / "bag"
+    simulated = subprocess.run(["drill_sim", "simulate", "--duration", "2", "-o", str(bag), "--quiet"],
+                               capture_output=True, text=True, env=cli_env(), timeout=120)
+    assert simulated.returncode == 0, simulated.stderr
+    piped = subprocess.run(f"drill_sim inspect {bag} | head -2", shell=True, capture_output=True, text=True,
+                           env=cli_env(), timeout=60)
+    assert len(piped.stdout.splitlines()) == 2 and piped.stderr == "", piped.stderr
+
+
+def test_the_controller_checks_its_own_parameters_and_takes_an_integer_time(tmp_path):
+    import signal
+    import time
+
+    bad = subprocess.run(["drill_sim_controller", "--mode", "torque_feedback", "--ros-args", "-p", "enable_at:=30.0"],
+                         capture_output=True, text=True, env=cli_env(), timeout=30)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1
+    assert "-p: enable_at: unknown parameter (drill_sim_controller has enabled, rpm_reference" in bad.stderr
+    helped = subprocess.run(["drill_sim_controller", "--help"], capture_output=True, text=True, env=cli_env(), timeout=30)
+    assert helped.returncode == 0 and "enable_at_time: off until the simulator's /clock reaches this" in helped.stdout
+    log = tmp_path / "controller.log"
+    with log.open("w") as out:
+        running = subprocess.Popen(["drill_sim_controller", "--mode", "torque_feedback", "--ros-args", "-p",
+                                    "enable_at_time:=30"], stdout=out, stderr=subprocess.STDOUT, env=cli_env())
+        deadline = time.monotonic() + 30
+        while "torque_feedback:" not in log.read_text() and time.monotonic() < deadline and running.poll() is None:
+            time.sleep(0.1)
+        running.send_signal(signal.SIGINT)
+        assert running.wait(timeout=20) == 0
+    text = log.read_text()
+    assert "one setpoint every 1 samples, off" in text and "Traceback" not in text
+
+
+def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
+    import signal
+
+    alone = subprocess.run(["drill_sim_scenario", str(config("scenarios/rpm_step.yaml")), "--wait", "1"],
+                           capture_output=True, text=True, env=cli_env(ROS_DOMAIN_ID="101"), timeout=60)
+    assert alone.returncode == 2 and "Traceback" not in alone.stderr
+    assert alone.stderr.splitlines() == [
+        "drill_sim_scenario: waiting for /clock from the simulator (at most 1 s)",
+        "drill_sim_scenario: no /clock from a simulator within 1 s (is drill_sim_node running, in this ROS_DOMAIN_ID "
+        "and namespace?)"]
+    waiting = subprocess.Popen(["drill_sim_scenario", str(config("scenarios/rpm_step.yaml"))], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, env=cli_env(ROS_DOMAIN_ID="102"))
+    said = waiting.stderr.readline()  # interrupted while it waits: Ctrl-C is a clean exit
+    waiting.send_signal(signal.SIGINT)
+    out, err = waiting.communicate(timeout=20)
+    assert "waiting for /clock" in said and waiting.returncode == 0 and "Traceback" not in err
