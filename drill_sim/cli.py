@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
+from datetime import timedelta
 from pathlib import Path
 
 import numpy as np
@@ -214,9 +215,13 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     sim = Simulation(params)
     stepper = sim.stepper
     scenario = None
+    if args.scenario and args.drive:
+        raise UsageError("give --scenario or --drive, not both")
     if args.scenario:
         entries = load_scenario(args.scenario, params, stepper.string.submerged_weight)
         scenario = stepper.scenario(entries)
+    elif args.drive:
+        scenario = stepper.scenario(drive_from_log(args.drive, params, stepper.string.submerged_weight))
     total = max(1, round(args.duration * sim.publish_rate))
     batch = max(1, round(10 * sim.publish_rate))  # 10 simulated s a call: the kernel and the bag writer work on arrays
     counts = [min(batch, total - done) for done in range(0, total, batch)]
@@ -455,6 +460,68 @@ class ChunkProgress(Progress):
         super().__call__(done / total)
 
 
+def drive_from_log(path: str, params: dict, submerged_weight: float) -> list:
+    """A rig's log as scenario entries, each setpoint checked as a live one (one line naming the row)."""
+    from drill_sim.formats import drive_entries, read_log
+    from drill_sim.model.scenario import SetpointError, check_setpoint, setpoint_limit
+
+    entries = drive_entries(read_log(path, ("surface_speed", "hook_load", "weight")), submerged_weight)
+    for number, entry in enumerate(entries, start=1):
+        for kind, value in entry.targets.items():
+            try:
+                check_setpoint(kind, value, setpoint_limit(kind, params, submerged_weight))
+            except SetpointError as error:
+                raise ConfigError(f"{path}: row {number + 1 if number > 1 else 2}: {error}") from None
+    return entries
+
+
+def cmd_export(args: argparse.Namespace) -> None:
+    from datetime import datetime, timezone
+
+    from drill_sim.formats import CHANNELS, export_table, write_csv, write_las
+
+    out = Path(args.output)
+    if out.suffix.lower() not in (".csv", ".las"):
+        raise UsageError(f"-o {args.output}: expected a .csv or .las file")
+    if not (args.step > 0 and math.isfinite(args.step)) or not (args.rate >= 0 and math.isfinite(args.rate)):
+        raise UsageError("--step must be > 0 and --rate >= 0")
+    recorded = read_samples(args.bag)
+    if not len(recorded.rows):
+        raise UsageError(f"{args.bag}: no output samples to export")
+    say_missing(args.bag, recorded.missing)
+    try:
+        start = datetime.fromisoformat(args.start_time) if args.start_time else None
+    except ValueError:
+        raise UsageError(f"--start-time {args.start_time}: expected an ISO-8601 time, e.g. 2026-12-15T08:00:00Z") from None
+    if start is None:
+        with BagReader(args.bag) as reader:
+            logged = reader.metadata.get("drill_sim.log_start", {}).get("utc")
+            start = datetime.fromisoformat(logged) if logged else datetime.fromtimestamp(
+                Path(reader.path).stat().st_mtime, timezone.utc) - timedelta(seconds=float(recorded.rows["time"][-1]))
+    start = start if start.tzinfo else start.replace(tzinfo=timezone.utc)
+    table = export_table(recorded.rows, args.index, args.rate, args.step)
+    if not len(table.time):
+        raise UsageError(f"{args.bag}: the bit never went deeper: nothing to index by depth")
+    if out.suffix.lower() == ".csv":
+        write_csv(out, table, start)
+    else:
+        write_las(out, table, start, Path(args.bag).name)
+    names = [c.mnemonic if out.suffix.lower() == ".las" else c.name for c in CHANNELS if c.field in table.columns]
+    print(f"wrote {out}: {len(table.time)} rows by {table.index_name}, columns {', '.join(names)}")
+
+
+def cmd_import(args: argparse.Namespace) -> None:
+    from drill_sim.formats import read_log, import_log
+
+    log = read_log(args.log)
+    if not log.channels:
+        raise UsageError(f"{args.log}: no channel drill_sim knows (SRPM, RPM, STOR, TQ, HKLD, WOB, BDEP, ROP, ...)")
+    if Path(args.output).exists():
+        raise UsageError(f"{args.output}: already exists; choose another output or remove it")
+    topics = import_log(log, Path(args.output))
+    print(f"wrote {args.output}: {len(log.time)} rows over {log.time[-1]:g} s on {', '.join(topics)}")
+
+
 def cmd_benchmark(args: argparse.Namespace) -> None:
     from drill_sim.benchmark import BUILT_IN, run_benchmark, scenarios_from, write_scorecard
     from drill_sim.plots import plot_benchmark
@@ -520,10 +587,28 @@ def build_parser() -> argparse.ArgumentParser:
     simulate = sub.add_parser("simulate", help="run the model as fast as possible into a bag")
     _add_params_arguments(simulate)
     simulate.add_argument("--scenario", metavar="FILE", help="YAML list of timed setpoints")
+    simulate.add_argument("--drive", metavar="LOG", help="a rig's time log (CSV or LAS): its surface rpm and hook "
+                                                         "load or WOB become the setpoints over time")
     simulate.add_argument("--duration", type=float, required=True, metavar="S", help="simulated seconds")
     simulate.add_argument("-o", "--output", required=True, metavar="BAG", help="bag directory to create")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.set_defaults(func=cmd_simulate)
+
+    export = sub.add_parser("export", help="a bag's samples as CSV (name [unit] header, UTC times) or LAS 2.0")
+    export.add_argument("bag", help="bag from simulate, the node, drill_sim_record or drill_sim import")
+    export.add_argument("-o", "--output", required=True, metavar="FILE.csv|FILE.las")
+    export.add_argument("--index", choices=("time", "depth"), default="time",
+                        help="one row per sample (time, the default) or per --step m of new bit depth (depth)")
+    export.add_argument("--step", type=float, default=0.1, metavar="M", help="depth step of --index depth (0.1 m)")
+    export.add_argument("--rate", type=float, default=0.0, metavar="HZ", help="rows per simulated s (0 = every sample)")
+    export.add_argument("--start-time", default=None, metavar="ISO",
+                        help="UTC time of simulated time 0 (default: the bag's recording, or its log's start)")
+    export.set_defaults(func=cmd_export)
+
+    importer = sub.add_parser("import", help="a rig's time log (CSV or LAS) as a bag on drill_sim's topics")
+    importer.add_argument("log", help="CSV (header name [unit]) or LAS 2.0 time log")
+    importer.add_argument("-o", "--output", required=True, metavar="BAG", help="bag directory to create")
+    importer.set_defaults(func=cmd_import)
 
     resimulate = sub.add_parser("resimulate", help="re-run a recorded simulator bag exactly (or a what-if)")
     resimulate.add_argument("bag", help="bag recorded by the node or by simulate")

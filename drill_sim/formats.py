@@ -1,0 +1,328 @@
+"""The rig's file formats: a bag's samples as CSV or LAS 2.0, and a rig's time log read back (docs/tools.md).
+
+CSV has one header row of ``name [unit]``, UTC ISO-8601 timestamps with milliseconds (the Drillbotics
+convention) and the simulated time; LAS 2.0 goes through ``lasio`` with the usual drilling mnemonics. A time
+log (CSV or LAS, ours or a rig's) is read by mnemonic or column name with its units, for ``--drive`` (the
+surface rpm and hook load or WOB become setpoints over time) and ``drill_sim import`` (the channels it has as
+a bag on drill_sim's topics).
+"""
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import datetime, timedelta, timezone
+from pathlib import Path
+
+import numpy as np
+
+from drill_sim.config import ConfigError
+from drill_sim.model.lumped import RPM_TO_RAD_S
+from drill_sim.model.scenario import RPM, WOB, ScenarioEntry
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One exported column: a sample field in the unit a driller reads, and its LAS mnemonic."""
+
+    field: str        # SAMPLE_DTYPE field
+    name: str         # CSV column name
+    mnemonic: str     # LAS
+    unit: str
+    scale: float      # written value = SI value x scale
+    description: str
+
+
+CHANNELS = (
+    Channel("depth", "bit_depth", "BDEP", "m", 1.0, "bit depth from the start of the run"),
+    Channel("surface_speed", "surface_rpm", "SRPM", "rpm", 1.0 / RPM_TO_RAD_S, "surface rotary speed"),
+    Channel("angular_velocity", "bit_rpm", "RPM", "rpm", 1.0 / RPM_TO_RAD_S, "bit rotary speed"),
+    Channel("surface_torque", "surface_torque", "STOR", "N.m", 1.0, "torque at the top of the string"),
+    Channel("torque", "bit_torque", "TQ", "N.m", 1.0, "torque on bit"),
+    Channel("weight", "wob", "WOB", "N", 1.0, "weight on bit"),
+    Channel("hook_load", "hook_load", "HKLD", "N", 1.0, "hook load"),
+    Channel("rate_of_penetration", "rop", "ROP", "m/h", 3600.0, "rate of penetration"),
+    Channel("depth_of_cut", "depth_of_cut", "DOC", "m", 1.0, "depth of cut per revolution, all blades"),
+    Channel("motor_torque", "motor_torque", "MTQ", "N.m", 1.0, "top-drive motor torque"),
+    Channel("hook_velocity", "hook_velocity", "HVEL", "m/s", 1.0, "axial velocity of the top of the string, down"),
+    Channel("severity", "severity", "SSS", "", 1.0, "stick-slip severity over the last 20 s"),
+    Channel("stick_fraction", "stick_fraction", "STKF", "", 1.0, "share of the last 20 s stuck"),
+    Channel("mse", "mse", "MSE", "Pa", 1.0, "mechanical specific energy over the last 20 s"),
+)
+BY_FIELD = {channel.field: channel for channel in CHANNELS}
+NULL = -999.25  # LAS's null value
+
+# Units a log may use, as a factor to drill_sim's unit of that channel (the ``unit`` above)
+UNITS = {
+    "rpm": {"rpm": 1.0, "rev/min": 1.0, "1/min": 1.0, "c/min": 1.0},
+    "N": {"n": 1.0, "kn": 1e3, "lbf": 4.4482216152605, "klbf": 4448.2216152605, "kkgf": 9806.65, "tonf": 9964.01641818},
+    "N.m": {"n.m": 1.0, "nm": 1.0, "n*m": 1.0, "kn.m": 1e3, "knm": 1e3, "kn*m": 1e3, "ft.lbf": 1.3558179483314,
+            "kft.lbf": 1355.8179483314},
+    "m": {"m": 1.0, "ft": 0.3048, "mm": 1e-3},
+    "m/h": {"m/h": 1.0, "m/hr": 1.0, "ft/h": 0.3048, "ft/hr": 0.3048},
+    "m/s": {"m/s": 1.0},
+    "Pa": {"pa": 1.0, "mpa": 1e6, "psi": 6894.757293168},
+    "": {"": 1.0},
+    "s": {"s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0},
+}
+
+
+def utc_text(moment: datetime) -> str:
+    """UTC ISO-8601 with milliseconds, as Drillbotics asks: 2026-12-15T20:25:11.123Z."""
+    return moment.astimezone(timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.") + f"{moment.microsecond // 1000:03d}Z"
+
+
+@dataclass(frozen=True)
+class ExportTable:
+    """What an export writes: the index (time or depth) and the columns that have values."""
+
+    index_name: str
+    time: np.ndarray                   # simulated s at each row
+    columns: dict[str, np.ndarray]     # field -> values in the channel's unit (NaN where missing)
+    depth_index: np.ndarray | None     # m, for --index depth
+
+
+def export_table(rows: np.ndarray, index: str = "time", rate: float = 0.0, step: float = 0.1) -> ExportTable:
+    """The samples to write: every sample, one per 1/rate s (``rate``, 0 = all), or one per ``step`` m of new
+    bit depth (``index`` depth: the first sample reaching each depth, the hole drilled)."""
+    fields = [c.field for c in CHANNELS if c.field in rows.dtype.names and np.isfinite(rows[c.field]).any()]
+    if index == "depth":
+        depth = rows["depth"]
+        deepest = np.maximum.accumulate(np.where(np.isfinite(depth), depth, -np.inf))
+        start = float(np.ceil(deepest[np.isfinite(deepest)][0] / step) * step) if np.isfinite(deepest).any() else 0.0
+        levels = np.arange(start, float(np.max(deepest)) + 1e-12, step) if np.isfinite(deepest).any() else np.zeros(0)
+        chosen = np.searchsorted(deepest, levels, side="left")
+        chosen = chosen[chosen < len(rows)]
+        picked = rows[chosen]
+        return ExportTable("depth", picked["time"], {f: picked[f] * BY_FIELD[f].scale for f in fields},
+                           levels[: len(chosen)])
+    every = 1
+    if rate > 0 and len(rows) > 1:
+        every = max(1, round(1.0 / (rate * float(np.median(np.diff(rows["time"]))))))
+    picked = rows[every - 1::every]
+    return ExportTable("time", picked["time"], {f: picked[f] * BY_FIELD[f].scale for f in fields}, None)
+
+
+def write_csv(path: Path, table: ExportTable, start: datetime) -> None:
+    """One header row of ``name [unit]``, then a row per sample: UTC time, simulated time, (depth), values."""
+    with open(path, "w", newline="") as file:
+        writer = csv.writer(file)
+        header = ["time_utc", "sim_time [s]"] + (["depth [m]"] if table.depth_index is not None else [])
+        header += [f"{BY_FIELD[f].name} [{BY_FIELD[f].unit}]" if BY_FIELD[f].unit else BY_FIELD[f].name
+                   for f in table.columns]
+        writer.writerow(header)
+        for row in range(len(table.time)):
+            cells = [utc_text(start + timedelta(seconds=float(table.time[row]))), repr(float(table.time[row]))]
+            if table.depth_index is not None:
+                cells.append(repr(float(table.depth_index[row])))
+            cells += ["" if not math.isfinite(v) else repr(float(v)) for v in (c[row] for c in table.columns.values())]
+            writer.writerow(cells)
+
+
+def write_las(path: Path, table: ExportTable, start: datetime, well: str) -> None:
+    """LAS 2.0 through lasio: the index (TIME in s, or DEPT in m), the simulated time, every channel."""
+    import lasio
+
+    las = lasio.LASFile()
+    las.well["WELL"].value = well
+    las.well["DATE"].value = utc_text(start)
+    las.well["NULL"].value = NULL
+    las.other = "Exported by drill_sim from a simulated run; TIME is simulated time from the start of the run."
+    if table.depth_index is not None:
+        las.append_curve("DEPT", table.depth_index, unit="m", descr="bit depth reached, the index")
+    las.append_curve("TIME", table.time, unit="s", descr="simulated time")
+    for field, values in table.columns.items():
+        channel = BY_FIELD[field]
+        las.append_curve(channel.mnemonic, np.where(np.isfinite(values), values, NULL), unit=channel.unit,
+                         descr=channel.description)
+    with open(path, "w") as file:
+        las.write(file, version=2.0, fmt="%.12g")
+
+
+# --- reading a time log ------------------------------------------------------------------------------------------
+ALIASES = {  # field -> mnemonics and names a rig's log may use for it (upper case), first found wins
+    "surface_speed": ("SRPM", "SURF_RPM", "SURFACE_RPM", "RPM"),
+    "hook_load": ("HKLD", "HOOKLOAD", "HOOK_LOAD", "HKL"),
+    "weight": ("WOB", "SWOB"),
+    "angular_velocity": ("BIT_RPM", "DRPM", "RPM"),
+    "surface_torque": ("STOR", "SURFACE_TORQUE", "TQ", "TOR"),
+    "torque": ("BIT_TORQUE", "DTOR", "TQ"),
+    "depth": ("BDEP", "BIT_DEPTH", "DBTM"),
+    "rate_of_penetration": ("ROP",),
+    "motor_torque": ("MTQ", "MOTOR_TORQUE"),
+}
+
+
+@dataclass(frozen=True)
+class RigLog:
+    """A time log: its times in s (from the first row for ISO-8601 times), the UTC time of time 0 if it said,
+    and channels in SI units."""
+
+    path: str
+    time: np.ndarray
+    start: datetime | None
+    channels: dict[str, np.ndarray]
+
+
+def _columns_of_csv(path: str) -> tuple[list[tuple[str, str]], list[list[str]]]:
+    try:
+        with open(path, newline="", encoding="utf-8") as file:
+            rows = [row for row in csv.reader(file) if any(cell.strip() for cell in row)]
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise ConfigError(f"{path}: cannot read a log: {error}") from None
+    if not rows:
+        raise ConfigError(f"{path}: empty; expected a header row of column names")
+    header = []
+    for cell in rows[0]:
+        name, _, unit = cell.strip().partition("[")
+        header.append((name.strip(), unit.rstrip("]").strip() if unit else "?"))
+    return header, rows[1:]
+
+
+def _columns_of_las(path: str) -> tuple[list[tuple[str, str]], list[list[str]]]:
+    import lasio
+
+    try:
+        las = lasio.read(path)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except Exception as error:  # lasio raises many kinds for a broken file  # noqa: BLE001
+        raise ConfigError(f"{path}: not a readable LAS file ({' '.join(str(error).split())[:80]})") from None
+    header = [(curve.mnemonic, curve.unit or "") for curve in las.curves]
+    data = [[repr(float(v)) for v in row] for row in las.data]
+    null = las.well["NULL"].value if "NULL" in las.well else None
+    if null is not None:
+        data = [["" if cell == repr(float(null)) else cell for cell in row] for row in data]
+    return header, data
+
+
+def read_log(path: str | Path, wanted: Sequence[str] | None = None) -> RigLog:
+    """A CSV or LAS time log: its TIME column (s, or ISO-8601 times) and every channel of ALIASES it has (or
+    those ``wanted``), converted from the units it names. One line naming file, row and column for what
+    cannot be used."""
+    path = str(path)
+    header, rows = _columns_of_las(path) if path.lower().endswith(".las") else _columns_of_csv(path)
+    upper = [name.upper() for name, _ in header]
+    time_column = next((upper.index(n) for n in ("TIME", "TIME_UTC", "SIM_TIME", "DATETIME") if n in upper), None)
+    if time_column is None:
+        raise ConfigError(f"{path}: no time column (TIME in s or ISO-8601 times; the header has {', '.join(upper)})")
+    utc = None
+    if upper[time_column] == "TIME_UTC" and "SIM_TIME" in upper:  # our own CSV: the simulated time is exact
+        utc, time_column = time_column, upper.index("SIM_TIME")
+    times, start = _times(path, rows, time_column, header[time_column])
+    if utc is not None and rows:
+        _, first = _times(path, rows[:1], utc, header[utc])
+        start = first - timedelta(seconds=float(times[0])) if first is not None else None
+    channels: dict[str, np.ndarray] = {}
+    taken: set[int] = {time_column}
+    for field, names in ALIASES.items():
+        if wanted is not None and field not in wanted:
+            continue
+        column = next((upper.index(n) for n in names if n in upper and upper.index(n) not in taken), None)
+        if column is None:
+            continue
+        taken.add(column)
+        channels[field] = _values(path, rows, column, header[column], field)
+    return RigLog(path, times, start, channels)
+
+
+def _times(path: str, rows: list[list[str]], column: int, heading: tuple[str, str]) -> tuple[np.ndarray, datetime | None]:
+    name, unit = heading
+    factor = 1.0 if unit in ("?", "") else UNITS["s"].get(unit.lower(), math.nan)
+    values, start = [], None
+    for number, row in enumerate(rows, start=2):
+        cell = row[column].strip() if column < len(row) else ""
+        try:
+            values.append(float(cell) * factor)
+        except ValueError:
+            try:
+                moment = datetime.fromisoformat(cell)
+            except ValueError:
+                raise ConfigError(f"{path}: row {number}, column {name}: {cell!r:.40} is neither seconds nor an "
+                                  "ISO-8601 time") from None
+            moment = moment if moment.tzinfo else moment.replace(tzinfo=timezone.utc)
+            start = start or moment
+            values.append((moment - start).total_seconds())
+        if math.isnan(values[-1]):
+            raise ConfigError(f"{path}: row {number}, column {name}: unit {unit!r} of time unknown (s, sec, min, h)")
+        if len(values) > 1 and values[-1] < values[-2]:
+            raise ConfigError(f"{path}: row {number}, column {name}: time goes back ({values[-1]:g} after "
+                              f"{values[-2]:g})")
+    if not values:
+        raise ConfigError(f"{path}: no rows under the header")
+    return np.array(values), start  # seconds as given; ISO-8601 times from the first row
+
+
+def _values(path: str, rows: list[list[str]], column: int, heading: tuple[str, str], field: str) -> np.ndarray:
+    name, unit = heading
+    channel = BY_FIELD[field]
+    factors = UNITS[channel.unit]
+    if unit == "?":  # a CSV column without a unit: drill_sim's own
+        unit = channel.unit
+    if unit.lower() not in factors:
+        raise ConfigError(f"{path}: column {name}: unit {unit!r} unknown for {channel.description} (expected one of "
+                          f"{', '.join(sorted(factors))})")
+    factor = factors[unit.lower()] / channel.scale  # to SI
+    out = np.empty(len(rows))
+    for number, row in enumerate(rows, start=2):
+        cell = row[column].strip() if column < len(row) else ""
+        if not cell:
+            out[number - 2] = math.nan
+            continue
+        try:
+            out[number - 2] = float(cell) * factor
+        except ValueError:
+            raise ConfigError(f"{path}: row {number}, column {name}: {cell!r:.40} is not a number") from None
+    return out
+
+
+def drive_entries(log: RigLog, submerged_weight: float) -> list[ScenarioEntry]:
+    """The log's surface rpm and hook load (or WOB) as setpoints over time, linearly interpolated: each row's
+    value ramps to the next row's over the interval between them."""
+    if "surface_speed" not in log.channels:
+        raise ConfigError(f"{log.path}: no surface rpm channel (SRPM, SURF_RPM or RPM)")
+    rpm = log.channels["surface_speed"] / RPM_TO_RAD_S
+    if "hook_load" in log.channels:
+        weight = submerged_weight - log.channels["hook_load"]
+    elif "weight" in log.channels:
+        weight = log.channels["weight"]
+    else:
+        raise ConfigError(f"{log.path}: no hook load (HKLD, HOOKLOAD) or WOB channel")
+    time = log.time - log.time[0]  # the run starts where the log does
+    for values, what in ((rpm, "rpm"), (weight, "weight")):
+        bad = np.flatnonzero(~np.isfinite(values) | (values < 0))
+        if len(bad):
+            raise ConfigError(f"{log.path}: row {bad[0] + 2}: the {what} is missing or negative")
+    entries = [ScenarioEntry(0.0, {RPM: float(rpm[0]), WOB: float(weight[0])})]
+    for row in range(1, len(time)):
+        ramp = float(time[row] - time[row - 1])
+        entries.append(ScenarioEntry(float(time[row - 1]), {RPM: float(rpm[row]), WOB: float(weight[row])}, ramp))
+    return entries
+
+
+def import_log(log: RigLog, output: Path) -> list[str]:
+    """The log as a bag on drill_sim's topics for the channels it has, stamped with the log's time (from 0;
+    the log's start, when it gave one, as the bag's ``drill_sim.log_start`` metadata) and a /clock per row, so
+    that play, summary, plot and export read it. Returns the topics written."""
+    from drill_sim.bags.writer import BagWriter
+    from drill_sim.topics import CLOCK
+    from msg_adapters.cdr import FLOAT64_FIELDS, STAMPED_FIELDS, clock_batch, float64_batch, stamped_z_batch, stamps_ns
+
+    stamps = stamps_ns(log.time)
+    written: list[tuple[str, str, np.ndarray]] = [(CLOCK.name, CLOCK.msgtype, clock_batch(stamps))]
+    for topic, (field, divisor) in FLOAT64_FIELDS.items():
+        if field in log.channels:
+            written.append(("/" + topic.name, topic.msgtype, float64_batch(log.channels[field] / divisor)))
+    for topic, (first, second) in STAMPED_FIELDS.items():
+        if first in log.channels and second in log.channels:
+            written.append(("/" + topic.name, topic.msgtype,
+                            stamped_z_batch(stamps, log.channels[first], log.channels[second])))
+    with BagWriter(output) as bag:
+        if log.start is not None:
+            bag.add_metadata("drill_sim.log_start", {"utc": utc_text(log.start)})
+        channels = [bag.add_topic(name, msgtype) for name, msgtype, _ in written]
+        bag.write_fixed(stamps, channels, [payload for _, _, payload in written])
+    return [name for name, _, _ in written]

@@ -1,0 +1,125 @@
+"""The rig's file formats: export to CSV and LAS read back with the csv module and lasio, a rig's log
+driving a run, and a log imported as a bag that exports the same values."""
+from __future__ import annotations
+
+import csv
+import subprocess
+from datetime import datetime, timedelta
+
+import lasio
+import numpy as np
+import pytest
+from helpers import cli_env, config
+
+from drill_sim.bags.simulation_bag import read_run, read_samples
+from drill_sim.model.lumped import RPM_TO_RAD_S
+
+
+def drill_sim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["drill_sim", *args], capture_output=True, text=True, env=cli_env(), timeout=300)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """20 s of the rpm-step scenario on the default case, as simulate writes it."""
+    bag = tmp_path_factory.mktemp("formats") / "run"
+    result = drill_sim("simulate", "--params", str(config("default.yaml")), "--duration", "20", "-o", str(bag), "--quiet")
+    assert result.returncode == 0, result.stderr
+    return bag, read_samples(bag).rows
+
+
+def test_csv_has_names_with_units_utc_milliseconds_and_the_bags_values(run, tmp_path):
+    bag, rows = run
+    out = tmp_path / "run.csv"
+    result = drill_sim("export", str(bag), "-o", str(out), "--rate", "10", "--start-time", "2026-12-01T08:00:00Z")
+    assert result.returncode == 0, result.stderr
+    with open(out) as file:
+        table = list(csv.reader(file))
+    header, body = table[0], table[1:]
+    assert header[:5] == ["time_utc", "sim_time [s]", "bit_depth [m]", "surface_rpm [rpm]", "bit_rpm [rpm]"]
+    assert "wob [N]" in header and "rop [m/h]" in header and "severity" in header
+    picked = rows[9::10]  # one row in ten at 100 Hz
+    assert len(body) == len(picked) == 200
+    column = {name: [float(row[i]) for row in body] for i, name in enumerate(header) if i > 0}
+    np.testing.assert_array_equal(column["sim_time [s]"], picked["time"])
+    np.testing.assert_array_equal(column["wob [N]"], picked["weight"])
+    np.testing.assert_allclose(column["bit_rpm [rpm]"], picked["angular_velocity"] * 60 / (2 * np.pi), rtol=1e-15)
+    np.testing.assert_allclose(column["rop [m/h]"], picked["rate_of_penetration"] * 3600, rtol=1e-15)
+    stamps = [datetime.fromisoformat(row[0]) for row in body]
+    assert body[0][0] == "2026-12-01T08:00:00.100Z" and len(body[0][0]) == 24
+    assert all(b - a == timedelta(milliseconds=100) for a, b in zip(stamps, stamps[1:]))
+
+
+def test_las_by_time_and_by_depth_reads_back_with_lasio(run, tmp_path):
+    bag, rows = run
+    by_time, by_depth = tmp_path / "time.las", tmp_path / "depth.las"
+    assert drill_sim("export", str(bag), "-o", str(by_time)).returncode == 0
+    las = lasio.read(by_time)
+    assert las.version["VERS"].value == 2.0 and las.curves[0].mnemonic == "TIME"
+    assert {c.mnemonic: c.unit for c in las.curves}["STOR"] == "N.m" and las.curves["HKLD"].unit == "N"
+    np.testing.assert_allclose(las["TIME"], rows["time"], rtol=1e-12)
+    np.testing.assert_allclose(las["TQ"], rows["torque"], rtol=1e-11)
+    np.testing.assert_allclose(las["SRPM"], rows["surface_speed"] / RPM_TO_RAD_S, rtol=1e-11)
+    result = drill_sim("export", str(bag), "-o", str(by_depth), "--index", "depth", "--step", "0.02")
+    assert result.returncode == 0, result.stderr
+    las = lasio.read(by_depth)
+    depth, reached = las["DEPT"], las["BDEP"]
+    np.testing.assert_allclose(np.diff(depth), 0.02, atol=1e-9)
+    assert np.all(reached >= depth - 1e-12)
+    assert depth[0] > 0 and depth[-1] <= rows["depth"].max()
+    # each row is the first sample at or past its depth: the sample before it was not there yet
+    for level, time in zip(depth, las["TIME"]):
+        index = int(np.flatnonzero(np.isclose(rows["time"], time))[0])
+        assert rows["depth"][index] >= level - 1e-12 and (index == 0 or rows["depth"][:index].max() < level)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".las"])
+def test_an_export_imported_as_a_bag_exports_the_same_values(run, tmp_path, suffix):
+    bag, rows = run
+    first, imported, again = tmp_path / f"first{suffix}", tmp_path / "imported", tmp_path / f"again{suffix}"
+    assert drill_sim("export", str(bag), "-o", str(first), "--start-time", "2026-12-01T08:00:00Z").returncode == 0
+    result = drill_sim("import", str(first), "-o", str(imported))
+    assert result.returncode == 0, result.stderr
+    assert "/surface/rpm" in result.stdout and "/bit/weight" in result.stdout
+    back = read_samples(imported).rows
+    for field in ("surface_speed", "surface_torque", "hook_load", "weight", "torque", "depth", "angular_velocity"):
+        np.testing.assert_allclose(back[field], rows[field], rtol=1e-11, err_msg=field)
+    summary = drill_sim("summary", str(imported))
+    assert summary.returncode == 0 and "nan" not in summary.stdout, summary.stdout + summary.stderr
+    assert drill_sim("export", str(imported), "-o", str(again)).returncode == 0
+    if suffix == ".csv":
+        assert again.read_text().splitlines()[1][:24] == first.read_text().splitlines()[1][:24]  # the same UTC times
+
+
+def test_a_rig_log_drives_a_run(tmp_path):
+    bag = tmp_path / "driven"
+    log = config("logs/connection_restart.csv")
+    result = drill_sim("simulate", "--params", str(config("default.yaml")), "--set", "sim.initial_state=rest",
+                       "--drive", str(log), "--duration", "60", "-o", str(bag), "--quiet")
+    assert result.returncode == 0, result.stderr
+    with open(log) as file:
+        table = list(csv.reader(file))[1:]
+    times = np.array([(datetime.fromisoformat(row[0]) - datetime.fromisoformat(table[0][0])).total_seconds()
+                      for row in table])
+    rpm = np.array([float(row[1]) for row in table])
+    rows = read_samples(bag).rows
+    # the surface follows the log's rpm, linearly between its rows (the ideal drive), from sample to sample
+    expected = np.interp(rows["time"] - 0.01, times, rpm)
+    np.testing.assert_allclose(rows["surface_speed"] / RPM_TO_RAD_S, expected, atol=1e-9)
+    hook = [s for s in read_run(bag).setpoints if s.kind == "hook_load"]
+    assert hook and hook[-1].value == pytest.approx(float(table[-1][2]) * 1e3, rel=1e-9)
+
+
+@pytest.mark.parametrize("text,words", [
+    ("SRPM,HKLD\n60,390\n", "log.csv: no time column"),
+    ("TIME,SRPM [rpm],HKLD [kN]\n0,60,390\n1,sixty,390\n", "log.csv: row 3, column SRPM: 'sixty' is not a number"),
+    ("TIME,SRPM [rpm],HKLD [kN]\n0,60,390\n2,60,390\n1,60,390\n", "log.csv: row 4, column TIME: time goes back"),
+    ("TIME,SRPM [furlong/s],HKLD [kN]\n0,60,390\n", "log.csv: column SRPM: unit 'furlong/s' unknown"),
+    ("TIME,HKLD [kN]\n0,390\n", "log.csv: no surface rpm channel"),
+    ("TIME,SRPM [rpm],HKLD [kN]\n0,900,390\n", "log.csv: row 2: rpm setpoint 900 is over its limit 400"),
+])
+def test_a_bad_log_is_one_line_naming_file_row_and_column(tmp_path, text, words):
+    log = tmp_path / "log.csv"
+    log.write_text(text)
+    result = drill_sim("simulate", "--drive", str(log), "--duration", "1", "-o", str(tmp_path / "out"))
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and words in result.stderr, result.stderr
