@@ -11,7 +11,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export PYTHONUNBUFFERED := 1
 
-.PHONY: install demo demo-offline controller-demo run test bench figures clean
+.PHONY: install demo demo-offline controller-demo live run test bench figures clean
 
 install: $(STAMP)
 
@@ -53,15 +53,24 @@ controller-demo: install
 	sleep 20; kill -INT $$ctl $$node; wait $$ctl $$node; kill -INT $$rec; wait $$rec
 	$(VENV)/bin/drill_sim summary runs/controller-demo/sim --at 30 --until 90
 
+# The node at real time and the live view (Foxglove WebSocket on this machine), until Ctrl-C.
+live: install
+	@$(VENV)/bin/drill_sim_node --ros-args --params-file $(or $(PARAMS),config/default.yaml) & node=$$!; \
+	trap 'kill -INT $$node 2>/dev/null; wait $$node' EXIT; \
+	echo "open ws://127.0.0.1:8765 in Foxglove (Open connection > Foxglove WebSocket), then import"; \
+	echo "  config/foxglove/drill_sim_layout.json (Layouts > Import); Ctrl-C stops both"; \
+	$(VENV)/bin/drill_sim_foxglove --port 8765
+
 # The node on the default config, recording into runs/<timestamp>/, until Ctrl-C.
 run: install
 	@mkdir -p runs; bag=runs/$$(date +%Y%m%d-%H%M%S); \
 	echo "recording into $$bag; outputs: bit/torque bit/weight bit/angular_velocity bit/rpm bit/depth_of_cut"; \
 	echo "  bit/rate_of_penetration bit/depth bit/wrench bit/twist surface/torque surface/rpm surface/hook_load"; \
-	echo "  bit/stick_slip_severity metrics/stick_fraction metrics/mse /clock /diagnostics"; \
+	echo "  bit/stick_slip_severity metrics/stick_fraction metrics/mse surface/motor_torque surface/hook_velocity"; \
+	echo "  /clock (18 topics a sample), /diagnostics (1 Hz), and string/*_profile for a distributed pipe"; \
 	echo "set the rpm from another shell (ROS_DOMAIN_ID=$(ROS_DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST):"; \
-	echo "  ros2 topic pub --once surface/rpm_setpoint std_msgs/msg/Float64 '{data: 120.0}'"; \
-	echo "  or: .venv/bin/python -c \"import rclpy,time; from std_msgs.msg import Float64; rclpy.init(); \
+	echo "  ros2 topic pub --once surface/rpm_setpoint std_msgs/msg/Float64 '{data: 120.0}' (a ROS 2 install)"; \
+	echo "  or, from .venv: .venv/bin/python -c \"import rclpy,time; from std_msgs.msg import Float64; rclpy.init(); \
 n=rclpy.create_node('pub'); p=n.create_publisher(Float64,'surface/rpm_setpoint',10); time.sleep(2); \
 p.publish(Float64(data=120.0)); time.sleep(1)\""; \
 	exec $(VENV)/bin/drill_sim_node --ros-args --params-file config/default.yaml -p record.path:=$$bag

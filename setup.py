@@ -14,6 +14,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/config/logs", glob("config/logs/*")),
+        (f"share/{PACKAGE}/config/foxglove", glob("config/foxglove/*.json")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -30,6 +32,7 @@ setup(
             "drill_sim_play = drill_sim.player:main",
             "drill_sim_record = drill_sim.recorder:main",
             "drill_sim_controller = drill_sim.controller:main",
+            "drill_sim_foxglove = drill_sim.live_view:main",
         ],
     },
 )

@@ -1,0 +1,124 @@
+"""The live view: drill_sim_foxglove serving a live node on the Foxglove WebSocket protocol, checked with a
+client of the protocol (the `websockets` package, subprotocol foxglove.sdk.v1) against the node's own bag."""
+from __future__ import annotations
+
+import asyncio
+import json
+import re
+import signal
+import struct
+import subprocess
+
+import numpy as np
+import pytest
+from helpers import ROOT, cli_env
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Float64
+
+from drill_sim.bags.reader import BagReader
+from drill_sim.bags.simulation_bag import read_run, read_samples
+from drill_sim.topics import PROFILE_TOPICS, SAMPLE_TOPICS
+from msg_adapters.definitions import message_definition
+
+websockets = pytest.importorskip("websockets")
+
+
+def start_view(tmp_path) -> tuple[subprocess.Popen, int]:
+    view = subprocess.Popen(["drill_sim_foxglove", "--port", "0"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, env=cli_env())
+    line = view.stderr.readline()
+    match = re.search(r"serving on ws://127\.0\.0\.1:(\d+)", line)
+    assert match, line
+    return view, int(match.group(1))
+
+
+async def session(port: int, samples: int) -> dict:
+    """Subscribe to /bit/rpm and /clock, take ``samples`` of each, publish an rpm setpoint, try a forbidden topic."""
+    seen: dict = {"rpm": [], "clock": [], "status": []}
+    async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
+        seen["info"] = json.loads(await ws.recv())
+        channels: dict[str, dict] = {}
+        while "/bit/rpm" not in channels or "/clock" not in channels or "/surface/rpm_setpoint" not in channels:
+            message = json.loads(await asyncio.wait_for(ws.recv(), 30))
+            if message["op"] == "advertise":
+                channels.update({c["topic"]: c for c in message["channels"]})
+        seen["channels"] = channels
+        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": 1, "channelId": channels["/bit/rpm"]["id"]}, {"id": 2, "channelId": channels["/clock"]["id"]}]}))
+        while len(seen["rpm"]) < samples or len(seen["clock"]) < samples:
+            message = await asyncio.wait_for(ws.recv(), 30)
+            if isinstance(message, str) and json.loads(message)["op"] == "advertise":  # topics still appearing
+                channels.update({c["topic"]: c for c in json.loads(message)["channels"]})
+            elif isinstance(message, bytes) and message[0] == 1:
+                subscription, log_time = struct.unpack_from("<IQ", message, 1)
+                seen["rpm" if subscription == 1 else "clock"].append((log_time, message[13:]))
+        await ws.send(json.dumps({"op": "advertise", "channels": [
+            {"id": 10, "topic": "/surface/rpm_setpoint", "encoding": "cdr", "schemaName": "std_msgs/msg/Float64"},
+            {"id": 11, "topic": "/bit/rpm", "encoding": "cdr", "schemaName": "std_msgs/msg/Float64"}]}))
+        for _ in range(10):  # a setpoint is a level, sent again until the node has surely matched the publisher
+            await ws.send(struct.pack("<BI", 1, 10) + serialize_message(Float64(data=120.0)))
+            await ws.send(struct.pack("<BI", 1, 11) + serialize_message(Float64(data=999.0)))
+            await asyncio.sleep(0.2)
+        while not seen["status"]:
+            message = await asyncio.wait_for(ws.recv(), 30)
+            if isinstance(message, str) and json.loads(message)["op"] == "status":
+                seen["status"].append(json.loads(message))
+    return seen
+
+
+def test_a_foxglove_client_sees_the_nodes_samples_drives_the_rpm_and_is_refused_elsewhere(tmp_path):
+    from ros_helpers import NodeProcess
+
+    bag = tmp_path / "live"
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}", params="default_distributed.yaml")
+    view, port = start_view(tmp_path)
+    try:
+        seen = asyncio.run(session(port, 300))
+    finally:
+        view.send_signal(signal.SIGINT)
+        assert view.wait(timeout=20) == 0
+        assert node.stop() == 0, node.output
+    assert "clientPublish" in seen["info"]["capabilities"] and seen["info"]["supportedEncodings"] == ["cdr"]
+    channels = seen["channels"]
+    outputs = {"/" + t.name.lstrip("/") for t in (*SAMPLE_TOPICS, *PROFILE_TOPICS)}
+    assert outputs <= set(channels)  # every output, the profiles of the distributed pipe too
+    wrench = channels["/bit/wrench"]
+    assert wrench["encoding"] == "cdr" and wrench["schemaEncoding"] == "ros2msg"
+    assert wrench["schema"] == message_definition("geometry_msgs/msg/WrenchStamped")  # dependencies, as in bags
+    assert "MSG: geometry_msgs/Wrench" in wrench["schema"]
+    # the bytes go through unchanged: they are a run of the node's own /bit/rpm messages, none missing, and
+    # decode (rclpy) to the bag's bit speed
+    with BagReader(bag) as reader:
+        recorded = [bytes(data) for info, _, data in reader.messages() if info.topic == "/bit/rpm"]
+    served = [data for _, data in seen["rpm"]]
+    start = recorded.index(served[0])
+    assert recorded[start:start + len(served)] == served
+    rows = read_samples(bag).rows
+    values = [deserialize_message(data, Float64).data for data in served]
+    np.testing.assert_allclose(values, rows["angular_velocity"][start:start + len(served)] * 60 / (2 * np.pi),
+                               rtol=1e-15)
+    stamps = [int.from_bytes(data[4:8], "little", signed=True) * 10 ** 9 + int.from_bytes(data[8:12], "little")
+              for _, data in seen["clock"]]
+    assert [log for log, _ in seen["clock"]] == stamps  # logged at the simulated stamp
+    assert np.all(np.diff(stamps) == 10_000_000)
+    applied = [s for s in read_run(bag).setpoints if s.kind == "rpm"]
+    assert applied and applied[0].value == 120.0 and all(s.value != 999.0 for s in applied)
+    assert seen["status"][0]["level"] == 2 and "/bit/rpm" in seen["status"][0]["message"] \
+        and "refused" in seen["status"][0]["message"]
+
+
+def test_the_layout_draws_drill_sim_topics_and_publishes_a_setpoint():
+    layout = json.loads((ROOT / "config" / "foxglove" / "drill_sim_layout.json").read_text())
+    topics = {"/" + t.name.lstrip("/") for t in (*SAMPLE_TOPICS, *PROFILE_TOPICS)}
+    plotted = {path["value"].rsplit(".", 1)[0] for panel in layout["configById"].values()
+               for path in panel.get("paths", [])}
+    assert plotted <= topics and {"/bit/rpm", "/surface/rpm", "/bit/torque", "/bit/weight", "/bit/depth_of_cut",
+                                  "/bit/stick_slip_severity", "/string/torque_profile"} <= plotted
+    publish = [panel for key, panel in layout["configById"].items() if key.startswith("Publish!")]
+    assert publish and publish[0]["topicName"] == "/surface/rpm_setpoint"
+    assert json.loads(publish[0]["value"]) == {"data": 120.0}
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
