@@ -2,19 +2,39 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from itertools import pairwise
 
 import numpy as np
 
-from drill_sim.model.metrics import summarize
+from drill_sim.model.kernel import STICK
+from drill_sim.model.lumped import RPM_TO_RAD_S
+from drill_sim.model.metrics import stick_fraction, stick_slip_severity
 
 
 def summary_line(label: str, samples: np.ndarray, bit_radius: float) -> str:
-    s = summarize(samples, bit_radius)
-    return (f"{label}: bit {s['mean_bit_rpm']:.1f} rpm, severity {s['severity']:.2f}, "
-            f"stick fraction {s['stick_fraction']:.2f}, ROP {s['mean_rop_m_per_h']:.1f} m/h, "
-            f"WOB {s['mean_wob'] / 1e3:.1f} kN, torque {s['mean_torque'] / 1e3:.2f} kN m")
+    """Mean bit rpm, severity, stick fraction, ROP, WOB and torque, each over the samples that have it (a
+    recorder may have missed some): a value no sample has is n/a, and the samples without one are counted."""
+    def finite(field: str) -> np.ndarray:
+        return np.isfinite(samples[field])
+
+    def shown(values: np.ndarray, number: Callable[[np.ndarray], float], digits: int) -> str:
+        return f"{number(values):.{digits}f}" if len(values) else "n/a"
+
+    speed = finite("angular_velocity")
+    omega = samples["angular_velocity"][speed]
+    line = (f"{label}: bit {shown(omega, lambda v: float(np.mean(v)) / RPM_TO_RAD_S, 1)} rpm, "
+            f"severity {shown(omega, stick_slip_severity, 2)}, "
+            f"stick fraction {shown(samples['mode'][speed], lambda m: stick_fraction(m == STICK), 2)}, "
+            f"ROP {shown(samples['rate_of_penetration'][finite('rate_of_penetration')], lambda v: float(np.mean(v)) * 3600, 1)} m/h, "
+            f"WOB {shown(samples['weight'][finite('weight')], lambda v: float(np.mean(v)) / 1e3, 1)} kN, "
+            f"torque {shown(samples['torque'][finite('torque')], lambda v: float(np.mean(v)) / 1e3, 2)} kN m")
+    gaps = [f"{name} {len(samples) - int(np.sum(finite(field)))}" for name, field in (
+        ("bit speed", "angular_velocity"), ("ROP", "rate_of_penetration"), ("WOB", "weight"), ("torque", "torque"))
+            if not np.all(finite(field))]
+    if gaps:
+        line += f" (of {len(samples)} samples without a value: {', '.join(gaps)})"
+    return line
 
 
 def phase_summaries(samples: np.ndarray, change_times: Sequence[float], bit_radius: float,

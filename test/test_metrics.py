@@ -57,3 +57,24 @@ def test_sliding_window_equals_the_batch_metrics_over_the_last_20_s():
     assert severity == pytest.approx(0.45) and stuck_share == pytest.approx(1 / 3) and mse == pytest.approx(4.0)
     summary = summarize(tail, 0.108)
     assert summary["surface_mse"] == pytest.approx(summary["mse"], rel=0.05)  # little energy stays in the string
+
+
+def test_a_summary_line_takes_each_value_from_the_samples_that_have_it():
+    """A recorder's bag may lack some values of some samples, and a topic altogether: every number of the line
+    is over the samples that have it (never nan while one does), n/a where none does, the missing counted."""
+    from drill_sim.model.simulation import SAMPLE_DTYPE
+    from drill_sim.report import summary_line
+
+    rows = np.zeros(100, dtype=SAMPLE_DTYPE)
+    rows["time"] = np.arange(1, 101) / 100
+    rows["angular_velocity"] = np.where(np.arange(100) < 50, 2 * np.pi, 4 * np.pi)  # 60 then 120 rpm
+    rows["weight"], rows["torque"], rows["rate_of_penetration"] = 8e4, 4e3, 0.01
+    rows["weight"][:50] = 1e5   # 100 kN where the bit turns at 60 rpm, 80 kN at 120
+    rows["angular_velocity"][::10] = np.nan  # ten samples without a bit speed, five in each half
+    rows["weight"][50::2] = np.nan           # half of the 80 kN samples missing
+    rows["torque"] = np.nan
+    line = summary_line("whole bag", rows, 0.108)
+    assert "nan" not in line
+    assert line.startswith("whole bag: bit 90.0 rpm, severity 0.33, stick fraction 0.00, ROP 36.0 m/h, ")
+    assert "WOB 93.3 kN, torque n/a kN m" in line  # (50 x 100 + 25 x 80) / 75
+    assert line.endswith("(of 100 samples without a value: bit speed 10, WOB 25, torque 100)")
