@@ -432,7 +432,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     out.mkdir(parents=True, exist_ok=True)
     say_if_compiling(kernel.ensemble_statistics)
     started = time.monotonic()
-    progress = None if args.quiet else ChunkProgress()
+    progress = None if args.quiet else CountProgress("chunks")
     table = run_cases(cases, args.duration, args.settle, chunk_size=args.chunk_size, workers=args.workers,
                       scheduler=args.scheduler, progress=progress)
     write_csv(out / "sweep.csv", inputs, cases, table)
@@ -452,11 +452,15 @@ def cmd_sweep(args: argparse.Namespace) -> None:
           f"{out / 'sweep.png'}")
 
 
-class ChunkProgress(Progress):
-    """The progress bar of a sweep: chunks done out of chunks."""
+class CountProgress(Progress):
+    """A progress bar of things done out of things: a sweep's chunks, a benchmark's runs."""
+
+    def __init__(self, things: str) -> None:
+        super().__init__()
+        self.things = things
 
     def __call__(self, done: int, total: int) -> None:  # type: ignore[override]
-        self.label = f"  {done}/{total} chunks"
+        self.label = f"  {done}/{total} {self.things}"
         super().__call__(done / total)
 
 
@@ -536,13 +540,17 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
                                params)
     if not args.duration > 0 or not math.isfinite(args.duration):
         raise UsageError(f"--duration: {args.duration:g} is out of range: expected a number > 0")
+    late = [scenario for scenario in scenarios if scenario.switch_on >= args.duration]
+    if late:
+        raise UsageError(f"--duration {args.duration:g}: the run ends before {late[0].name} switches the controller "
+                         f"on at {late[0].switch_on:g} s")
     if args.workers < 0 or (args.workers and args.scheduler):
         raise UsageError("--workers must be >= 0; give --workers N or --scheduler ADDRESS, not both")
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     say_if_compiling(kernel.run_samples)
     started = time.monotonic()
-    progress = None if args.quiet else RunProgress()
+    progress = None if args.quiet else CountProgress("runs")
     runs = run_benchmark(params, controllers, scenarios, args.duration, args.workers, args.scheduler, progress)
     title = Path(args.params).name if args.params else "defaults"
     write_scorecard(out, runs, title)
@@ -552,14 +560,6 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
     print((out / "scorecard.md").read_text().rstrip())
     print(f"{len(runs)} runs x {args.duration:g} s in {time.monotonic() - started:.1f} s; wrote {out / 'scorecard.csv'}, "
           f"{out / 'scorecard.md'} and {len(scenarios)} figures")
-
-
-class RunProgress(Progress):
-    """The progress bar of a benchmark: runs done out of runs."""
-
-    def __call__(self, done: int, total: int) -> None:  # type: ignore[override]
-        self.label = f"  {done}/{total} runs"
-        super().__call__(done / total)
 
 
 def cmd_summary(args: argparse.Namespace) -> None:

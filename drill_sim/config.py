@@ -110,21 +110,27 @@ def parse_override(text: str) -> tuple[str, Any]:
     return name.strip(), value
 
 
+def read_csv_rows(path: str | Path, what: str) -> list[list[str]]:
+    """The non-blank rows of a CSV file, header first; a file that cannot be read is one line."""
+    try:
+        with open(path, newline="", encoding="utf-8") as file:
+            rows = [row for row in csv.reader(file) if any(cell.strip() for cell in row)]
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise ConfigError(f"{path}: cannot read {what}: {error}") from None
+    if not rows:
+        raise ConfigError(f"{path}: empty; expected a header row")
+    return rows
+
+
 SURVEY_COLUMNS = {"md": "wellbore.survey_md", "inc": "wellbore.survey_inclination", "azi": "wellbore.survey_azimuth"}
 
 
 def survey_from_csv(path: str | Path) -> dict[str, tuple[float, ...]]:
     """The usual survey export: columns MD, INC, AZI (any case, in any order, other columns ignored), m and
     degrees, one station a row; as the three wellbore.survey_* parameters."""
-    try:
-        with open(path, newline="", encoding="utf-8") as file:
-            rows = list(csv.reader(file))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise ConfigError(f"{path}: cannot read a survey: {error}") from None
-    if not rows:
-        raise ConfigError(f"{path}: empty; expected a header row with MD, INC, AZI")
+    rows = read_csv_rows(path, "a survey")
     header = [name.strip().lower() for name in rows[0]]
     columns = {}
     for short in SURVEY_COLUMNS:

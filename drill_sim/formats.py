@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drill_sim.config import ConfigError
+from drill_sim.config import ConfigError, read_csv_rows
 from drill_sim.model.lumped import RPM_TO_RAD_S
 from drill_sim.model.scenario import RPM, WOB, ScenarioEntry
 
@@ -166,15 +166,7 @@ class RigLog:
 
 
 def _columns_of_csv(path: str) -> tuple[list[tuple[str, str]], list[list[str]]]:
-    try:
-        with open(path, newline="", encoding="utf-8") as file:
-            rows = [row for row in csv.reader(file) if any(cell.strip() for cell in row)]
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise ConfigError(f"{path}: cannot read a log: {error}") from None
-    if not rows:
-        raise ConfigError(f"{path}: empty; expected a header row of column names")
+    rows = read_csv_rows(path, "a log")
     header = []
     for cell in rows[0]:
         name, _, unit = cell.strip().partition("[")

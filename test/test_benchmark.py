@@ -100,6 +100,7 @@ def test_the_benchmark_writes_the_scorecard_of_its_runs(tmp_path):
     (["--scenarios", "kick"], "--scenarios kick: expected one of startup_off_bottom"),
     (["--scenarios", "/no/such.yaml"], "/no/such.yaml: no such file"),
     (["--duration", "-1"], "--duration: -1 is out of range"),
+    (["--duration", "20"], "--duration 20: the run ends before rpm_step switches the controller on at 30 s"),
 ])
 def test_bad_benchmark_arguments_are_one_line(tmp_path, args, words):
     result = subprocess.run(["drill_sim", "benchmark", "-o", str(tmp_path / "out"), *args], capture_output=True,
