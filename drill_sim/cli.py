@@ -24,6 +24,7 @@ from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
 from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples
 from drill_sim.config import ConfigError, load_params, load_scenario
+from drill_sim.formats import drive_from_log
 from drill_sim.model import kernel
 from drill_sim.model.distributed import first_torsional_frequency, torsional_frequencies
 from drill_sim.model.drive import CONTROLLERS, tuning
@@ -462,21 +463,6 @@ class CountProgress(Progress):
     def __call__(self, done: int, total: int) -> None:  # type: ignore[override]
         self.label = f"  {done}/{total} {self.things}"
         super().__call__(done / total)
-
-
-def drive_from_log(path: str, params: dict, submerged_weight: float) -> list:
-    """A rig's log as scenario entries, each setpoint checked as a live one (one line naming the row)."""
-    from drill_sim.formats import drive_entries, read_log
-    from drill_sim.model.scenario import SetpointError, check_setpoint, setpoint_limit
-
-    entries = drive_entries(read_log(path, ("surface_speed", "hook_load", "weight")), submerged_weight)
-    for number, entry in enumerate(entries, start=1):
-        for kind, value in entry.targets.items():
-            try:
-                check_setpoint(kind, value, setpoint_limit(kind, params, submerged_weight))
-            except SetpointError as error:
-                raise ConfigError(f"{path}: row {number + 1 if number > 1 else 2}: {error}") from None
-    return entries
 
 
 def cmd_export(args: argparse.Namespace) -> None:

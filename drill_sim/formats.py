@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
@@ -19,7 +19,8 @@ import numpy as np
 
 from drill_sim.config import ConfigError, read_csv_rows
 from drill_sim.model.lumped import RPM_TO_RAD_S
-from drill_sim.model.scenario import RPM, WOB, ScenarioEntry
+from drill_sim.model.parameters import Value
+from drill_sim.model.scenario import RPM, WOB, ScenarioEntry, SetpointError, check_setpoint, setpoint_limit
 
 
 @dataclass(frozen=True)
@@ -318,3 +319,15 @@ def import_log(log: RigLog, output: Path) -> list[str]:
         channels = [bag.add_topic(name, msgtype) for name, msgtype, _ in written]
         bag.write_fixed(stamps, channels, [payload for _, _, payload in written])
     return [name for name, _, _ in written]
+
+
+def drive_from_log(path: str, params: Mapping[str, Value], submerged_weight: float) -> list[ScenarioEntry]:
+    """A rig's log as scenario entries, each setpoint checked as a live one (one line naming the row)."""
+    entries = drive_entries(read_log(path, ("surface_speed", "hook_load", "weight")), submerged_weight)
+    for number, entry in enumerate(entries, start=1):
+        for kind, value in entry.targets.items():
+            try:
+                check_setpoint(kind, value, setpoint_limit(kind, params, submerged_weight))
+            except SetpointError as error:
+                raise ConfigError(f"{path}: row {number + 1}: {error}") from None
+    return entries

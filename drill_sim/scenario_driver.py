@@ -22,6 +22,7 @@ from std_msgs.msg import Float64
 
 from drill_sim.arguments import OneLineParser
 from drill_sim.config import ConfigError, load_params, load_scenario
+from drill_sim.formats import drive_from_log
 from drill_sim.lifecycle import StopRequest, split_ros_args
 from drill_sim.model.drive import CONTROLLERS
 from drill_sim.model.scenario import CONTROLLER_PARAMETER, Scenario
@@ -105,7 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     own, ros = split_ros_args(argv)
     ros_args = own
     parser = OneLineParser(prog="drill_sim_scenario", description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", help="YAML list of timed setpoints")
+    parser.add_argument("scenario", nargs="?", help="YAML list of timed setpoints")
+    parser.add_argument("--drive", metavar="LOG", help="a rig's time log (CSV or LAS) instead: its surface rpm and "
+                                                       "hook load or WOB as the setpoints over time")
     parser.add_argument("--params", default=None, metavar="FILE", help="params file of the simulator (for W_s)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--until", type=float, default=None, metavar="S",
@@ -117,7 +120,11 @@ def main(argv: list[str] | None = None) -> int:
         params = load_params(args.params, args.set)
         stepper = Stepper(params)  # the simulator's W_s and initial setpoints
         submerged_weight = stepper.string.submerged_weight
-        scenario = stepper.scenario(load_scenario(args.scenario, params, submerged_weight))
+        if (args.scenario is None) == (args.drive is None):
+            raise ConfigError("give a scenario file or --drive LOG (one of them)")
+        entries = (load_scenario(args.scenario, params, submerged_weight) if args.scenario
+                   else drive_from_log(args.drive, params, submerged_weight))
+        scenario = stepper.scenario(entries)
     except ConfigError as error:
         print(f"drill_sim_scenario: {error}", file=sys.stderr)
         return 2

@@ -123,3 +123,28 @@ def test_a_bad_log_is_one_line_naming_file_row_and_column(tmp_path, text, words)
     log.write_text(text)
     result = drill_sim("simulate", "--drive", str(log), "--duration", "1", "-o", str(tmp_path / "out"))
     assert result.returncode == 2 and result.stderr.count("\n") == 1 and words in result.stderr, result.stderr
+
+
+def test_a_rig_log_drives_the_live_node_through_the_scenario_driver(tmp_path):
+    from ros_helpers import NodeProcess
+
+    bag = tmp_path / "live"
+    log = config("logs/connection_restart.csv")
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=10.0", "sim.initial_state:=rest", f"record.path:={bag}")
+    try:
+        driver = subprocess.run(["drill_sim_scenario", "--drive", str(log), "--until", "40"], capture_output=True,
+                                text=True, env=cli_env(), timeout=120)
+        assert driver.returncode == 0, driver.stderr
+        assert "as seen over topics" in driver.stdout
+    finally:
+        assert node.stop() == 0, node.output
+    with open(log) as file:
+        table = list(csv.reader(file))[1:]
+    times = np.array([(datetime.fromisoformat(row[0]) - datetime.fromisoformat(table[0][0])).total_seconds()
+                      for row in table])
+    rpm = np.array([float(row[1]) for row in table])
+    applied = [s for s in read_run(bag).setpoints if s.kind == "rpm"]
+    assert len(applied) > 10  # the ramp, sample by sample as the driver follows /clock
+    for setpoint in applied:  # each on the log's curve, at a moment the driver saw shortly before it applied
+        low, high = sorted(np.interp([setpoint.time - 1.0, setpoint.time], times, rpm))
+        assert low - 1e-9 <= setpoint.value <= high + 1e-9, (setpoint.time, setpoint.value)

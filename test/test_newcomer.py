@@ -130,3 +130,39 @@ def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
     waiting.send_signal(signal.SIGINT)
     out, err = waiting.communicate(timeout=20)
     assert "waiting for /clock" in said and waiting.returncode == 0 and "Traceback" not in err
+
+
+def test_the_examples_run_against_a_live_node_and_stop_cleanly(tmp_path):
+    import signal
+    import sys
+
+    from ros_helpers import NodeProcess
+
+    from drill_sim.bags.simulation_bag import read_run
+
+    bag = tmp_path / "examples"
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}")
+    examples = config("").parent / "examples"
+    try:
+        driven = subprocess.run([sys.executable, str(examples / "read_and_drive.py"), "--at", "3", "--until", "8"],
+                                capture_output=True, text=True, env=cli_env(), timeout=120)
+        assert driven.returncode == 0 and "Traceback" not in driven.stderr, driven.stderr
+        assert "before" in driven.stdout and "after the setpoint" in driven.stdout
+        controller = subprocess.Popen([sys.executable, str(examples / "my_controller.py")], stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True, env=cli_env())
+        from ros_helpers import Client
+        from std_msgs.msg import Float64
+
+        client = Client("watch")
+        heard = client.subscribe("/surface/rpm_setpoint", Float64)
+        try:
+            client.wait_for(lambda: len(heard) > 20, 60.0, "the example controller's setpoints")
+        finally:
+            client.close()
+        controller.send_signal(signal.SIGINT)
+        out, err = controller.communicate(timeout=20)
+        assert controller.returncode == 0 and "Traceback" not in err, err
+    finally:
+        assert node.stop() == 0, node.output
+    rpms = [s.value for s in read_run(bag).setpoints if s.kind == "rpm"]
+    assert 120.0 in rpms and len(rpms) > 20  # the example's step, then the controller's setpoints

@@ -1,0 +1,50 @@
+"""A stick-slip controller through topics in 30 lines: impedance matching with a high-pass.
+
+    .venv/bin/python examples/my_controller.py [--reference 60] [--impedance 295.9]
+
+setpoint = reference - HP(surface torque) / Z: the top drive gives way to a torque wave instead of sending it
+back down the string (the idea of ZTorque). Ctrl-C stops it cleanly.
+"""
+import argparse
+import math
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+
+class MyController(Node):
+    def __init__(self, reference_rpm: float, impedance: float, time_constant: float = 7.4, rate: float = 100.0):
+        super().__init__("my_controller")
+        self.reference, self.z = reference_rpm, impedance
+        self.alpha = 1 - math.exp(-1 / (rate * time_constant))  # one sample = 1/rate s
+        self.low_passed = None
+        self.setpoint = self.create_publisher(Float64, "surface/rpm_setpoint", 10)
+        self.create_subscription(Float64, "surface/torque", self.on_torque, 1000)
+
+    def on_torque(self, msg: Float64) -> None:
+        torque = msg.data
+        self.low_passed = torque if self.low_passed is None else self.low_passed + self.alpha * (torque - self.low_passed)
+        rpm = self.reference - (torque - self.low_passed) / self.z * 60 / (2 * math.pi)
+        self.setpoint.publish(Float64(data=min(400.0, max(0.0, rpm))))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reference", type=float, default=60.0, help="rev/min")
+    parser.add_argument("--impedance", type=float, default=295.9, help="Z, N m s/rad (zeta_p of the 5-inch pipe)")
+    args = parser.parse_args()
+    rclpy.init()
+    node = MyController(args.reference, args.impedance)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
