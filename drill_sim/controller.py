@@ -1,4 +1,4 @@
-"""``drill_sim_controller --mode passthrough|torque_feedback``: reference stick-slip controllers.
+"""``drill_sim_controller --mode passthrough|torque_feedback|soft_torque``: reference stick-slip controllers.
 
 A separate rclpy node that shares nothing with the simulator but topics: it reads
 ``surface/torque`` (what a rig measures at the surface) and writes
@@ -13,6 +13,8 @@ A separate rclpy node that shares nothing with the simulator but topics: it read
   whole band reflects the pipe's higher modes with more than their energy (README).
   Z defaults to the pipe's torsional impedance zeta_p = J_p sqrt(G rho) from the
   simulator's params file, the centre to the first mode of its string.
+- ``soft_torque`` is the drive-level path: the SoftTorque speed loop computing the motor torque from the
+  surface rpm and sending it on surface/torque_setpoint (the simulator with ``top_drive.command: torque``).
 
 It runs on the simulator's samples: each surface-torque sample updates the filter,
 and one setpoint goes out every (sim.publish_rate / rate) samples, so its rate is in
@@ -44,15 +46,19 @@ from drill_sim.model.distributed import first_torsional_frequency
 from drill_sim.model.lumped import drillstring_from
 from drill_sim.model.parameters import Value
 from drill_sim.model.stepper import Stepper
+from drill_sim.model.drive import tuning
+from drill_sim.model.lumped import RPM_TO_RAD_S
 from drill_sim.topics import (
     CLOCK,
     RPM_REFERENCE,
     RPM_SETPOINT,
+    SURFACE_RPM,
     SURFACE_TORQUE,
+    TORQUE_SETPOINT,
 )
 from msg_adapters.ros import QOS
 
-MODES = ("passthrough", "torque_feedback")
+MODES = ("passthrough", "torque_feedback", "soft_torque")
 # The controller's own ROS parameters: name -> (type, description); checked before ROS starts.
 ROS_PARAMETERS: dict[str, tuple[type, str]] = {
     "enabled": (bool, "publish setpoints; switched off, the reference is sent once and nothing after"),
@@ -179,6 +185,45 @@ class ReferenceController(Node):
         self.publisher.publish(Float64(data=min(self.max_rpm, max(0.0, rpm))))
 
 
+class SoftTorqueDrive(Node):
+    """``--mode soft_torque``: the drive's own speed loop run outside the simulator, through torque commands.
+
+    With ``top_drive.command: torque`` the simulator's motor follows surface/torque_setpoint; this node closes
+    the loop over topics: tau_m = Kp e + Ki integral(e), e = reference - surface speed, tuned by the SoftTorque
+    rule of the simulator's params (drive.py: Kp = 4 zeta_p, Ki = (2 pi f_c)^2 I_TD), clipped to the motor limits
+    without wind-up, one command per surface/rpm sample. The integral starts at the surface torque it first
+    hears, so that the drive carries on from where it is.
+    """
+
+    def __init__(self, sim_params: dict[str, Value]) -> None:
+        super().__init__("drill_sim_controller")
+        stepper = Stepper(sim_params)
+        self.tuned = tuning(sim_params, "soft_torque", stepper.string.pipe_impedance, stepper.first_mode)
+        self.limits = (float(sim_params["top_drive.min_torque"]), float(sim_params["top_drive.max_torque"]))
+        self.dt = 1.0 / float(sim_params["sim.publish_rate"])
+        self.reference = float(sim_params["surface.rpm"]) * RPM_TO_RAD_S
+        self.integral: float | None = None
+        self.publisher = self.create_publisher(Float64, TORQUE_SETPOINT.name, QOS)
+        self.create_subscription(Float64, SURFACE_TORQUE.name, self._on_torque, TORQUE_QUEUE)
+        self.create_subscription(Float64, SURFACE_RPM.name, self._on_rpm, TORQUE_QUEUE)
+        self.get_logger().info(f"soft_torque through torque commands: Kp = {self.tuned.kp:.6g} N m s/rad, "
+                               f"Ki = {self.tuned.ki:.6g} N m/rad, reference {self.reference / RPM_TO_RAD_S:g} rpm")
+
+    def _on_torque(self, msg: Float64) -> None:
+        if self.integral is None:
+            self.integral = msg.data / self.tuned.ki  # tau_m = Ki integral at zero error: the torque it holds
+
+    def _on_rpm(self, msg: Float64) -> None:
+        if self.integral is None:
+            return
+        error = self.reference - msg.data * RPM_TO_RAD_S
+        torque = self.tuned.kp * error + self.tuned.ki * self.integral
+        low, high = self.limits
+        if low < torque < high or (torque >= high and error < 0) or (torque <= low and error > 0):
+            self.integral += error * self.dt
+        self.publisher.publish(Float64(data=min(high, max(low, torque))))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     own, ros = split_ros_args(argv)
@@ -200,7 +245,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     controller = None
     status = 0
     try:
-        controller = ReferenceController(args.mode, load_params(args.params, args.set))
+        params = load_params(args.params, args.set)
+        if args.mode == "soft_torque" and params["top_drive.command"] != "torque":
+            raise ConfigError("--mode soft_torque commands the motor torque: the simulator's params need "
+                              "top_drive.command: torque (and top_drive.model: pi)")
+        controller = SoftTorqueDrive(params) if args.mode == "soft_torque" else ReferenceController(args.mode, params)
         executor = SingleThreadedExecutor()
         executor.add_node(controller)
         stop.spin(executor)

@@ -203,3 +203,43 @@ def test_the_node_takes_motor_torques_clips_those_over_the_limit_and_counts_them
     motor = rows["motor_torque"]
     assert 7000.0 in motor and motor[-1] == 60e3  # the command, then the motor's limit
     assert "torque setpoint 1e+06 N m clipped to the motor limit 60000" in node.output
+
+
+def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loop(tmp_path):
+    """drill_sim_controller --mode soft_torque closes the drive's loop over topics: the node's motor torque is
+    its commands, and the surface turns at the setpoint as with the loop inside the simulator."""
+    import signal
+
+    from ros_helpers import NodeProcess
+
+    from drill_sim.bags.simulation_bag import read_samples
+
+    bag = tmp_path / "external"
+    common = ("top_drive.model:=pi", "top_drive.command:=torque", "surface.rpm:=120.0")
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=3.0", f"record.path:={bag}", *common,
+                       params="default_distributed.yaml")
+    controller = subprocess.Popen(["drill_sim_controller", "--mode", "soft_torque", "--params",
+                                   str(config("default_distributed.yaml")), "--set", "top_drive.model=pi", "--set",
+                                   "top_drive.command=torque", "--set", "surface.rpm=120"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=cli_env())
+    try:
+        from ros_helpers import Client
+        from rosgraph_msgs.msg import Clock
+
+        client = Client("external")
+        clock = client.subscribe("/clock", Clock)
+        try:
+            client.wait_for(lambda: clock and clock[-1][1].clock.sec >= 30, 60.0, "t = 30 s")
+        finally:
+            client.close()
+    finally:
+        controller.send_signal(signal.SIGINT)
+        assert controller.wait(timeout=20) == 0, controller.stderr.read()
+        assert node.stop() == 0, node.output
+    rows = read_samples(bag).rows
+    last = rows[(rows["time"] > 20) & (rows["time"] <= 30)]
+    assert len(np.unique(last["motor_torque"])) > 100  # the motor follows the commands, sample by sample
+    assert np.mean(last["surface_speed"]) * 60 / (2 * math.pi) == pytest.approx(120.0, rel=0.02)
+    built_in = Simulation(load_params(config("default_distributed.yaml"), [
+        "top_drive.model=pi", "top_drive.controller=soft_torque", "surface.rpm=120"])).run(3000)[-1000:]
+    assert np.mean(last["surface_torque"]) == pytest.approx(np.mean(built_in["surface_torque"]), rel=0.05)

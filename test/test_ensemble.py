@@ -52,3 +52,19 @@ def test_members_equal_their_single_runs_alone_or_together():
         assert alone.speed_max[position] == together.speed_max[member]
     # the cases really differ: stick in some, none in others
     assert together.stuck[0] > 0 and together.stuck[1] == 0
+
+
+def test_deviated_wells_in_an_ensemble_equal_their_single_runs():
+    """Wall friction rides in the members' pipe rows: a sweep over friction factors is single runs side by side."""
+    param_sets = [load_params(config("well_a.yaml"), []), load_params(config("well_b.yaml"), []),
+                  load_params(config("well_a.yaml"), ["wellbore.friction_law=exponential",
+                                                      "wellbore.open_hole_static_friction=0.35"])]
+    samples, start = 2000, 500
+    together = Ensemble(param_sets).statistics(samples, start)
+    for member, params in enumerate(param_sets):
+        single = single_statistics(params, samples, start)
+        assert together.stuck[member] / together.count[member] == single["stick"]
+        mean = together.speed_sum[member] / together.count[member]
+        severity = (together.speed_max[member] - together.speed_min[member]) / (2 * mean)
+        np.testing.assert_allclose(severity, single["severity"], rtol=1e-12)
+    assert together.stuck[0] > 0 and together.stuck[1] > 0  # off-bottom stick-slip from the drag alone
