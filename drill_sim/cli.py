@@ -361,7 +361,7 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def cmd_plot(args: argparse.Namespace) -> None:
-    from drill_sim.plots import PANELS, STRING_PANELS, plot_run
+    from drill_sim.plots import PANELS, STRING_PANELS, plot_run, run_picture_data
 
     size = parse_size(args.size)
     unknown = [panel for panel in args.topics if panel not in PANELS]
@@ -376,10 +376,17 @@ def cmd_plot(args: argparse.Namespace) -> None:
         keep &= relative >= args.start
     if args.end is not None:
         keep &= relative <= args.end
+    if not len(rows):
+        raise UsageError(f"{args.bag}: no output samples: samples are placed in time by /clock, bit/wrench or "
+                         "bit/twist, and the bag has none of them")
     if not keep.any():
         raise UsageError(f"{args.bag}: no output samples between --start and --end")
     panels = args.topics or PANELS
     profiles = recorded.profiles if set(panels) & set(STRING_PANELS) else None
+    if not run_picture_data(rows[keep], params, panels, profiles):
+        raise UsageError(f"{args.bag}: nothing to draw for {', '.join(panels)}: "
+                         + ("the string panels need the string/*_profile topics of a distributed pipe"
+                            if set(panels) <= set(STRING_PANELS) else "the bag has no topic for them"))
     drawn = plot_run(rows[keep], params, Path(args.output), size, panels, title=str(args.bag), profiles=profiles)
     print(f"wrote {args.output} ({size[0]}x{size[1]} px, {int(keep.sum())} samples; panels: {', '.join(drawn)})")
 

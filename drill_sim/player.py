@@ -192,16 +192,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if not reader.complete:
                     print(f"drill_sim_play: {reader.path}: incomplete ({reader.problem}); played what could be read",
                           file=sys.stderr)
-            if not args.loop:
+            if not args.loop or not player.published:
                 break
+        if not player.published and not stop.requested:
+            what = (f"--start-offset {args.start_offset:g} s is past its last message" if args.start_offset
+                    else "it has no message on the topics chosen")
+            raise BagError(args.bag, f"nothing to play: {what}")
     except (BagError, UnknownMessageType) as error:
         print(f"drill_sim_play: {error}", file=sys.stderr)
         status = 2
     finally:
         if player is not None:
             player.wait_for_delivery()
-            elapsed = time.monotonic() - started
-            print(f"drill_sim_play: published {player.published} messages in {elapsed:.2f} s", file=sys.stderr)
+            if status == 0:
+                elapsed = time.monotonic() - started
+                print(f"drill_sim_play: published {player.published} messages in {elapsed:.2f} s", file=sys.stderr)
             player.destroy_node()
         rclpy.try_shutdown()
     return status

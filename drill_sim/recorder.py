@@ -111,6 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     stop = StopRequest(["drill_sim_record", *ros])
     recorder = None
+    status = 0
     try:
         recorder = Recorder(writer, args.topics or [], args.all)
         executor = SingleThreadedExecutor()
@@ -122,9 +123,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"drill_sim_record: {writer.path}: {writer.message_count} messages in {len(writer.files)} file(s) "
               f"({counts or 'no topics'})", file=sys.stderr)
         if recorder is not None:
+            never = sorted(recorder.wanted - set(recorder.subscriptions_by_topic))
+            if never:
+                print(f"drill_sim_record: no publisher of {', '.join(never)} appeared; not in the bag", file=sys.stderr)
+            if not recorder.subscriptions_by_topic:
+                status = 2  # nothing was recorded
             recorder.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return status
 
 
 if __name__ == "__main__":

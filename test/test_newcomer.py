@@ -166,3 +166,19 @@ def test_the_examples_run_against_a_live_node_and_stop_cleanly(tmp_path):
         assert node.stop() == 0, node.output
     rpms = [s.value for s in read_run(bag).setpoints if s.kind == "rpm"]
     assert 120.0 in rpms and len(rpms) > 20  # the example's step, then the controller's setpoints
+
+
+def test_nothing_to_do_is_said_in_one_line_and_exit_2(tmp_path):
+    bag = tmp_path / "short"
+    assert subprocess.run(["drill_sim", "simulate", "--duration", "2", "-o", str(bag), "--quiet"], env=cli_env(),
+                          capture_output=True, timeout=120).returncode == 0
+    cases = [
+        (["drill_sim_play", str(bag), "--start-offset", "100"], "nothing to play: --start-offset 100 s is past its last"),
+        (["drill_sim", "plot", str(bag), "-o", str(tmp_path / "x.png"), "--topics", "string"],
+         "nothing to draw for string: the string panels need the string/*_profile topics of a distributed pipe"),
+    ]
+    for command, words in cases:
+        result = subprocess.run(command, capture_output=True, text=True, env=cli_env(), timeout=60)
+        assert result.returncode == 2 and words in result.stderr, result.stderr
+        assert "Traceback" not in result.stderr and "published 0 messages" not in result.stderr
+    assert not (tmp_path / "x.png").exists()

@@ -105,8 +105,8 @@ def test_summary_and_plot_data_agree(both, tmp_path):
 def test_a_bag_with_some_topics_leaves_the_others_out_and_one_without_any_exits_2(both, tmp_path):
     bags, _, record = both
     partial = tmp_path / "partial"
-    assert tool("drill_sim_record", "-o", str(tmp_path / "empty"), "--topics", "/nothing", "--duration", "1"
-                ).returncode == 0
+    nothing = tool("drill_sim_record", "-o", str(tmp_path / "empty"), "--topics", "/nothing", "--duration", "1")
+    assert nothing.returncode == 2 and "no publisher of /nothing appeared; not in the bag" in nothing.stderr
     empty = tool("drill_sim", "plot", str(tmp_path / "empty"), "-o", str(tmp_path / "e.png"))
     assert empty.returncode == 2 and empty.stderr.count("\n") == 1 and "no drill_sim output topics" in empty.stderr
     from drill_sim.bags.writer import BagWriter
