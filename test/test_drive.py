@@ -179,7 +179,7 @@ def test_the_node_takes_motor_torques_clips_those_over_the_limit_and_counts_them
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64
 
-    from drill_sim.bags.simulation_bag import read_samples
+    from drill_sim.bags.simulation_bag import read_run, read_samples
 
     bag = tmp_path / "torque"
     node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}", "top_drive.model:=pi",
@@ -199,9 +199,9 @@ def test_the_node_takes_motor_torques_clips_those_over_the_limit_and_counts_them
     finally:
         assert node.stop() == 0, node.output
         client.close()
-    rows = read_samples(bag).rows
-    motor = rows["motor_torque"]
-    assert 7000.0 in motor and motor[-1] == 60e3  # the command, then the motor's limit
+    applied = [s.value for s in read_run(bag).setpoints if s.kind == "torque"]
+    assert applied == [7000.0, 60e3]  # the command, then the motor's limit; the NaN refused
+    assert read_samples(bag).rows["motor_torque"][-1] == 60e3  # the motor at its limit
     assert "torque setpoint 1e+06 N m clipped to the motor limit 60000" in node.output
 
 

@@ -32,8 +32,9 @@ def start_view(tmp_path) -> tuple[subprocess.Popen, int]:
     return view, int(match.group(1))
 
 
-async def session(port: int, samples: int) -> dict:
-    """Subscribe to /bit/rpm and /clock, take ``samples`` of each, publish an rpm setpoint, try a forbidden topic."""
+async def session(port: int, samples: int, second_rig) -> dict:
+    """Subscribe to /bit/rpm and /clock, take ``samples`` of each, publish an rpm setpoint, try a forbidden topic,
+    and watch a second rig (``second_rig()`` starts it) appear."""
     seen: dict = {"rpm": [], "clock": [], "status": []}
     async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"]) as ws:
         seen["info"] = json.loads(await ws.recv())
@@ -63,6 +64,11 @@ async def session(port: int, samples: int) -> dict:
             message = await asyncio.wait_for(ws.recv(), 30)
             if isinstance(message, str) and json.loads(message)["op"] == "status":
                 seen["status"].append(json.loads(message))
+        second_rig()
+        while not {"/rig2/bit/rpm", "/rig2/surface/torque"} <= set(channels):  # a rig appearing: no restart
+            message = await asyncio.wait_for(ws.recv(), 60)
+            if isinstance(message, str) and json.loads(message)["op"] == "advertise":
+                channels.update({c["topic"]: c for c in json.loads(message)["channels"]})
     return seen
 
 
@@ -72,12 +78,16 @@ def test_a_foxglove_client_sees_the_nodes_samples_drives_the_rpm_and_is_refused_
     bag = tmp_path / "live"
     node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}", params="default_distributed.yaml")
     view, port = start_view(tmp_path)
+    rigs = []
     try:
-        seen = asyncio.run(session(port, 300))
+        seen = asyncio.run(session(port, 300, lambda: rigs.append(NodeProcess(tmp_path, namespace="/rig2"))))
     finally:
         view.send_signal(signal.SIGINT)
         assert view.wait(timeout=20) == 0
         assert node.stop() == 0, node.output
+        for rig in rigs:
+            rig.stop()
+    assert "/rig2/bit/rpm" in seen["channels"] and "/rig2/surface/torque" in seen["channels"]
     assert "clientPublish" in seen["info"]["capabilities"] and seen["info"]["supportedEncodings"] == ["cdr"]
     channels = seen["channels"]
     outputs = {"/" + t.name.lstrip("/") for t in (*SAMPLE_TOPICS, *PROFILE_TOPICS)}
@@ -105,6 +115,10 @@ def test_a_foxglove_client_sees_the_nodes_samples_drives_the_rpm_and_is_refused_
     assert applied and applied[0].value == 120.0 and all(s.value != 999.0 for s in applied)
     assert seen["status"][0]["level"] == 2 and "/bit/rpm" in seen["status"][0]["message"] \
         and "refused" in seen["status"][0]["message"]
+    exported = subprocess.run(["drill_sim", "export", str(bag), "-o", str(tmp_path / "live.csv")], capture_output=True,
+                              text=True, env=cli_env(), timeout=120)  # the node's own bag exports as simulate's does
+    assert exported.returncode == 0, exported.stderr
+    assert len((tmp_path / "live.csv").read_text().splitlines()) == len(rows) + 1
 
 
 def test_the_layout_draws_drill_sim_topics_and_publishes_a_setpoint():
