@@ -216,7 +216,7 @@ def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loo
 
     bag = tmp_path / "external"
     common = ("top_drive.model:=pi", "top_drive.command:=torque", "surface.rpm:=120.0")
-    node = NodeProcess(tmp_path, "sim.real_time_factor:=3.0", f"record.path:={bag}", *common,
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=6.0", f"record.path:={bag}", *common,
                        params="default_distributed.yaml")
     controller = subprocess.Popen(["drill_sim_controller", "--mode", "soft_torque", "--params",
                                    str(config("default_distributed.yaml")), "--set", "top_drive.model=pi", "--set",

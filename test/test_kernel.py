@@ -19,9 +19,8 @@ CASES = (("default.yaml", ["surface.rpm=60"]),
                            "string.pipe_axial_damping=20", "surface.rpm=90"]),
          ("default.yaml", ["top_drive.model=pi", "sim.initial_state=rest"]),
          # wall friction, coupled and exponential, with the BHA sliding down while the string breaks off
-         ("well_a.yaml", ["wellbore.friction_law=exponential", "sim.publish_rate=20", "surface.wob=30000",
-                          "sim.initial_state=rest"]),
-         ("well_b.yaml", ["sim.publish_rate=20"]))
+         ("well_a.yaml", ["wellbore.friction_law=exponential", "surface.wob=30000", "sim.initial_state=rest"]),
+         ("well_b.yaml", []))
 SCRIPT = """
 import sys
 import numpy as np

@@ -36,18 +36,21 @@ def write(tmp_path, name: str, text: str) -> str:
     (GOOD, ("-p", "surface.rpm:=fast"), "-p: surface.rpm: expected a number in [0, 1000], got 'fast'"),
     (GOOD, ("-p", "top_drive.controller:=z_torque"), "top_drive.controller: z_torque needs the drive with inertia"),
 ])
-def test_a_bad_parameter_stops_the_node_with_one_line(tmp_path, content, args, words):
-    result = node("--ros-args", "--params-file", write(tmp_path, "bad.yaml", content), *args)
-    assert result.returncode == 2, result.stdout + result.stderr
-    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr and words in result.stderr, result.stderr
-    assert "simulating" not in result.stdout + result.stderr  # nothing started
+def test_a_bad_parameter_stops_the_node_with_one_line(tmp_path, capsys, content, args, words):
+    """The node's own entry point, in this process: it checks before ROS starts (one case runs it as a process)."""
+    from drill_sim.node import main
+
+    assert main(["drill_sim_node", "--ros-args", "--params-file", write(tmp_path, "bad.yaml", content), *args]) == 2
+    out, err = capsys.readouterr()
+    assert err.count("\n") == 1 and err.startswith("drill_sim_node: ") and words in err, err
+    assert out == ""  # nothing started
 
 
 @pytest.mark.parametrize("args,words", [
     (("--ros-args", "--params-file", "/no/such.yaml"), "/no/such.yaml: no such file"),
     (("--params-file", str(config("default.yaml"))), "unrecognized arguments: --params-file"),
     (("--bogus",), "unrecognized arguments: --bogus"),
-    (("--ros-args", "-p", f"record.path:={config('')}"), "already exists"),
+    (("--ros-args", "-p", f"record.path:={config('')}"), "already exists"),  # found once ROS runs
 ])
 def test_a_bad_command_line_is_one_line(args, words):
     result = node(*args)
