@@ -207,23 +207,17 @@ def well_a_torque_and_drag() -> None:
     """Hook load and torque against measured depth along well_a: pick-up, rotating and slack-off tension,
     the torque of rotating off bottom and of breaking off from rest."""
     from drill_sim.model.stepper import Stepper
-    from drill_sim.model.wellbore import PULL_OUT, ROTATING, SLACK_OFF, StringSection, drag_profile
+    from drill_sim.model.wellbore import PULL_OUT, ROTATING, SLACK_OFF, drag_profile
 
-    params = load_params(CONFIG / "well_a.yaml")
-    stepper = Stepper(params)
-    grid, length = stepper.pipe_grid, float(params["string.bha_length"])
-    sections = (StringSection(0.0, grid.length, grid.weight_per_length, 0.5 * float(params["string.tool_joint_outer_diameter"])),
-                StringSection(grid.length, grid.length + length, grid.bha_weight / length,
-                              0.5 * float(params["string.bha_outer_diameter"])))
+    stepper = Stepper(load_params(CONFIG / "well_a.yaml"))
+    params, path, sections = stepper.params, stepper.path, stepper.string_sections()
     figure, (tension, torque) = plt.subplots(1, 2, figsize=(12, 6), sharey=True, constrained_layout=True)
     for axial, label in ((PULL_OUT, "pick-up"), (ROTATING, "rotating"), (SLACK_OFF, "slack-off")):
-        profile = drag_profile(params, stepper.path, sections, axial)
+        profile = drag_profile(params, path, sections, axial)
         tension.plot(profile.tension / 1e3, profile.md, label=label)
     for static, label in ((False, "rotating off bottom (kinetic)"), (True, "break-off from rest (static)")):
-        md = np.linspace(0.0, grid.length + length, 60)
-        below = [drag_profile(params, stepper.path, [_below(s, depth) for s in sections if s.bottom > depth],
-                              ROTATING, static_torque=static).torque / 1e3 for depth in md[:-1]] + [0.0]
-        torque.plot(below, md, label=label)
+        profile = drag_profile(params, path, sections, ROTATING, static_torque=static)
+        torque.plot(profile.torque / 1e3, profile.md, label=label)
     tension.set_xlabel("tension, kN")
     torque.set_xlabel("torque needed below this depth, kN m")
     tension.set_ylabel("measured depth, m")
@@ -234,13 +228,6 @@ def well_a_torque_and_drag() -> None:
     figure.suptitle("well_a: soft-string torque and drag, off bottom")
     figure.savefig(OUT / "well_a_torque_and_drag.png", dpi=100)
     plt.close(figure)
-
-
-def _below(section, depth: float):
-    """The part of a string section below ``depth``."""
-    from dataclasses import replace
-
-    return replace(section, top=max(section.top, depth))
 
 
 def main() -> None:

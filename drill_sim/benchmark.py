@@ -145,11 +145,6 @@ class BenchmarkRun:
     scores: dict[str, float]
 
 
-def _run_task(params: Mapping[str, Value], controller: str, scenario: BenchmarkScenario, duration: float
-              ) -> np.ndarray:
-    return run_case(params, controller, scenario, duration)
-
-
 def run_benchmark(params: Mapping[str, Value], controllers: Sequence[str], scenarios: Sequence[BenchmarkScenario],
                   duration: float = DURATION, workers: int = 0, scheduler: str | None = None,
                   progress: Callable[[int, int], None] | None = None) -> list[BenchmarkRun]:
@@ -167,11 +162,11 @@ def run_benchmark(params: Mapping[str, Value], controllers: Sequence[str], scena
     if workers or scheduler is not None:
         from drill_sim.sweep import on_dask
 
-        for index, rows in on_dask(_run_task, tasks, workers, scheduler):
+        for index, rows in on_dask(run_case, tasks, workers, scheduler):
             done(index, rows)
     else:
         with ThreadPoolExecutor(max_workers=2) as pool:  # the kernel runs without the GIL
-            for index, future in enumerate([pool.submit(_run_task, *task) for task in tasks]):
+            for index, future in enumerate([pool.submit(run_case, *task) for task in tasks]):
                 done(index, future.result())
     radius = float(params["bit.radius"])
     return [BenchmarkRun(controller, scenario.name, rows, score(rows, radius, scenario.switch_on))

@@ -185,11 +185,7 @@ def _columns_of_las(path: str) -> tuple[list[tuple[str, str]], list[list[str]]]:
     except Exception as error:  # lasio raises many kinds for a broken file  # noqa: BLE001
         raise ConfigError(f"{path}: not a readable LAS file ({' '.join(str(error).split())[:80]})") from None
     header = [(curve.mnemonic, curve.unit or "") for curve in las.curves]
-    data = [[repr(float(v)) for v in row] for row in las.data]
-    null = las.well["NULL"].value if "NULL" in las.well else None
-    if null is not None:
-        data = [["" if cell == repr(float(null)) else cell for cell in row] for row in data]
-    return header, data
+    return header, [[repr(float(v)) for v in row] for row in las.data]  # lasio reads the NULL value as nan
 
 
 def read_log(path: str | Path, wanted: Sequence[str] | None = None) -> RigLog:

@@ -41,17 +41,19 @@ STAMPED = {"rosgraph_msgs/msg/Clock", "geometry_msgs/msg/WrenchStamped", "geomet
 SETPOINTS = tuple(t.name for t in INPUTS)
 
 
+def in_any_namespace(topic: str, names: Sequence[str]) -> bool:
+    """Whether ``topic`` is one of ``names`` (relative topic names) under some namespace, or none."""
+    relative = topic.lstrip("/")
+    return any(relative == name.lstrip("/") or relative.endswith("/" + name.lstrip("/")) for name in names)
+
+
 def is_drill_sim_topic(topic: str, chosen: Sequence[str]) -> bool:
     """A topic to serve: one of ``--topics``, or a drill_sim topic in any namespace."""
-    if chosen:
-        return topic in chosen
-    relative = topic.lstrip("/")
-    return any(relative == name.lstrip("/") or relative.endswith("/" + name.lstrip("/")) for name in SERVED)
+    return topic in chosen if chosen else in_any_namespace(topic, SERVED)
 
 
 def is_setpoint_topic(topic: str) -> bool:
-    relative = topic.lstrip("/")
-    return any(relative == name or relative.endswith("/" + name) for name in SETPOINTS)
+    return in_any_namespace(topic, SETPOINTS)
 
 
 def stamp_of(data: bytes) -> int | None:

@@ -1,4 +1,4 @@
-"""The one compiled implementation of the equations of docs/model.md and §1b.
+"""The one compiled implementation of the equations of docs/model.md, docs/distributed.md and docs/wellbore.md.
 
 Every caller steps the model through these functions: one trajectory (the node,
 ``simulate``, ``resimulate``) through ``run_samples``, and many at once (sweeps)
@@ -202,14 +202,14 @@ def drag_slopes(tension, axial_weight, weight_term, bend_term, curvature_term, a
 
 @njit(**JIT)
 def soft_string(axial_weight, weight_term, bend_term, curvature_term, axial_friction, torque_friction, step,
-                bottom_tension, tension):
+                bottom_tension, tension, torques):
     """Static torque and drag of a soft string (Johancsik et al. 1984) over one stretch of uniform step, from
     its bottom up, by RK4 on ``drag_slopes``. The inputs hold the stretch at half steps, index 0 at its top
-    (2M + 1 points); mu_a is signed (+mu pulling out, -mu slacking off, 0 rotating). Fills ``tension`` at
-    the M + 1 full steps and returns the torque the stretch adds."""
+    (2M + 1 points); mu_a is signed (+mu pulling out, -mu slacking off, 0 rotating). Fills ``tension`` and
+    ``torques`` (what the stretch below each point adds) at the M + 1 full steps; returns the stretch's torque."""
     value, torque = bottom_tension, 0.0
     last = axial_weight.shape[0] - 1
-    tension[last // 2] = value
+    tension[last // 2], torques[last // 2] = value, 0.0
     for bottom in range(last, 1, -2):
         slopes = []
         for point, guess_step in ((bottom, 0.0), (bottom - 1, 0.5), (bottom - 1, 0.5), (bottom - 2, 1.0)):
@@ -218,7 +218,7 @@ def soft_string(axial_weight, weight_term, bend_term, curvature_term, axial_fric
                                       curvature_term[point], axial_friction[point], torque_friction[point]))
         value += step / 6.0 * (slopes[0][0] + 2.0 * slopes[1][0] + 2.0 * slopes[2][0] + slopes[3][0])
         torque += step / 6.0 * (slopes[0][1] + 2.0 * slopes[1][1] + 2.0 * slopes[2][1] + slopes[3][1])
-        tension[(bottom - 2) // 2] = value
+        tension[(bottom - 2) // 2], torques[(bottom - 2) // 2] = value, torque
     return torque
 
 
@@ -249,7 +249,7 @@ def coulomb_junction(imbalance, inverse_2z, capacity, static, kinetic, radius, o
     if exponential:
         for _ in range(3):
             speed = math.sqrt(other * other + radius * radius * slip * slip)
-            friction = kinetic + (static - kinetic) * math.exp(-speed / stribeck_speed)
+            friction = sliding_friction(static, kinetic, speed, stribeck_speed, True)
             slip = max(0.0, gap - friction * capacity) * inverse_2z
     elif other * other + radius * radius * slip * slip >= stribeck_speed * stribeck_speed:
         slip = max(0.0, gap - kinetic * capacity) * inverse_2z

@@ -204,33 +204,34 @@ class Stepper:
     def _wall_rows(self) -> None:
         """The well at every pipe node: normal-force terms, friction coefficients, the axial weight above."""
         grid, pipe = self.pipe_grid, self.pipe
-        for nodes, step, rows, friction_rows in (
-                (grid.torsional_nodes, grid.torsional_node_length, (k.WEIGHT_T, k.BEND_T, k.CURVATURE_T),
-                 (k.STATIC_T, k.KINETIC_T)),
-                (grid.axial_nodes, grid.axial_node_length, (k.WEIGHT_A, k.BEND_A, k.CURVATURE_A),
-                 (k.STATIC_A, k.KINETIC_A))):
+        modes = ((grid.torsional_nodes, grid.torsional_node_length, k.WEIGHT_T, k.STATIC_T, None),
+                 (grid.axial_nodes, grid.axial_node_length, k.WEIGHT_A, k.STATIC_A, k.GRAVITY_A))
+        for nodes, step, first_term, first_friction, gravity_row in modes:
             md = np.arange(nodes + 1) * step
             terms = self.path.terms(md)
-            for row, values in zip(rows, normal_force_terms(self.params, terms, grid.weight_per_length)):
-                pipe[row, : nodes + 1] = values
+            pipe[first_term:first_term + 3, : nodes + 1] = normal_force_terms(self.params, terms, grid.weight_per_length)
             friction = wall_friction_at(self.params, md)
-            pipe[friction_rows[0], : nodes + 1], pipe[friction_rows[1], : nodes + 1] = friction.static, friction.kinetic
-            if rows[0] == k.WEIGHT_A:
-                pipe[k.GRAVITY_A, : nodes + 1] = grid.weight_per_length * terms.tvd
+            pipe[first_friction:first_friction + 2, : nodes + 1] = friction.static, friction.kinetic
+            if gravity_row is not None:
+                pipe[gravity_row, : nodes + 1] = grid.weight_per_length * terms.tvd
 
     def scenario(self, entries: Sequence[ScenarioEntry]) -> Scenario:
         """A scenario's setpoints over time, starting from this run's initial setpoints (an off-bottom start
         holds W_o = 0 whatever surface.wob says) with its W_s (along the well's axis, on the pipe's grid)."""
         return Scenario(entries, self.surface_speed / RPM_TO_RAD_S, self.applied_weight, self.string.submerged_weight)
 
-    def torque_and_drag(self) -> TorqueAndDrag:
-        """The soft-string torque-and-drag summary of the distributed string in its well, off bottom."""
+    def string_sections(self) -> tuple[StringSection, StringSection]:
+        """The distributed string for torque and drag: the pipe touching at its tool joints, then the BHA."""
         params, grid = self.params, self.pipe_grid
         length = float(params["string.bha_length"])
-        return torque_and_drag(params, self.path, (
-            StringSection(0.0, grid.length, grid.weight_per_length, 0.5 * float(params["string.tool_joint_outer_diameter"])),
-            StringSection(grid.length, grid.length + length, grid.bha_weight / length,
-                          0.5 * float(params["string.bha_outer_diameter"]))))
+        return (StringSection(0.0, grid.length, grid.weight_per_length,
+                              0.5 * float(params["string.tool_joint_outer_diameter"])),
+                StringSection(grid.length, grid.length + length, grid.bha_weight / length,
+                              0.5 * float(params["string.bha_outer_diameter"])))
+
+    def torque_and_drag(self) -> TorqueAndDrag:
+        """The soft-string torque-and-drag summary of the distributed string in its well, off bottom."""
+        return torque_and_drag(self.params, self.path, self.string_sections())
 
     def _write_controller(self, p: np.ndarray, tuned: DriveTuning) -> None:
         p[k.P_KP], p[k.P_KI], p[k.P_IMPEDANCE_GAIN] = tuned.kp, tuned.ki, tuned.impedance_gain

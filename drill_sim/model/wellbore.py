@@ -163,22 +163,27 @@ class DragProfile:
 
     md: np.ndarray        # m, from the surface to the bit
     tension: np.ndarray   # N at each md
+    torque: np.ndarray    # N m at each md: what turning the string below it against the wall takes
     hook_load: float      # the tension at the surface, N
-    torque: float         # the surface torque needed to turn the whole string against the wall, N m
+
+    @property
+    def surface_torque(self) -> float:
+        """The torque that turns the whole string against the wall, N m."""
+        return float(self.torque[0])
 
 
 def drag_profile(params: Mapping[str, Value], path: WellPath, sections: Sequence[StringSection], axial: float,
                  static_torque: bool = False) -> DragProfile:
     """Tension and torque from the bit up with the axial drag ``axial`` (PULL_OUT, SLACK_OFF or ROTATING at
     the kinetic coefficient) and the torque at the kinetic coefficient (the static one for break-off)."""
-    breaks = {path_md for path_md in path.md.tolist()} | {float(params["wellbore.casing_shoe_depth"])}
+    breaks = set(path.md.tolist()) | {float(params["wellbore.casing_shoe_depth"])}
     stretches: list[tuple[float, float, StringSection]] = []
     for section in sections:
         inner = sorted(b for b in breaks if section.top < b < section.bottom)
         edges = [section.top, *inner, section.bottom]
         stretches += [(top, bottom, section) for top, bottom in zip(edges[:-1], edges[1:])]
     tension, torque = 0.0, 0.0
-    mds, tensions = [], []
+    mds, tensions, torques = [], [], []
     for top, bottom, section in reversed(stretches):
         steps = max(1, math.ceil((bottom - top) / TORQUE_AND_DRAG_STEP))
         md = np.linspace(top, bottom, 2 * steps + 1)
@@ -187,14 +192,17 @@ def drag_profile(params: Mapping[str, Value], path: WellPath, sections: Sequence
         friction = wall_friction_at(params, np.full(len(md), middle))
         weight, bend, curvature = normal_force_terms(params, terms, section.weight_per_length)
         kinetic = friction.kinetic
-        profile = np.empty(steps + 1)
-        torque += kernel.soft_string(section.weight_per_length * terms.cos_inclination, weight, bend, curvature,
-                                     axial * kinetic, (friction.static if static_torque else kinetic)
-                                     * section.contact_radius, (bottom - top) / steps, tension, profile)
+        profile, added = np.empty(steps + 1), np.empty(steps + 1)
+        kernel.soft_string(section.weight_per_length * terms.cos_inclination, weight, bend, curvature,
+                           axial * kinetic, (friction.static if static_torque else kinetic) * section.contact_radius,
+                           (bottom - top) / steps, tension, profile, added)
         tension = float(profile[0])
         mds.append(md[::2])
         tensions.append(profile)
-    return DragProfile(np.concatenate(mds[::-1]), np.concatenate(tensions[::-1]), tension, torque)
+        torques.append(torque + added)
+        torque += float(added[0])
+    return DragProfile(np.concatenate(mds[::-1]), np.concatenate(tensions[::-1]), np.concatenate(torques[::-1]),
+                       tension)
 
 
 @dataclass(frozen=True)
@@ -221,7 +229,7 @@ def torque_and_drag(params: Mapping[str, Value], path: WellPath, sections: Seque
         else:
             ranges.append((float(slack.md[index]), float(slack.md[index]), index))
     return TorqueAndDrag(
-        rotating_torque=rotating.torque,
-        break_off_torque=drag_profile(params, path, sections, ROTATING, static_torque=True).torque,
+        rotating_torque=rotating.surface_torque,
+        break_off_torque=drag_profile(params, path, sections, ROTATING, static_torque=True).surface_torque,
         pick_up=drag_profile(params, path, sections, PULL_OUT).hook_load, slack_off=slack.hook_load,
         rotating_hook_load=rotating.hook_load, compressed_bends=[(top, bottom) for top, bottom, _ in ranges])
