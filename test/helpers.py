@@ -1,19 +1,33 @@
 """Shared helpers of the test suite: configs, runs and the ROS environment of a test run."""
 from __future__ import annotations
 
+import fcntl
 import math
 import os
+import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
 
+from drill_sim.bags.reader import BagReader
 from drill_sim.config import load_params
 from drill_sim.model.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "config"
 PAPER_TO_M = 3.6e6  # zeta eps a I / C of the paper configs: psi = PAPER_TO_M / M
+
+# The default bit (config/default.yaml) drilling steadily at W_o = 80 kN, by hand:
+#   contact force a l sigma = 0.108 * 6 * 1.2e-3 * 60e6 = 46 656 N,
+#   d_o = (80 000 - 46 656) / (a zeta eps = 0.108 * 0.6 * 60e6 = 3.888e6) = 8.5761 mm per revolution,
+#   T_o = a^2 eps d_o / 2 + a gamma mu (a l sigma) / 2
+#       = 0.5 * 0.011664 * 60e6 * 8.5761e-3 + 0.5 * 0.108 * 0.6 * 46 656 = 3000.96 + 1511.65 = 4512.61 N m.
+DEFAULT_STEADY_DEPTH_OF_CUT = 8.5761e-3  # m per revolution
+DEFAULT_STEADY_TORQUE = 4512.61          # N m
 
 
 def config(name: str) -> Path:
@@ -35,6 +49,26 @@ def last(rows: np.ndarray, seconds: float) -> np.ndarray:
     return rows[rows["time"] > rows["time"][-1] - seconds]
 
 
+_DOMAIN_LOCKS: list = []  # the lock files of the domains this process holds, open until it exits
+
+
+def claim_domain(start: int | None = None) -> int:
+    """A DDS domain (1..200) that no concurrent test run on this machine holds: the first from ``start``
+    (by default an offset of this pid) whose lock file this process can lock; held as long as the process."""
+    start = os.getpid() % 200 if start is None else start - 1
+    for step in range(200):
+        domain = 1 + (start + step) % 200
+        handle = open(Path(tempfile.gettempdir()) / f"drill_sim_test_domain_{domain}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _DOMAIN_LOCKS.append(handle)
+        return domain
+    raise RuntimeError("every ROS domain 1..200 is held by another test run")
+
+
 def cli_env(**extra: str) -> dict[str, str]:
     """Environment for child processes: this interpreter's venv first on PATH, DDS on loopback."""
     env = dict(os.environ)
@@ -43,3 +77,46 @@ def cli_env(**extra: str) -> dict[str, str]:
     env["PYTHONUNBUFFERED"] = "1"
     env.update(extra)
     return env
+
+
+def tool(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run one of the project's executables as a user would, its output captured."""
+    return subprocess.run(list(args), capture_output=True, text=True, env=cli_env(), timeout=timeout)
+
+
+def typestore() -> Typestore:
+    """A fresh ROS 2 Jazzy typestore of the independent reader (rosbags); fresh so a test may register."""
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+TYPESTORE = typestore()
+
+
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def bag_messages(path) -> dict[str, list[tuple[int, bytes]]]:
+    """Every message of a bag by topic, as (log time ns, CDR bytes)."""
+    topics: dict[str, list[tuple[int, bytes]]] = {}
+    with BagReader(path) as reader:
+        for info, log_time, data in reader.messages():
+            topics.setdefault(info.topic, []).append((log_time, data))
+    return topics
+
+
+def peak_frequency(signals, interval: float, low: float = 0.0, high: float = math.inf) -> float:
+    """Frequency (Hz) of the strongest line between low and high of the mean power spectrum of one signal or
+    several of equal length. The suite's own method, not metrics.dominant_period's: the spectrum is zero-padded
+    eightfold before the parabola through the peak bins, so the two can check each other."""
+    signals = np.atleast_2d(np.asarray(signals, dtype=float))
+    length = signals.shape[1]
+    padded = 8 * length
+    window = np.hanning(length)
+    power = np.mean([np.abs(np.fft.rfft((x - np.mean(x)) * window, padded)) ** 2 for x in signals], axis=0)
+    frequencies = np.fft.rfftfreq(padded, interval)
+    band = np.flatnonzero((frequencies > low) & (frequencies < high))
+    peak = band[np.argmax(power[band])]
+    a, b, c = np.log(power[peak - 1:peak + 2])
+    return float((peak + 0.5 * (a - c) / (a - 2 * b + c)) / (padded * interval))

@@ -7,14 +7,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from helpers import cli_env, config
+from helpers import TYPESTORE, bag_messages, cli_env, config
 from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 from mcap_ros2.reader import read_ros2_messages
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
-from test_replay import bag_messages
 
 from drill_sim.bags import simulation_bag
 from drill_sim.bags.reader import BagReader
@@ -28,7 +26,6 @@ from drill_sim.topics import BAG_TOPICS, DIAGNOSTICS, FLOAT64, SAMPLE_TOPICS
 from msg_adapters import cdr
 
 DURATION = 40.0
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 @pytest.fixture(scope="module")

@@ -4,11 +4,11 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-from helpers import cli_env, config
+from helpers import config, tool
 
 
 def run(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    return subprocess.run(["drill_sim", *args], capture_output=True, text=True, env=cli_env(), timeout=timeout)
+    return tool("drill_sim", *args, timeout=timeout)
 
 
 def test_info_on_the_paper_case_c_prints_the_paper_groups():

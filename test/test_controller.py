@@ -7,8 +7,7 @@ import subprocess
 import numpy as np
 import pytest
 from closed_loop import FEEDBACK, FIELD_3000M, TWO_RIGS, ZETA_P, phases, run_rigs, stats
-from helpers import cli_env, config
-from test_replay import bag_messages
+from helpers import bag_messages, cli_env, config
 
 from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.config import load_params

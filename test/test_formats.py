@@ -9,14 +9,14 @@ from datetime import datetime, timedelta
 import lasio
 import numpy as np
 import pytest
-from helpers import cli_env, config
+from helpers import cli_env, config, tool
 
 from drill_sim.bags.simulation_bag import read_run, read_samples
 from drill_sim.model.lumped import RPM_TO_RAD_S
 
 
 def drill_sim(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["drill_sim", *args], capture_output=True, text=True, env=cli_env(), timeout=300)
+    return tool("drill_sim", *args)
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import PAPER_TO_M, last, rpm_for, simulate
+from helpers import DEFAULT_STEADY_DEPTH_OF_CUT, DEFAULT_STEADY_TORQUE, PAPER_TO_M, last, rpm_for, simulate
 
 from drill_sim.model.lumped import (
     characteristic_length,
@@ -50,17 +50,14 @@ def test_steady_state_is_held_to_1e9(config_name, overrides):
 def test_from_rest_the_bit_settles_on_the_steady_state_computed_by_hand():
     """Not started on the steady state: from rest, with torsional damping so the start-up transient dies
     (it adds c_t Omega to the string torque, not to the bit's), at 150 rpm and 80 kN on the default bit.
-    By hand: a l sigma = 0.108 * 6 * 1.2e-3 * 60e6 = 46 656 N, so
-    d_o = (80 000 - 46 656) / (a zeta eps = 0.108 * 0.6 * 60e6 = 3.888e6) = 8.5761 mm per revolution,
-    V = d_o * 2.5 rev/s = 21.440 mm/s, T = a^2 eps d_o / 2 + a gamma mu (a l sigma) / 2
-      = 0.5 * 0.011664 * 60e6 * 8.5761e-3 + 0.5 * 0.108 * 0.6 * 46 656 = 3000.96 + 1511.65 = 4512.61 N m."""
+    By hand (helpers): d_o = 8.5761 mm per revolution, so V = d_o * 2.5 rev/s = 21.440 mm/s, T_o = 4512.61 N m."""
     _, rows = simulate("default.yaml", "sim.initial_state=rest", "surface.rpm=150", "string.torsional_damping=200",
                        duration=120.0)
     tail = last(rows, 10.0)
     assert rows["angular_velocity"][0] < 0.5 * 150 * 2 * math.pi / 60  # it did start from rest
-    assert np.mean(tail["depth_of_cut"]) == pytest.approx(8.5761e-3, rel=1e-4)
+    assert np.mean(tail["depth_of_cut"]) == pytest.approx(DEFAULT_STEADY_DEPTH_OF_CUT, rel=1e-4)
     assert np.mean(tail["rate_of_penetration"]) == pytest.approx(21.440e-3, rel=1e-4)
-    assert np.mean(tail["torque"]) == pytest.approx(4512.61, rel=1e-5)
+    assert np.mean(tail["torque"]) == pytest.approx(DEFAULT_STEADY_TORQUE, rel=1e-5)
     assert np.mean(tail["weight"]) == pytest.approx(80000.0, rel=1e-9)
     assert np.ptp(tail["angular_velocity"]) < 1e-6
 

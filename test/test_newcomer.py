@@ -5,14 +5,14 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-from helpers import cli_env, config
+from helpers import claim_domain, cli_env, config, tool
 
 PARAMS_HEAD = "/**:\n  ros__parameters:\n"
 GOOD = PARAMS_HEAD + "    surface:\n      rpm: 60.0\n"
 
 
 def node(*args: str, timeout: float = 30) -> subprocess.CompletedProcess:
-    return subprocess.run(["drill_sim_node", *args], capture_output=True, text=True, env=cli_env(), timeout=timeout)
+    return tool("drill_sim_node", *args, timeout=timeout)
 
 
 def write(tmp_path, name: str, text: str) -> str:
@@ -121,14 +121,14 @@ def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
     import signal
 
     alone = subprocess.run(["drill_sim_scenario", str(config("scenarios/rpm_step.yaml")), "--wait", "1"],
-                           capture_output=True, text=True, env=cli_env(ROS_DOMAIN_ID="101"), timeout=60)
+                           capture_output=True, text=True, env=cli_env(ROS_DOMAIN_ID=str(claim_domain())), timeout=60)
     assert alone.returncode == 2 and "Traceback" not in alone.stderr
     assert alone.stderr.splitlines() == [
         "drill_sim_scenario: waiting for /clock from the simulator (at most 1 s)",
         "drill_sim_scenario: no /clock from a simulator within 1 s (is drill_sim_node running, in this ROS_DOMAIN_ID "
         "and namespace?)"]
     waiting = subprocess.Popen(["drill_sim_scenario", str(config("scenarios/rpm_step.yaml"))], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True, env=cli_env(ROS_DOMAIN_ID="102"))
+                               stderr=subprocess.PIPE, text=True, env=cli_env(ROS_DOMAIN_ID=str(claim_domain())))
     said = waiting.stderr.readline()  # interrupted while it waits: Ctrl-C is a clean exit
     waiting.send_signal(signal.SIGINT)
     out, err = waiting.communicate(timeout=20)

@@ -7,7 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from helpers import cli_env, config
+from helpers import cli_env, config, tool
 
 from drill_sim.config import load_params, load_scenario
 from drill_sim.model import kernel
@@ -308,7 +308,7 @@ def test_halving_the_time_step_keeps_the_break_off_and_the_cycle(tmp_path):
 
 # --- the survey as a user gives it -------------------------------------------------------------------------------
 def drill_sim(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["drill_sim", *args], capture_output=True, text=True, env=cli_env(), timeout=120)
+    return tool("drill_sim", *args, timeout=120)
 
 
 def test_a_survey_file_gives_the_same_well_as_the_params(tmp_path):
