@@ -13,6 +13,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.patches import Patch
 
 from drill_sim.bags.simulation_bag import StringProfiles
+from drill_sim.model import kernel
 from drill_sim.model.lumped import RPM_TO_RAD_S, bit_rock_from
 from drill_sim.model.parameters import Value
 from drill_sim.model.stepper import MODE_NAMES
@@ -122,18 +123,30 @@ def plot_run(rows: np.ndarray, params: Mapping[str, Value], path: Path, size: tu
     return time_panels + (["es"] if with_es else [])
 
 
+def friction_line(params: Mapping[str, Value]) -> tuple[tuple[float, float], np.ndarray]:
+    """The E-S diagram's landmarks from the kernel's bit-rock laws: the cutting point (S, E) of the cutters
+    alone, and the friction line, (S, E) of cutters and wear flats in full contact, over depths of cut
+    from 10 um to 1 m (S falls to the cutting point as d grows)."""
+    bit = bit_rock_from(params)
+    constants = (bit.cutting_weight_per_depth, bit.cutting_torque_per_depth, bit.friction_weight, bit.friction_torque)
+    depths = np.geomspace(1e-5, 1.0, 200)
+    forces = np.array([kernel.bit_rock(*constants, d) for d in depths])  # W_c, T_c, W_f, T_f
+    specific = (forces[:, 0] + forces[:, 2]) / (bit.bit_radius * depths)
+    energy = 2.0 * (forces[:, 1] + forces[:, 3]) / (bit.bit_radius ** 2 * depths)
+    w_c, t_c, _, _ = forces[-1]
+    cutting = (float(w_c / (bit.bit_radius * depths[-1])), float(2.0 * t_c / (bit.bit_radius ** 2 * depths[-1])))
+    return cutting, np.array([specific[::-1], energy[::-1]])
+
+
 def es_diagram(axis: plt.Axes, points: Mapping[str, np.ndarray], params: Mapping[str, Value]) -> None:
     """E = 2T/(a^2 d) against S = W/(a d), the cutting point (zeta eps, eps) and the friction line."""
-    bit = bit_rock_from(params)
-    epsilon, zeta = bit.intrinsic_specific_energy, bit.force_ratio
-    beta = bit.friction_coefficient * bit.geometry_factor * zeta
     specific, energy = points["S"], points["E"]
     axis.plot(specific / 1e6, energy / 1e6, ".", ms=1.5, alpha=0.4, label="run")
-    high = max(float(np.percentile(specific, 99)) if len(specific) else 0.0, 2 * zeta * epsilon)
-    line = np.linspace(zeta * epsilon, high, 50)
-    axis.plot(line / 1e6, ((1 - beta) * epsilon + bit.friction_coefficient * bit.geometry_factor * line) / 1e6,
-              "k--", lw=1, label="friction line")
-    axis.plot([zeta * epsilon / 1e6], [epsilon / 1e6], "ko", label="cutting point (ζε, ε)")
+    cutting, line = friction_line(params)
+    high = max(float(np.percentile(specific, 99)) if len(specific) else 0.0, 2 * cutting[0])
+    shown = line[0] <= high
+    axis.plot(line[0][shown] / 1e6, line[1][shown] / 1e6, "k--", lw=1, label="friction line")
+    axis.plot([cutting[0] / 1e6], [cutting[1] / 1e6], "ko", label="cutting point (ζε, ε)")
     axis.set_xlabel("S = W/(a d), MPa")
     axis.set_ylabel("E = 2T/(a² d), MPa")
     axis.set_title("E–S diagram", fontsize="small")

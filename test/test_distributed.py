@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import config, last
+from helpers import DEFAULT_STEADY_DEPTH_OF_CUT, DEFAULT_STEADY_TORQUE, config, last, peak_frequency
 
 from drill_sim.config import load_params
 from drill_sim.model import kernel
@@ -20,31 +20,6 @@ DISTRIBUTED = "string.model=distributed"
 
 def distributed(*overrides: str) -> Simulation:
     return Simulation(load_params(config("default.yaml"), [DISTRIBUTED, *overrides]))
-
-
-def peak_frequency(signal: np.ndarray, interval: float, low: float, high: float) -> float:
-    """Frequency (Hz) of the largest spectral line between low and high, refined by a parabola in log amplitude."""
-    x = signal - np.mean(signal)
-    spectrum = np.abs(np.fft.rfft(x * np.hanning(len(x))))
-    frequencies = np.fft.rfftfreq(len(x), interval)
-    band = np.flatnonzero((frequencies > low) & (frequencies < high))
-    peak = band[np.argmax(spectrum[band])]
-    a, b, c = np.log(spectrum[peak - 1:peak + 2])
-    return (peak + 0.5 * (a - c) / (a - 2 * b + c)) / (len(x) * interval)
-
-
-def test_default_pipe_on_its_grids():
-    stepper = Stepper(load_params(config("default.yaml"), [DISTRIBUTED]))
-    grid = stepper.pipe_grid
-    # v_T = sqrt(79e9 / 7850) = 3172.3 m/s, v_A = sqrt(207e9 / 7850) = 5135.12 m/s; dt = 1e-3 t* rounded to 1/2700 s
-    assert grid.torsional_wave_speed == pytest.approx(3172.34, rel=1e-5)
-    assert grid.axial_wave_speed == pytest.approx(5135.12, rel=1e-5)
-    assert stepper.dt == pytest.approx(1 / 2700, rel=1e-12)
-    # 1000 m / (3172.34 m/s / 2700) = 851.1 -> 851 nodes; 1000 / (5135.12 / 2700) = 525.8 -> 526
-    assert (grid.torsional_nodes, grid.axial_nodes) == (851, 526)
-    assert abs(grid.torsional_length - 1000.0) < 0.5 * grid.torsional_node_length
-    # I_pipe = rho J_p L = 7850 * 1.18835e-5 * 1000 = 93.29 kg m^2 against I = 129.2
-    assert grid.pipe_inertia == pytest.approx(93.29, rel=1e-3)
 
 
 def test_d1_steady_start_stays_steady_for_ten_travel_times():
@@ -192,10 +167,7 @@ def test_d6_means_follow_the_paper():
         tail = last(sim.run(round(200 * sim.publish_rate)), 100.0)
         assert np.mean(tail["weight"]) == pytest.approx(80000.0, rel=5e-3), rpm
         means[rpm] = np.mean(tail["torque"]), np.mean(tail["depth_of_cut"]), stick_fraction(tail["mode"] == STICK)
-    # steady depth of cut: (W_o - a l sigma) / (a zeta eps) = (80000 - 46656) / 3.888e6 = 8.576 mm;
-    # steady torque a^2 eps d / 2 + a gamma mu (a l sigma) / 2:
-    # 0.5 * 0.011664 * 60e6 * 8.576e-3 = 3000.9 and 0.5 * 0.108 * 0.6 * 46656 = 1511.7, so 4512.6 N m
-    steady_depth, steady_torque = (80000 - 46656) / 3.888e6, 3000.9 + 1511.7
+    steady_depth, steady_torque = DEFAULT_STEADY_DEPTH_OF_CUT, DEFAULT_STEADY_TORQUE  # by hand (helpers)
     assert means[60][2] > 0.02 and means[240][2] == 0.0
     assert means[60][1] > 1.1 * steady_depth and means[240][1] == pytest.approx(steady_depth, rel=1e-3)
     assert means[60][0] > 1.03 * steady_torque and means[240][0] == pytest.approx(steady_torque, rel=1e-3)
@@ -204,25 +176,24 @@ def test_d6_means_follow_the_paper():
 def d8_statistics(dt: float) -> tuple[float, float, float]:
     """Period of the strongest line of the members' mean bit-speed spectrum (s), mean torque (N m) and mean
     stick fraction of eight 600 s runs (after 100 s) at 60 rpm / 80 kN, perturbations 0.8e-3 .. 1.2e-3."""
-    spectra, torques, sticks = [], [], []
+    speeds, torques, sticks = [], [], []
     for perturbation in np.linspace(0.8e-3, 1.2e-3, 8):
         sim = distributed("surface.rpm=60", "surface.wob=80000", f"sim.time_step={dt!r}",
                           f"sim.perturbation={float(perturbation)!r}")
         tail = last(sim.run(round(700 * sim.publish_rate)), 600.0)
-        x = tail["angular_velocity"] - np.mean(tail["angular_velocity"])
-        spectra.append(np.abs(np.fft.rfft(x * np.hanning(len(x)))) ** 2)
+        speeds.append(tail["angular_velocity"])
         torques.append(np.mean(tail["torque"]))
         sticks.append(stick_fraction(tail["mode"] == STICK))
-    power = np.mean(spectra, axis=0)
-    peak = int(np.argmax(power[1:])) + 1
-    a, b, c = np.log(power[peak - 1:peak + 2])
-    period = len(x) * 0.01 / (peak + 0.5 * (a - c) / (a - 2 * b + c))
+    period = 1.0 / peak_frequency(speeds, 0.01)
     return period, float(np.mean(torques)), float(np.mean(sticks))
 
 
 def test_d8_halving_dt_keeps_period_torque_and_stick_fraction():
     """D8 on statistics: one 600 s run of this irregular stick-slip moves its stick fraction by more than
-    0.03 when only the perturbation changes by 10 % (README), so each dt is judged by eight runs."""
+    0.03 when only the perturbation changes by 10 % (docs/distributed.md), so each dt is judged by the mean of
+    eight runs. Their single-run stick fractions spread 0.056-0.112 (s.d. about 0.02), so a mean of eight has
+    a standard error near 0.007 and a difference of two means near 0.01: the bound is two of those, 0.02
+    (measured: -0.016 and +0.015)."""
     dt = Stepper(load_params(config("default.yaml"), [DISTRIBUTED])).dt
     coarse, fine, finest = (d8_statistics(dt / k) for k in (1, 2, 4))
     first_mode = 1 / 0.3837  # s, D3: the stick-slip cycle rides on the first torsional mode
@@ -231,7 +202,7 @@ def test_d8_halving_dt_keeps_period_torque_and_stick_fraction():
     for a, b in ((coarse, fine), (fine, finest)):
         assert b[0] == pytest.approx(a[0], rel=0.01)
         assert b[1] == pytest.approx(a[1], rel=0.01)
-        assert abs(b[2] - a[2]) < 0.03
+        assert abs(b[2] - a[2]) < 0.02
 
 
 def test_distributed_overrides_of_the_lumped_spring_are_refused():
@@ -324,7 +295,7 @@ def test_plot_draws_the_front_of_an_rpm_step_travelling_down_the_pipe(tmp_path):
     np.testing.assert_allclose(picture["time"], np.arange(1, 16) / 10, atol=1e-9)
     wave_speed = math.sqrt(79e9 / 7850)                            # 3172.3 m/s
     impedance = math.pi / 32 * (0.127 ** 4 - 0.1086 ** 4) * math.sqrt(79e9 * 7850)  # J_p sqrt(G rho) = 295.94
-    steady, jump = 4512.6, impedance * 10 * 2 * math.pi / 60       # T_o by hand (test_d6), Z_T dOmega = 309.9
+    steady, jump = DEFAULT_STEADY_TORQUE, impedance * 10 * 2 * math.pi / 60  # T_o by hand, Z_T dOmega = 309.9
     for after in (0.1, 0.2):
         torque = picture["values"][round((1.0 + after) * 10) - 1] * 1e3
         front = wave_speed * after

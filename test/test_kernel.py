@@ -2,13 +2,14 @@
 is read-only, and no second copy of the equations in the tree."""
 from __future__ import annotations
 
-import os
+import ast
 import re
 import shutil
 import subprocess
 import sys
 
 import numpy as np
+import pytest
 from helpers import ROOT, cli_env, config
 
 from drill_sim.config import load_params
@@ -101,16 +102,62 @@ def test_the_compile_cache_falls_back_to_a_user_directory_when_the_package_is_re
     assert "compiling" not in again.stderr and "data loaded from" in again.stdout
 
 
+# The bit-rock constants: a law of the bit is arithmetic on one of them. Outside kernel.py they are only
+# derived from the parameters (the BitRock properties, the scales and the paper's groups in lumped.py).
+BIT_ROCK_CONSTANTS = {"force_ratio", "intrinsic_specific_energy", "contact_stress", "wear_flat_length",
+                      "wear_flat_length_per_blade", "friction_coefficient", "geometry_factor",
+                      "cutting_weight_per_depth", "cutting_torque_per_depth", "friction_weight", "friction_torque",
+                      "cut_w", "cut_t", "flat_w", "flat_t", "P_CUT_W", "P_CUT_T", "P_FLAT_W", "P_FLAT_T"}
+DERIVATIONS = {("lumped.py", name) for name in ("wear_flat_length", "friction_weight", "friction_torque",
+                                                "cutting_weight_per_depth", "cutting_torque_per_depth",
+                                                "characteristic_length", "dimensionless_groups")}
+# The string's equations: the kernel's names for the updated BHA and pipe states.
+STRING_LAWS = [re.compile(p) for p in (r"\bv_free\s*=", r"\bomega_new\s*=", r"\bv_new\s*=")]
+
+
+def law_copies(path, source: str) -> list[str]:
+    """Where ``source`` computes with a bit-rock constant outside the derivations, or writes a string law."""
+    found = []
+
+    def visit(node: ast.AST, function: str) -> None:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            function = node.name
+        if isinstance(node, (ast.BinOp, ast.AugAssign)) and (path.name, function) not in DERIVATIONS:
+            names = {n.attr if isinstance(n, ast.Attribute) else n.id for n in ast.walk(node)
+                     if isinstance(n, (ast.Attribute, ast.Name))}
+            if names & BIT_ROCK_CONSTANTS:
+                found.append(f"{path.name}:{node.lineno} arithmetic on {sorted(names & BIT_ROCK_CONSTANTS)}")
+                return
+        for child in ast.iter_child_nodes(node):
+            visit(child, function)
+
+    visit(ast.parse(source), "")
+    found += [f"{path.name}: {law.pattern}" for law in STRING_LAWS if law.search(source)]
+    return found
+
+
 def test_one_source_of_the_equations():
     """The bit-rock laws and the string equations are written in kernel.py and nowhere else."""
-    laws = [re.compile(p) for p in (r"cutting_weight_per_depth\s*\*\s*d\b", r"string_torque\s*-\s*t\b",
-                                    r"v_free\s*=", r"omega_new\s*=")]
-    for path in list((ROOT / "drill_sim").rglob("*.py")) + list((ROOT / "msg_adapters").rglob("*.py")):
-        if path.name == "kernel.py":
-            continue
-        text = path.read_text()
-        for law in laws:
-            assert not law.search(text), (path, law.pattern)
-    kernel = (ROOT / "drill_sim" / "model" / "kernel.py").read_text()
-    assert kernel.count("def bit_step(") == 1 and "JIT = dict(cache=True" in kernel
-    assert os.path.exists(ROOT / "drill_sim" / "model" / "kernel.py")
+    kernel = ROOT / "drill_sim" / "model" / "kernel.py"
+    for path in [*(ROOT / "drill_sim").rglob("*.py"), *(ROOT / "msg_adapters").rglob("*.py"),
+                 *(ROOT / "bench").rglob("*.py"), *(ROOT / "examples").rglob("*.py")]:
+        if path != kernel:
+            assert law_copies(path, path.read_text()) == [], path
+    # the checker sees the laws where they live: every pattern and the bit-rock arithmetic are in the kernel
+    in_kernel = law_copies(kernel, kernel.read_text())
+    assert all(any(law.pattern in line for line in in_kernel) for law in STRING_LAWS), in_kernel
+    assert any("cut_w" in line for line in in_kernel) and any("cut_t" in line for line in in_kernel)
+    assert kernel.read_text().count("def bit_rock(") == 1 and "JIT = dict(cache=True" in kernel.read_text()
+
+
+@pytest.mark.parametrize("planted", [
+    "def weight_on_bit(bit, d):\n    return bit.cutting_weight_per_depth * d\n",          # W_c = a zeta eps d
+    "def torque(bit, g, t_c):\n    return t_c + g * bit.friction_torque\n",              # T = T_c + g T_f
+    "def flats(p, g):\n    w = 0.0\n    w += g * p[P_FLAT_W]\n    return w\n",          # through the kernel's row
+    "def es(bit, s):\n    return (1 - bit.friction_coefficient * bit.geometry_factor) * s\n",  # the friction line
+    "def step(v, dt, f):\n    v_new = v + dt * f\n    return v_new\n",                    # the BHA's equation
+])
+def test_a_copy_of_a_law_planted_outside_the_kernel_is_caught(planted):
+    for where in ("drill_sim/plots.py", "drill_sim/model/lumped.py"):
+        source = (ROOT / where).read_text() + "\n\n" + planted
+        assert law_copies(ROOT / where, source), (where, planted)

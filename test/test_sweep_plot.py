@@ -2,26 +2,26 @@
 from __future__ import annotations
 
 import csv
+import math
 import signal
 import subprocess
-import time
 
 import numpy as np
 import pytest
-from helpers import cli_env, config
+from helpers import cli_env, config, tool
 from matplotlib.image import imread
-from ros_helpers import NodeProcess
+from mcap_ros2.reader import read_ros2_messages
+from ros_helpers import Client, NodeProcess, sim_time
+from rosgraph_msgs.msg import Clock
 
+from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.config import load_params
 from drill_sim.model.metrics import stick_fraction, stick_slip_severity
 from drill_sim.model.simulation import Simulation
 from drill_sim.model.stepper import STICK
+from drill_sim.plots import friction_line, run_picture_data
 
 DURATION = 30.0
-
-
-def tool(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(list(args), capture_output=True, text=True, env=cli_env(), timeout=300)
 
 
 @pytest.fixture(scope="module")
@@ -84,24 +84,60 @@ def bags(tmp_path_factory):
     """One bag of each source: simulate, the live node, drill_sim_record of the live node."""
     tmp = tmp_path_factory.mktemp("plot_bags")
     assert tool("drill_sim", "simulate", "--duration", "20", "-o", str(tmp / "simulate"), "--quiet").returncode == 0
+    client = Client("plot_bags")
+    clock = client.subscribe("/clock", Clock)
     recorder = subprocess.Popen(["drill_sim_record", "-o", str(tmp / "record"), "--all"], env=cli_env(),
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    node = NodeProcess(tmp, "sim.real_time_factor:=10.0", f"record.path:={tmp / 'node'}")
-    time.sleep(4.0)
-    assert node.stop() == 0
+    try:
+        client.wait_for_node("drill_sim_record")
+        node = NodeProcess(tmp, "sim.real_time_factor:=10.0", f"record.path:={tmp / 'node'}")
+        client.wait_for_readers("/bit/twist")  # the recorder has found the node's outputs
+        client.wait_for_sim_time(clock, sim_time(clock) + 20.0, 120.0)
+        assert node.stop() == 0
+    finally:
+        client.close()
     recorder.send_signal(signal.SIGINT)
     assert recorder.wait(timeout=30) == 0
     return tmp
 
 
 @pytest.mark.parametrize("source", ["simulate", "node", "record"])
-def test_plot_writes_a_png_of_the_requested_size_that_is_not_blank(bags, source, tmp_path):
+def test_plot_draws_the_bags_values_at_the_requested_size(bags, source, tmp_path):
+    """What the plot is handed, checked against the bag read by the independent reader (mcap-ros2-support) at
+    each sample's simulated time: the bit rpm and the WOB in kN; and the E-S points by hand from W, T and d."""
     png = tmp_path / f"{source}.png"
     result = tool("drill_sim", "plot", str(bags / source), "-o", str(png), "--size", "1200x800")
     assert result.returncode == 0, result.stderr
-    image = imread(png)
-    assert image.shape[:2] == (800, 1200)
-    assert np.var(image[..., :3]) > 0.005
+    assert imread(png).shape[:2] == (800, 1200)
+    assert "panels: speed, torque, wob, depth_of_cut, mode, es" in result.stdout
+    recorded = read_samples(bags / source)
+    pictures = run_picture_data(recorded.rows, recorded.params)
+    twist, wrench = {}, {}  # by header stamp (simulated time), ns
+    for message in read_ros2_messages(str(next((bags / source).glob("*.mcap"))), topics=["/bit/twist", "/bit/wrench"]):
+        stamp = message.ros_msg.header.stamp.sec * 10 ** 9 + message.ros_msg.header.stamp.nanosec
+        if message.channel.topic == "/bit/twist":
+            twist[stamp] = message.ros_msg.twist.angular.z * 60 / (2 * math.pi)
+        else:
+            wrench[stamp] = message.ros_msg.wrench.force.z / 1e3
+    stamps = np.round(recorded.rows["time"] * 1e9).astype(np.int64)
+    for drawn, independent in ((pictures["speed"]["bit"], twist), (pictures["wob"]["WOB"], wrench)):
+        known = np.isfinite(drawn)
+        assert np.count_nonzero(known) >= 0.95 * len(drawn) and len(drawn) > 1500  # a recorder starts late
+        np.testing.assert_allclose(drawn[known], [independent[t] for t in stamps[known]], rtol=1e-12)
+    cutting = recorded.rows[recorded.rows["depth_of_cut"] > 1e-6]
+    sample = cutting[len(cutting) // 2]
+    a = 0.108  # the default bit's radius, m
+    assert pictures["es"]["S"][len(cutting) // 2] == pytest.approx(sample["weight"] / (a * sample["depth_of_cut"]))
+    assert pictures["es"]["E"][len(cutting) // 2] == pytest.approx(2 * sample["torque"] / (a * a * sample["depth_of_cut"]))
+
+
+def test_the_es_diagrams_landmarks_are_the_papers_cutting_point_and_friction_line():
+    """The cutting point (zeta eps, eps) and the friction line E = (1 - beta) eps + mu gamma S, beta = mu gamma zeta,
+    of the default bit by hand: (36 MPa, 60 MPa) and E = 38.4 MPa + 0.6 S."""
+    cutting, line = friction_line(load_params(config("default.yaml")))
+    assert cutting == pytest.approx((36e6, 60e6), rel=1e-12)
+    np.testing.assert_allclose(line[1], 38.4e6 + 0.6 * line[0], rtol=1e-12)
+    assert line[0][0] > 36e6 and line[0][-1] > 2 * 36e6  # from near the cutting point to well beyond
 
 
 def test_plot_crops_and_limits_panels(bags, tmp_path):

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drill_sim.model import kernel
 from drill_sim.model.lumped import bit_rock_from
 from drill_sim.model.parameters import Value, defaults
 from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
@@ -25,7 +26,6 @@ from drill_sim.model.simulation import (
     AppliedSetpoint,
     Simulation,
 )
-from drill_sim.model.stepper import CONTACT_LOST, CUTTING, OFF_BOTTOM, STICK
 from drill_sim.topics import (
     BIT_FRAME,
     BIT_RPM,
@@ -538,10 +538,11 @@ def _simulator_namespace(reader: BagReader) -> str:
 
 
 def infer_modes(rows: np.ndarray, params: Mapping[str, Value]) -> np.ndarray:
+    """The interaction mode of each sample, which a bag does not carry, by the kernel's bit-rock laws."""
     bit = bit_rock_from(params)
-    modes = np.full(len(rows), CUTTING, dtype=np.int8)
-    cutting_only = np.isclose(rows["weight"], bit.cutting_weight_per_depth * rows["depth_of_cut"], rtol=1e-9)
-    modes[(rows["depth_of_cut"] > 0) & cutting_only & (bit.friction_weight > 0)] = CONTACT_LOST
-    modes[rows["depth_of_cut"] < 0] = OFF_BOTTOM
-    modes[rows["angular_velocity"] == 0.0] = STICK
+    modes = np.empty(len(rows), dtype=np.int8)
+    kernel.sample_modes(bit.cutting_weight_per_depth, bit.cutting_torque_per_depth, bit.friction_weight,
+                        bit.friction_torque, np.ascontiguousarray(rows["weight"], dtype=float),
+                        np.ascontiguousarray(rows["depth_of_cut"], dtype=float),
+                        np.ascontiguousarray(rows["angular_velocity"], dtype=float), modes)
     return modes

@@ -368,6 +368,49 @@ def wall_friction(p, pipe, step):
 
 
 @njit(**STEP)
+def bit_rock(cut_w, cut_t, flat_w, flat_t, d):
+    """The bit-rock laws at depth of cut d: (W_c, T_c) of the cutters and (W_f, T_f) of the wear flats
+    in full contact (g = 1)."""
+    # Cutting: W_c = a zeta eps d, T_c = a^2 eps d / 2 for d > 0.
+    # Wear flats: W_f = a l sigma g, T_f = a gamma mu W_f / 2 while touching (d >= 0), nothing off bottom.
+    if d > 0.0:
+        return cut_w * d, cut_t * d, flat_w, flat_t
+    if d == 0.0:
+        return 0.0, 0.0, flat_w, flat_t
+    return 0.0, 0.0, 0.0, 0.0
+
+
+@njit(**JIT)
+def steady_bit(cut_w, cut_t, flat_w, flat_t, applied_weight):
+    """Steady drilling under W_o: (d_o, T_o, g). The wear flats in full contact and the cutters carry W_o,
+    W_o = W_c(d_o) + W_f; at W_o <= W_f nothing is cut and the flats carry W_o alone (g = W_o / W_f)."""
+    if applied_weight > flat_w:
+        depth_of_cut, contact = (applied_weight - flat_w) / cut_w, 1.0
+    else:
+        depth_of_cut, contact = 0.0, min(1.0, applied_weight / flat_w) if flat_w > 0.0 else 0.0
+    w_c, t_c, w_f, t_f = bit_rock(cut_w, cut_t, flat_w, flat_t, depth_of_cut)
+    return depth_of_cut, t_c + contact * t_f, contact
+
+
+@njit(**JIT)
+def sample_modes(cut_w, cut_t, flat_w, flat_t, weight, depth_of_cut, angular_velocity, modes):
+    """The interaction mode of recorded samples, which carry W, d and Omega but not g: stuck at Omega = 0,
+    off bottom at d < 0, contact lost where W is the cutters' W_c(d) alone (g = 0) while the flats could
+    bear, else cutting."""
+    for i in range(len(weight)):
+        d = depth_of_cut[i]
+        w_c, t_c, w_f, t_f = bit_rock(cut_w, cut_t, flat_w, flat_t, d)
+        if angular_velocity[i] == 0.0:
+            modes[i] = STICK
+        elif d < 0.0:
+            modes[i] = OFF_BOTTOM
+        elif d > 0.0 and w_f > 0.0 and abs(weight[i] - w_c) <= 1e-9 * abs(w_c):
+            modes[i] = CONTACT_LOST
+        else:
+            modes[i] = CUTTING
+
+
+@njit(**STEP)
 def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torque, z_t, string_force, z_a, wall):
     """One step of the rigid BHA and the bit on the rock.
 
@@ -388,14 +431,7 @@ def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torq
     k0 = int(x)
     z0 = ring[(k0 - cells) & mask]
     d = blades * (u - z0 - (x - k0) * (ring[(k0 + 1 - cells) & mask] - z0))
-    # Bit-rock laws: cutting W_c = a zeta eps d, T_c = a^2 eps d / 2 for d > 0; wear flats
-    # W_f = a l sigma g, T_f = a gamma mu W_f / 2 while touching (d >= 0), nothing off bottom.
-    if d > 0.0:
-        w_c, t_c, w_f, t_f = cut_w * d, cut_t * d, flat_w, flat_t
-    elif d == 0.0:
-        w_c, t_c, w_f, t_f = 0.0, 0.0, flat_w, flat_t
-    else:
-        w_c, t_c, w_f, t_f = 0.0, 0.0, 0.0, 0.0
+    w_c, t_c, w_f, t_f = bit_rock(cut_w, cut_t, flat_w, flat_t, d)
     # Implicit share of the radiation terms: M dV = (F - z V_mean - ...) dt gives these divisors.
     axial_divisor = 1.0 + dt_m * z_a * 0.5
     torsion_divisor = 1.0 + dt_i * z_t * 0.5

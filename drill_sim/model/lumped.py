@@ -5,6 +5,7 @@ import math
 from dataclasses import dataclass
 from typing import Mapping
 
+from . import kernel
 from .parameters import Value
 
 GRAVITY = 9.80665  # m/s^2
@@ -174,18 +175,11 @@ class SteadyState:
 
 
 def steady_state(bit: BitRock, applied_weight: float, surface_speed: float) -> SteadyState:
-    """delta_o = W_o - n lambda; no drilling (d_o = 0) when W_o <= a l sigma.
-
-    When not drilling the wear flats carry the whole weight (g = W_o / (a l sigma))
-    and the torque is that friction alone.
-    """
-    friction_weight = bit.friction_weight
-    depth_of_cut = max(0.0, (applied_weight - friction_weight) / bit.cutting_weight_per_depth)
-    if depth_of_cut > 0.0:
-        contact_fraction = 1.0
-    else:
-        contact_fraction = min(1.0, applied_weight / friction_weight) if friction_weight > 0 else 0.0
-    torque = bit.cutting_torque_per_depth * depth_of_cut + contact_fraction * bit.friction_torque
+    """delta_o = W_o - n lambda, from the kernel's laws; no drilling (d_o = 0) when W_o <= a l sigma, and then
+    the wear flats carry the whole weight (g = W_o / (a l sigma)) and the torque is their friction alone."""
+    depth_of_cut, torque, contact_fraction = kernel.steady_bit(
+        bit.cutting_weight_per_depth, bit.cutting_torque_per_depth, bit.friction_weight, bit.friction_torque,
+        float(applied_weight))
     blade_delay = 2.0 * math.pi / (bit.blades * surface_speed) if surface_speed > 0 else math.inf
     return SteadyState(
         depth_of_cut=depth_of_cut,
