@@ -436,13 +436,13 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     else:
         cases = grid(params, axes)
         inputs = [axis.label for axis in axes]
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
     say_if_compiling(kernel.ensemble_statistics)
     started = time.monotonic()
     progress = None if args.quiet else CountProgress("chunks")
     table = run_cases(cases, args.duration, args.settle, chunk_size=args.chunk_size, workers=args.workers,
                       scheduler=args.scheduler, progress=progress)
+    out = Path(args.output)  # made once there is a table to write, so a run that fails leaves nothing
+    out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "sweep.csv", inputs, cases, table)
     if distributions:
         share, low, high = stick_slip_probability(table["stick_fraction"])

@@ -12,6 +12,7 @@ import csv
 import itertools
 import math
 import re
+import socket
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -242,6 +243,22 @@ def run_cases(cases: Sequence[Mapping[str, Value]], duration: float, settle: flo
     return {column: np.concatenate([r[column] for r in results]) for column in COLUMNS}
 
 
+def check_reachable(scheduler: str, timeout: float = 5.0) -> None:
+    """A TCP scheduler address that refuses or does not resolve is one line at once, rather than after the
+    20 s the Dask client keeps retrying it."""
+    from distributed.comm import parse_address, parse_host_port
+
+    try:
+        protocol, location = parse_address(scheduler)
+        if protocol not in ("tcp", "tls"):
+            return
+        host, port = parse_host_port(location)
+        socket.create_connection((host, port), timeout=timeout).close()
+    except (OSError, ValueError) as error:
+        reason = getattr(error, "strerror", None) or str(error)
+        raise ConfigError(f"--scheduler {scheduler}: cannot connect ({reason})") from None
+
+
 def on_dask(function: Callable, tasks: Sequence[tuple], workers: int, scheduler: str | None):
     """(task index, ``function(*task)``) as tasks finish, on a local Dask cluster of ``workers`` processes or
     on the cluster at ``scheduler``; Dask reruns the task of a worker that dies."""
@@ -254,6 +271,7 @@ def on_dask(function: Callable, tasks: Sequence[tuple], workers: int, scheduler:
                                    host="127.0.0.1", silence_logs=40)
             client = Client(cluster)
         else:
+            check_reachable(scheduler)
             try:
                 client = Client(scheduler, timeout=20)
             except (OSError, TimeoutError, ValueError) as error:

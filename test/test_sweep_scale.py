@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import signal
 import socket
 import subprocess
@@ -13,6 +14,7 @@ from pathlib import Path
 import pytest
 from helpers import cli_env, config
 
+HERE = Path(__file__).resolve().parent
 SWEEP = ("drill_sim", "sweep", "--params", str(config("default.yaml")), "--quiet")
 
 
@@ -89,43 +91,88 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / 100.0
+def wait_for_port(port: int, timeout: float = 60.0) -> None:
+    """Until something listens on 127.0.0.1:port (the scheduler is up); fails only a hung start."""
+    deadline = time.monotonic() + timeout
+    while True:
+        with socket.socket() as probe:
+            if probe.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        assert time.monotonic() < deadline, f"nothing listens on port {port} after {timeout} s"
+        time.sleep(0.05)
+
+
+def runs_by_chunk(events: list[tuple[str, str]]) -> dict[str, list[str]]:
+    """Per task key, the workers it was handed to and "done" where it finished, in order."""
+    runs: dict[str, list[str]] = {}
+    for key, where in events:
+        runs.setdefault(key, []).append(where)
+    return runs
 
 
 def test_a_worker_killed_mid_sweep_has_its_chunk_rerun_and_the_table_is_unchanged(tmp_path):
+    """The scheduler logs which worker each chunk went to and where it finished (dask_chunk_log.py): the
+    chunk the killed worker held when it died went to the other worker and finished there, every chunk
+    finished, and the table is byte for byte the table of a run without a kill."""
+    from dask_chunk_log import chunk_log
+    from distributed import Client
+
     args = ("--rpm", "50:200:8", "--wob", "60000:100000:4", "--duration", "300", "--chunk-size", "1")
     sweep(tmp_path / "reference", *args)
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    processes = [subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+    processes = [subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                                   "--preload", str(HERE / "dask_chunk_log.py")],
                                   env=cli_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        time.sleep(2.0)
+        wait_for_port(port)
         workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
                                      "--no-nanny", "--no-dashboard"], env=cli_env(), stdout=subprocess.DEVNULL,
                                     stderr=subprocess.DEVNULL) for _ in range(2)]
         processes += workers
-        time.sleep(3.0)
-        idle = cpu_seconds(workers[0].pid)
-        run = subprocess.Popen([*SWEEP, *args, "--scheduler", address, "-o", str(tmp_path / "killed")], env=cli_env(),
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 120
-        while cpu_seconds(workers[0].pid) < idle + 0.5 and time.monotonic() < deadline:  # it is working on chunks
-            time.sleep(0.05)
-        assert run.poll() is None, "the sweep ended before the worker could be killed"
-        workers[0].send_signal(signal.SIGKILL)
-        out, err = run.communicate(timeout=300)
-        assert run.returncode == 0, err
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(2, timeout=60)
+            victim = next(worker for worker, pid in client.run(os.getpid).items() if pid == workers[0].pid)
+            run = subprocess.Popen([*SWEEP, *args, "--scheduler", address, "-o", str(tmp_path / "killed")],
+                                   env=cli_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            # killed while it works: it has finished one chunk and has just been handed the next
+            deadline = time.monotonic() + 120
+            while True:
+                runs = runs_by_chunk(chunk_log_of(client, chunk_log))
+                finished_here = any(r[:2] == [victim, "done"] for r in runs.values())
+                if finished_here and any(r[-1] == victim for r in runs.values()):
+                    break
+                assert time.monotonic() < deadline and run.poll() is None, "the victim never held a chunk"
+                time.sleep(0.01)
+            workers[0].send_signal(signal.SIGKILL)
+            out, err = run.communicate(timeout=300)
+            assert run.returncode == 0, err
+            runs = runs_by_chunk(chunk_log_of(client, chunk_log))
     finally:
         for process in processes:
             if process.poll() is None:
                 process.kill()
             process.wait(timeout=30)
     assert workers[0].returncode == -signal.SIGKILL
+    assert len(runs) == 32 and all("done" in r for r in runs.values())  # 8 x 4 cases, one chunk each
+    # a chunk the victim held and never finished went to the other worker and finished there
+    rerun = [r for r in runs.values() if victim in r and r[r.index(victim) + 1:r.index(victim) + 2] != ["done"]]
+    assert rerun and all(r[-1] == "done" and r[-2] not in (victim, "done") for r in rerun), runs
     assert (tmp_path / "killed" / "sweep.csv").read_bytes() == (tmp_path / "reference" / "sweep.csv").read_bytes()
+
+
+def chunk_log_of(client, chunk_log) -> list[tuple[str, str]]:
+    return [tuple(event) for event in client.run_on_scheduler(chunk_log)]
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:1", "no-such-host.invalid:8786"])
+def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_2(tmp_path, address):
+    result = subprocess.run([*SWEEP, "--rpm", "40:60:2", "--duration", "1", "--scheduler", address, "-o",
+                             str(tmp_path / "x")], capture_output=True, text=True, env=cli_env(), timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.count("\n") == 1 and f"--scheduler {address}: cannot connect" in result.stderr
+    assert "Traceback" not in result.stderr and not (tmp_path / "x").exists()
 
 
 @pytest.mark.parametrize("args,words", [
