@@ -32,6 +32,7 @@ from fuzz_targets import (  # noqa: E402
     damaged_copies,
     params_files,
     scenario_files,
+    setpoint_values,
 )
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
@@ -63,8 +64,7 @@ def main() -> None:
         run("params files", args.cases, params_files(), lambda content: check_params_file(work / "p.yaml", content))
         run("scenario files", args.cases, scenario_files(),
             lambda content: check_scenario_file(work / "s.yaml", content))
-        run("setpoints", args.cases, st.tuples(st.sampled_from(["rpm", "wob", "hook_load"]),
-                                               st.floats(allow_nan=True, allow_infinity=True)),
+        run("setpoints", args.cases, st.tuples(st.sampled_from(["rpm", "wob", "hook_load"]), setpoint_values()),
             lambda pair: check_setpoint_value(*pair))
         counter = iter(range(10 ** 9))
         run("command lines", args.cases, command_lines(),

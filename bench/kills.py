@@ -14,7 +14,7 @@ from harness import use_test_helpers
 
 use_test_helpers()
 
-from kill_targets import kill_and_repair  # noqa: E402
+from kill_targets import RETENTION, kill_and_repair  # noqa: E402
 
 
 def main() -> None:
@@ -31,7 +31,7 @@ def main() -> None:
                 result = kill_and_repair(Path(tmp), delay, f"kill{number}")
                 passed += 1
                 print(f"kill {number + 1:2d} at {delay:4.1f} s: {result['seen']} samples seen by a client, "
-                      f"{result['older_than_1s']} of them older than 1 s, {result['kept']} in the repaired bag; "
+                      f"{result['older']} of them older than {RETENTION} s, {result['kept']} in the repaired bag; "
                       "resimulated bit for bit")
             except AssertionError as error:
                 print(f"kill {number + 1:2d} at {delay:4.1f} s: FAILED: {error}")

@@ -19,6 +19,7 @@ from drill_sim.bags.reader import BagReader
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.model.parameters import PARAMETERS, SPECS
 from drill_sim.model.scenario import SetpointError, check_setpoint, setpoint_limit
+from drill_sim.model.simulation import Simulation
 
 NAMES = [spec.name for spec in PARAMETERS]
 STRANGE_TEXT = ["nan", ".nan", "inf", "-.inf", "1e400", "-0", "0x10", "", "  ", "☃", "ideal", "distributed", "rest"]
@@ -86,6 +87,9 @@ def check_params_file(path: Path, content: bytes) -> str:
             assert all(math.isfinite(item) for item in value), (name, value)
         elif SPECS[name].kind is not str:
             assert math.isfinite(value), (name, value)
+    # what is accepted runs: a second of simulated time, every output finite (MSE is inf while not drilling)
+    rows = Simulation(params).run(round(float(params["sim.publish_rate"])))
+    assert finite_outputs(rows), {name: rows[name][~np.isfinite(rows[name])][:3] for name in rows.dtype.names}
     return "accepted"
 
 
@@ -103,14 +107,28 @@ def check_scenario_file(path: Path, content: bytes) -> str:
     return "accepted"
 
 
+# The setpoint limits of the defaults for a string of W_s = 900 kN, by hand (docs/interfaces.md): 400 rpm
+# (limits.max_rpm), a hook load up to 2 W_s (limits.max_hook_load = 0), a WOB up to W_s.
+SETPOINT_LIMITS = {"rpm": 400.0, "hook_load": 1.8e6, "wob": 900e3}
+
+
 def check_setpoint_value(kind: str, value: float) -> str:
+    """Accepted exactly when finite and within [0, limit], refused with one line otherwise."""
+    expected = "accepted" if math.isfinite(value) and 0.0 <= value <= SETPOINT_LIMITS[kind] else "refused"
     try:
         accepted = check_setpoint(kind, value, setpoint_limit(kind, load_params(None), 900e3))
     except SetpointError as error:
-        assert "\n" not in str(error)
+        assert "\n" not in str(error) and expected == "refused", (kind, value, str(error))
         return "refused"
-    assert math.isfinite(accepted) and 0 <= accepted
+    assert expected == "accepted" and accepted == value, (kind, value, accepted)
     return "accepted"
+
+
+def setpoint_values() -> st.SearchStrategy:
+    """Any float, and many near and over each limit."""
+    near = st.one_of(*(st.floats(-0.1 * limit, 2.0 * limit) for limit in SETPOINT_LIMITS.values()),
+                     st.sampled_from([limit * (1 + e) for limit in SETPOINT_LIMITS.values() for e in (-1e-12, 0, 1e-12)]))
+    return st.one_of(st.floats(allow_nan=True, allow_infinity=True), near)
 
 
 SUBCOMMANDS = ["info", "simulate", "resimulate", "inspect", "repair", "plot", "sweep", "summary"]
@@ -157,18 +175,26 @@ def damaged_copies(source: bytes, seed: int) -> bytes:
 
 
 def check_bag_bytes(path: Path, data: bytes) -> str:
+    """A damaged bag: refused by the reader in one line naming the file, and by ``inspect`` in one line naming
+    it with exit 2; or read as far as it can be, and ``inspect`` shows that count with exit 0 (or refuses in one
+    line, exit 2, when the parameters stored beside the messages are what is damaged)."""
     path.write_bytes(data)
+    count, whole = None, False
     try:
         with BagReader(path) as reader:
             count = sum(1 for _ in reader.messages())
             whole = reader.complete
     except BagError as error:
-        assert "\n" not in str(error)
-        return "refused"
-    err = io.StringIO()
-    with redirect_stderr(err), redirect_stdout(io.StringIO()):
+        assert "\n" not in str(error) and str(path) in str(error), str(error)
+    err, out = io.StringIO(), io.StringIO()
+    with redirect_stderr(err), redirect_stdout(out):
         code = cli.main(["inspect", str(path)])
-    assert code in (0, 2) and "Traceback" not in err.getvalue()
+    assert "Traceback" not in err.getvalue(), err.getvalue()
+    if count is None or code == 2:  # refused (by inspect too when what it reads beside the messages is damaged)
+        assert code == 2 and err.getvalue().count("\n") == 1 and str(path) in err.getvalue(), (code, err.getvalue())
+        return "refused"
+    assert code == 0, (code, err.getvalue())
+    assert f"messages: {count} on " in out.getvalue() and ("complete: yes" in out.getvalue()) == whole, out.getvalue()
     return "whole" if whole else f"partial ({'some' if count else 'no'} messages)"
 
 

@@ -10,6 +10,8 @@ from ros_helpers import ClockObserverProcess, NodeProcess
 
 from drill_sim.bags.reader import BagReader
 
+RETENTION = 0.6  # s: docs/node.md, "a kill loses at most the last 0.6 s"
+
 
 def kill_and_repair(tmp_path: Path, delay: float, name: str) -> dict:
     """Kill a node recording at real-time factor 5 ``delay`` s after its first sample; repair the bag.
@@ -33,10 +35,11 @@ def kill_and_repair(tmp_path: Path, delay: float, name: str) -> dict:
         stored = {int.from_bytes(data[4:8], "little", signed=True) * 10 ** 9 + int.from_bytes(data[8:12], "little")
                   for info, _, data in reader.messages() if info.topic == "/clock"}
         assert reader.complete
-    old = {stamp for received, stamp in clock if received < killed_at - 1.0}
+    old = {stamp for received, stamp in clock if received < killed_at - RETENTION}
     missing = old - stored
-    assert not missing, f"{len(missing)} samples older than 1 s before the kill are not in the repaired bag"
+    assert not missing, (f"{len(missing)} samples older than {RETENTION} s before the kill are not in the "
+                         "repaired bag")
     again = subprocess.run(["drill_sim", "resimulate", str(bag), "-o", str(tmp_path / f"{name}_again")],
                            capture_output=True, text=True, env=cli_env(), timeout=300)
     assert again.returncode == 0 and "bit for bit" in again.stdout, again.stdout + again.stderr
-    return {"seen": len(clock), "older_than_1s": len(old), "kept": len(stored)}
+    return {"seen": len(clock), "older": len(old), "kept": len(stored)}

@@ -3,8 +3,8 @@
     python publisher_process.py TOPICS RATE COUNT
 
 It waits until every publisher has a subscriber, publishes message i = 0..COUNT-1 on
-each topic (data = i), waits until the subscribers can have taken them, and prints
-the number published per topic and the seconds publishing took.
+each topic (data = i), waits until every subscriber has acknowledged every message
+(reliable QoS), and prints the number published per topic and the seconds publishing took.
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
@@ -27,7 +28,6 @@ def main() -> None:
     deadline = time.monotonic() + 20
     while any(p.get_subscription_count() == 0 for p in publishers) and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(0.5)
     start = time.monotonic()
     for i in range(count):
         target = start + i / rate
@@ -37,7 +37,9 @@ def main() -> None:
         for publisher in publishers:
             publisher.publish(Float64(data=float(i)))
     elapsed = time.monotonic() - start
-    time.sleep(1.0)
+    if not all(p.wait_for_all_acked(Duration(seconds=60)) for p in publishers):
+        print("publisher_process: not every message was acknowledged within 60 s", file=sys.stderr)
+        sys.exit(1)
     print(count, f"{elapsed:.3f}", flush=True)
     node.destroy_node()
     rclpy.try_shutdown()

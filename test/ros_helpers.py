@@ -22,6 +22,11 @@ QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=Reliab
                  durability=DurabilityPolicy.VOLATILE)
 
 
+def sim_time(clock: list[tuple[float, Any]]) -> float:
+    """The simulated time (s) of the last message of a /clock subscription; 0 before the first."""
+    return clock[-1][1].clock.sec + clock[-1][1].clock.nanosec * 1e-9 if clock else 0.0
+
+
 class NodeProcess:
     """`drill_sim_node` as a subprocess with a params file, overrides and optional namespace."""
 
@@ -137,6 +142,18 @@ class Client:
             if time.monotonic() > deadline:
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}")
             time.sleep(0.01)
+
+    def wait_for_node(self, name: str, timeout: float = 30.0) -> None:
+        """Until a node of that name is in the graph (a process has started up and joined it)."""
+        self.wait_for(lambda: name in self.node.get_node_names(), timeout, f"the node {name} in the graph")
+
+    def wait_for_readers(self, topic: str, count: int = 1, timeout: float = 60.0) -> None:
+        """Until ``topic`` has ``count`` subscriptions in the graph (e.g. a recorder has subscribed to it)."""
+        self.wait_for(lambda: self.node.count_subscribers(topic) >= count, timeout, f"{count} reader(s) of {topic}")
+
+    def wait_for_sim_time(self, clock: list[tuple[float, Any]], seconds: float, timeout: float) -> None:
+        """Until ``clock`` (a /clock subscription of this client) has reached ``seconds`` of simulated time."""
+        self.wait_for(lambda: sim_time(clock) >= seconds - 1e-9, timeout, f"t = {seconds:g} s on /clock")
 
     def wait_for_subscribers(self, publisher: Any, timeout: float = 10.0) -> None:
         self.wait_for(lambda: publisher.get_subscription_count() > 0, timeout, f"a subscriber of {publisher.topic_name}")

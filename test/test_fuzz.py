@@ -18,6 +18,7 @@ from fuzz_targets import (
     damaged_copies,
     params_files,
     scenario_files,
+    setpoint_values,
 )
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -47,10 +48,17 @@ def test_scenario_files(tmp_path, content):
 
 
 @settings(FIXED, max_examples=300)
-@given(kind=st.sampled_from(["rpm", "wob", "hook_load"]), value=st.floats(allow_nan=True, allow_infinity=True))
+@given(kind=st.sampled_from(["rpm", "wob", "hook_load"]), value=setpoint_values())
 def test_setpoint_values(kind, value):
-    outcome = check_setpoint_value(kind, value)
-    assert outcome == "accepted" or not (math.isfinite(value) and 0 <= value <= 300)
+    check_setpoint_value(kind, value)  # accepted exactly when finite and within [0, its limit by hand]
+
+
+def test_the_setpoint_oracle_refuses_what_is_over_a_limit():
+    """The oracle itself, on values worked by hand: it must be able to fail."""
+    assert [check_setpoint_value("rpm", v) for v in (0.0, 400.0, 400.0001, -1e-9)] == [
+        "accepted", "accepted", "refused", "refused"]
+    assert [check_setpoint_value("wob", v) for v in (900e3, 900e3 * (1 + 1e-12))] == ["accepted", "refused"]
+    assert [check_setpoint_value("hook_load", v) for v in (1.8e6, 1.9e6, math.nan)] == ["accepted", "refused", "refused"]
 
 
 @settings(FIXED, max_examples=40)
@@ -95,6 +103,7 @@ def test_the_parameter_service_and_setpoint_topics_of_a_live_node(tmp_path):
     node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={bag}")
     client = Client("fuzzer")
     torque = client.subscribe("/bit/torque", Float64)
+    surface_rpm = client.subscribe("/surface/rpm", Float64)
     service = client.node.create_client(SetParameters, "/drill_sim/set_parameters")
     publishers = {kind: client.publisher(f"/surface/{kind}_setpoint", Float64) for kind in ("rpm", "hook_load", "wob")}
     refused = accepted = 0
@@ -117,6 +126,9 @@ def test_the_parameter_service_and_setpoint_topics_of_a_live_node(tmp_path):
                 # ours name the parameter and its range; rclpy refuses a wrong type before they are asked
                 assert result.reason and "\n" not in result.reason
                 assert spec.name in result.reason or "Wrong parameter type" in result.reason
+        # back to a known pace and rpm limit, which the random calls may have moved, for the checks below
+        for name, value in (("sim.real_time_factor", 5.0), ("limits.max_rpm", 400.0)):
+            assert client.set_parameter("/drill_sim", name, value).successful, name
         for publisher in publishers.values():
             client.wait_for_subscribers(publisher)
         bad = [math.nan, math.inf, -math.inf, -5.0, 1e12]
@@ -125,7 +137,10 @@ def test_the_parameter_service_and_setpoint_topics_of_a_live_node(tmp_path):
             publishers[("rpm", "hook_load", "wob")[count % 3]].publish(Float64(data=bad[count % len(bad)]))
             while time.monotonic() < started + count * 1e-4:
                 pass
-        time.sleep(1.5)
+        # a good rpm setpoint after the burst: once the node applies it, it has taken every message before it
+        publishers["rpm"].publish(Float64(data=75.0))
+        client.wait_for(lambda: any(abs(m.data - 75.0) < 1e-9 for _, m in surface_rpm), 20.0,
+                        "the rpm setpoint after the burst")
         samples_before = len(torque)
         client.wait_for(lambda: len(torque) > samples_before + 50, 20.0, "outputs after the burst")
     finally:

@@ -4,17 +4,15 @@ from __future__ import annotations
 import math
 import re
 import signal
-import time
 
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
-from helpers import config
+from helpers import config, stamp_ns
 from rcl_interfaces.srv import GetParameters
 from ros_helpers import Client, NodeProcess
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
@@ -33,16 +31,11 @@ from drill_sim.model.simulation import AppliedSetpoint, Simulation
 from drill_sim.topics import SAMPLE_TOPICS
 from msg_adapters.cdr import float64_value
 
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 SUBMERGED_WEIGHT = drillstring_from(load_params(config("default.yaml"))).submerged_weight
 FACTOR = 10.0
 STEP_TIME = 30.0       # s of simulated time: rpm 60 -> 180
 HOOK_TIME = 62.0       # s: hook-load step
 HOOK_LOAD = SUBMERGED_WEIGHT - 60000.0
-
-
-def stamp_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def published_count(output: str) -> int:
@@ -62,10 +55,9 @@ def driven(tmp_path_factory):
         ("/clock", Clock), ("/bit/wrench", WrenchStamped), ("/bit/twist", TwistStamped),
         ("/surface/hook_load", Float64), ("/surface/rpm", Float64), ("/diagnostics", DiagnosticArray)]}
     publishers = {kind: client.publisher(topic.in_namespace("/"), Float64) for kind, topic in SETPOINT_TOPICS.items()}
-    started = time.monotonic()
     try:
         client.wait_for(lambda: len(data["/clock"]) > 0, 15.0, "the first /clock")
-        data["graph_seen_after"] = time.monotonic() - started
+        data["first_clock_heard"] = stamp_ns(data["/clock"][0][1].clock) / 1e9
         sim_time = lambda: stamp_ns(data["/clock"][-1][1].clock) / 1e9 if data["/clock"] else 0.0  # noqa: E731
         for publisher in publishers.values():
             client.wait_for_subscribers(publisher)
@@ -84,7 +76,8 @@ def driven(tmp_path_factory):
         # three bad values on each input, and a motor torque sent while the drive follows rpm setpoints
         client.wait_for(lambda: rejected().get("rejected_setpoints") == "12", 10.0, "12 rejected setpoints")
         data["diagnostics"] = rejected()
-        time.sleep(0.5)
+        after_bad_input = len(data["/clock"])
+        client.wait_for(lambda: len(data["/clock"]) > after_bad_input + 50, 15.0, "/clock after the bad input")
         data["running_after_bad_input"] = node.process.poll() is None
     finally:
         code = node.stop(signal.SIGINT)
@@ -93,8 +86,10 @@ def driven(tmp_path_factory):
     return data
 
 
-def test_graph_is_seen_within_seconds_and_exit_is_clean(driven):
-    assert driven["graph_seen_after"] < 10.0
+def test_the_graph_forms_before_the_first_setpoint_and_exit_is_clean(driven):
+    # no wall-clock figure: the client, subscribed before the node started, heard the run from before the
+    # rpm step it then sent on time (the fixture's timeouts only fail a hung start)
+    assert 0.0 < driven["first_clock_heard"] < STEP_TIME
     assert driven["returncode"] == 0
     assert "Traceback" not in driven["output"]
 
@@ -240,12 +235,18 @@ def test_bag_holds_every_published_sample_and_resimulates_exactly(driven):
     np.testing.assert_array_equal(rows["angular_velocity"] / RPM_TO_RAD_S, rpm)
 
 
+def status(diagnostics: tuple[float, DiagnosticArray]) -> dict[str, str]:
+    """The key-value pairs of a received /diagnostics message."""
+    return {value.key: value.value for value in diagnostics[1].status[0].values}
+
+
 def test_runtime_parameters_pause_and_reset(tmp_path):
     soft = config("top_drive_soft.yaml")  # layered on default.yaml, as its header says a user may
     node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", extra_ros_args=("--params-file", str(soft)))
     client = Client("params")
     clock = client.subscribe("/clock", Clock)
     torque = client.subscribe("/bit/torque", Float64)
+    diagnostics = client.subscribe("/diagnostics", DiagnosticArray)
     try:
         client.wait_for(lambda: len(clock) > 50, 15.0, "/clock")
         names = ["top_drive.model", "top_drive.kp", "bit.radius", "sim.real_time_factor"]
@@ -262,10 +263,12 @@ def test_runtime_parameters_pause_and_reset(tmp_path):
         client.wait_for(lambda: stamp_ns(clock[-1][1].clock) > 20e9, 20.0, "t = 20 s")
         paused = client.call(SetBool, "/drill_sim/pause", SetBool.Request(data=True))
         assert paused.success
-        time.sleep(0.3)
+        # paused: two 1 Hz status messages say so at one simulated time, and no /clock passes it
+        client.wait_for(lambda: len([d for d in diagnostics if status(d)["paused"] == "True"]) >= 3, 10.0,
+                        "three status messages while paused")
+        held = [float(status(d)["sim_time"]) for d in diagnostics if status(d)["paused"] == "True"]
         count = len(clock)
-        time.sleep(1.0)
-        assert len(clock) == count  # paused: no simulated time passes
+        assert held[-2] == held[-1] and stamp_ns(clock[-1][1].clock) <= held[-1] * 1e9 + 1e3
         client.call(SetBool, "/drill_sim/pause", SetBool.Request(data=False))
         client.wait_for(lambda: len(clock) > count + 20, 5.0, "/clock after resume")
         assert stamp_ns(clock[count][1].clock) == stamp_ns(clock[count - 1][1].clock) + 10_000_000
@@ -332,13 +335,18 @@ def test_hook_load_setpoint_shows_in_the_very_next_sample(driven):
 def test_the_overrun_warning_waits_for_a_sustained_shortfall(tmp_path):
     """Factor 5 is within reach (no warning, not even while starting); 10000 is not (a warning that says
     what was achieved). The per-tick overrun count in /diagnostics is kept either way."""
-    easy = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
-    time.sleep(8.0)
-    assert easy.stop() == 0
-    assert "cannot keep up" not in easy.output
-    hard = NodeProcess(tmp_path, "sim.real_time_factor:=10000.0")
-    time.sleep(10.0)
-    assert hard.stop() == 0
+    client = Client("overrun")
+    clock = client.subscribe("/clock", Clock)
+    try:
+        easy = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
+        client.wait_for_sim_time(clock, 40.0, 120.0)  # 8 s of wall time, more than the 5 s the warning waits
+        assert easy.stop() == 0
+        assert "cannot keep up" not in easy.output
+        hard = NodeProcess(tmp_path, "sim.real_time_factor:=10000.0")
+        client.wait_for(lambda: "cannot keep up" in hard.output, 60.0, "the overrun warning")
+        assert hard.stop() == 0
+    finally:
+        client.close()
     match = re.search(r"cannot keep up with real-time factor 10000: achieved ([\d.e+]+) for (\d+) s", hard.output)
     assert match, hard.output
     assert float(match.group(1)) < 9000 and int(match.group(2)) >= 5

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import time
 
 import numpy as np
 import pytest
-from helpers import cli_env
-from ros_helpers import NodeProcess
+from helpers import cli_env, tool
+from ros_helpers import Client, NodeProcess, sim_time
+from rosgraph_msgs.msg import Clock
 
 from drill_sim.bags.reader import BagReader
 from drill_sim.bags.simulation_bag import PUBLISHED, align_topic, place_by_publish_time, read_samples
@@ -18,21 +18,22 @@ from drill_sim.plots import run_picture_data
 from drill_sim.topics import BIT_TWIST, BIT_WRENCH, CLOCK, SAMPLE_TOPICS
 
 
-def tool(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(list(args), capture_output=True, text=True, env=cli_env(), timeout=300)
-
-
 @pytest.fixture(scope="module")
 def both(tmp_path_factory):
     """A stick-slip run (60 rpm, 80 kN) at real-time factor 2, in the node's bag and in a recorder's."""
     tmp = tmp_path_factory.mktemp("recordings")
+    client = Client("recordings")
+    clock = client.subscribe("/clock", Clock)
     recorder = subprocess.Popen(["drill_sim_record", "-o", str(tmp / "record"), "--all"], env=cli_env(),
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    time.sleep(2.0)
-    node = NodeProcess(tmp, "sim.real_time_factor:=2.0", f"record.path:={tmp / 'node'}")
-    time.sleep(14.0)
-    assert node.stop() == 0
-    time.sleep(0.5)
+    try:
+        client.wait_for_node("drill_sim_record")
+        node = NodeProcess(tmp, "sim.real_time_factor:=2.0", f"record.path:={tmp / 'node'}")
+        client.wait_for_readers("/bit/twist")  # the recorder has found the node's outputs
+        client.wait_for_sim_time(clock, sim_time(clock) + 24.0, 120.0)
+        assert node.stop() == 0
+    finally:
+        client.close()
     recorder.send_signal(signal.SIGINT)
     assert recorder.wait(timeout=30) == 0
     return tmp, read_samples(tmp / "node"), read_samples(tmp / "record")

@@ -9,17 +9,18 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
-from helpers import cli_env, config
+from helpers import TYPESTORE, bag_messages, cli_env, config, stamp_ns, tool, typestore
 from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
 from rclpy.parameter import Parameter
 from ros_helpers import Client, ClockObserverProcess, NodeProcess
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import get_types_from_msg
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
@@ -30,15 +31,6 @@ from drill_sim.topics import SAMPLE_TOPICS
 from msg_adapters.cdr import float64_value
 
 HERE = Path(__file__).resolve().parent
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-def stamp_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def tool(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run(list(args), capture_output=True, text=True, env=cli_env(), timeout=timeout)
 
 
 def start(*args: str) -> subprocess.Popen:
@@ -52,23 +44,20 @@ def finish(process: subprocess.Popen, signum: int | None = signal.SIGINT, timeou
     return process.returncode, out + err
 
 
-def play_to(name: str, topics: dict[str, type], *args: str) -> tuple[subprocess.CompletedProcess, list[list]]:
+def play_to(name: str, topics: dict[str, type], *args: str,
+            heard: Callable[[list[list]], bool]) -> tuple[subprocess.CompletedProcess, list[list]]:
     """``drill_sim_play ARGS`` to the end, heard by a client subscribed to ``topics`` (name: message class)
-    from before it starts; the messages each subscription received."""
+    from before it starts, until ``heard(received)`` says the last messages reached its callbacks; the
+    messages each subscription received."""
     client = Client(name)
     received = [client.subscribe(topic, kind) for topic, kind in topics.items()]
-    result = tool("drill_sim_play", *args)
-    time.sleep(0.3)  # the last messages reach the client's callbacks
-    client.close()
+    try:
+        result = tool("drill_sim_play", *args)
+        if result.returncode == 0:
+            client.wait_for(lambda: heard(received), 10.0, "the last played messages")
+    finally:
+        client.close()
     return result, received
-
-
-def bag_messages(path) -> dict[str, list[tuple[int, bytes]]]:
-    topics: dict[str, list[tuple[int, bytes]]] = {}
-    with BagReader(path) as reader:
-        for info, log_time, data in reader.messages():
-            topics.setdefault(info.topic, []).append((log_time, data))
-    return topics
 
 
 @pytest.fixture(scope="module")
@@ -84,9 +73,9 @@ def node_bag(tmp_path_factory):
         client.wait_for(lambda: len(clock) > 100, 15.0, "/clock")
         client.wait_for_subscribers(rpm)
         rpm.publish(Float64(data=90.0))
-        time.sleep(0.4)
+        client.wait_for_sim_time(clock, stamp_ns(clock[-1][1].clock) / 1e9 + 3.0, 15.0)
         assert client.set_parameter("/drill_sim", "rock.intrinsic_specific_energy", 80e6).successful
-        time.sleep(0.4)
+        client.wait_for_sim_time(clock, stamp_ns(clock[-1][1].clock) / 1e9 + 3.0, 15.0)
         rpm.publish(Float64(data=150.0))
         sent = stamp_ns(clock[-1][1].clock)
         client.wait_for(lambda: stamp_ns(clock[-1][1].clock) > sent + 3e9, 15.0, "3 s after the last setpoint")
@@ -140,7 +129,10 @@ def test_play_delivers_every_message_in_order_with_the_recorded_spacing(node_bag
     period = float(np.median(np.diff(logged))) / rate  # the recorded spacing, played
     assert np.percentile(error, 99) <= 5.0 * np.percentile(baseline, 99) + 5.0 * period
     assert np.median(error) <= 3.0 * np.median(baseline) + 0.1 * period
-    assert received[-1] - received[0] == pytest.approx((logged[-1] - logged[0]) / rate, rel=0.02)
+    # the whole span: the player keeps to deadlines from its start, so the last message is as late as one
+    # wake-up, not the sum of them; the same bound as a single spacing
+    span_error = abs((received[-1] - received[0]) - (logged[-1] - logged[0]) / rate)
+    assert span_error <= 5.0 * np.percentile(baseline, 99) + 5.0 * period
 
 
 def sleep_loop_lag(period: float, count: int) -> np.ndarray:
@@ -173,7 +165,8 @@ def test_play_topics_and_remap_select_and_rename(short_bag):
     mcap = next(short_bag.glob("*.mcap"))  # a single .mcap file plays as well as the bag directory
     result, (replayed, original, clock) = play_to(
         "play_remap", {"/replay/rpm": Float64, "/bit/rpm": Float64, "/clock": Clock},
-        str(mcap), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm", "--rate", "2", "--delay", "1.5")
+        str(mcap), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm", "--rate", "2", "--delay", "1.5",
+        heard=lambda r: len(r[0]) == len(recorded["/bit/rpm"]))
     assert result.returncode == 0, result.stderr
     assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/rpm"]]
     assert not original and not clock
@@ -182,7 +175,8 @@ def test_play_topics_and_remap_select_and_rename(short_bag):
 def test_play_resolves_relative_topic_names_as_ros_does(short_bag):
     recorded = bag_messages(short_bag)
     result, (replayed,) = play_to("play_relative", {"/replay/torque": Float64}, str(short_bag), "--topics",
-                                  "bit/torque", "--remap", "bit/torque:=replay/torque", "--rate", "4", "--delay", "1.5")
+                                  "bit/torque", "--remap", "bit/torque:=replay/torque", "--rate", "4", "--delay", "1.5",
+                                  heard=lambda r: len(r[0]) == len(recorded["/bit/torque"]))
     assert result.returncode == 0, result.stderr
     assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/torque"]]
     assert f"published {len(recorded['/bit/torque'])} messages" in result.stderr
@@ -228,7 +222,7 @@ def test_play_a_bag_written_by_another_tool(tmp_path):
                        angular_velocity=Vector3(x=0.0, y=0.0, z=float(i)), angular_velocity_covariance=np.zeros(9),
                        linear_acceleration=Vector3(x=0.0, y=0.0, z=9.81), linear_acceleration_covariance=np.zeros(9))
             writer.write(connection, i * 20_000_000, TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
-    result, (imu,) = play_to("imu_client", {"/imu": Imu}, str(bag), "--delay", "1.5")
+    result, (imu,) = play_to("imu_client", {"/imu": Imu}, str(bag), "--delay", "1.5", heard=lambda r: len(r[0]) == 50)
     assert result.returncode == 0, result.stderr
     assert [m.angular_velocity.z for _, m in imu] == [float(i) for i in range(50)]
     assert imu[-1][1].header.frame_id == "imu"
@@ -238,7 +232,6 @@ def test_play_a_bag_written_by_another_tool(tmp_path):
 def test_record_five_topics_at_1khz_for_10_s_loses_nothing(tmp_path):
     bag = tmp_path / "load"
     recorder = start("drill_sim_record", "-o", str(bag), "--topics", *[f"/load/topic_{j}" for j in range(5)])
-    time.sleep(1.0)
     publisher = subprocess.run([sys.executable, str(HERE / "publisher_process.py"), "5", "1000", "10000"],
                                capture_output=True, text=True, env=cli_env(), timeout=120)
     assert publisher.returncode == 0, publisher.stderr
@@ -300,8 +293,7 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
         source = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
         process = start("drill_sim_record", "-o", str(bag), "--topics", "/clock", "/bit/rpm")
     try:
-        observer.wait_for(500, 20.0)
-        time.sleep(3.0)
+        observer.wait_for(2000, 40.0)  # 20 s of simulated time, 4 s at factor 5
         process.kill()
         killed_at = time.monotonic()
         process.wait(timeout=10)
@@ -331,14 +323,15 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
         assert all(0 < log - publish < 10 ** 9 for log, publish in times)
 
 
-@pytest.mark.parametrize("delay", [0.3, 1.7, 4.1])
+@pytest.mark.parametrize("delay", [0.9, 1.7, 4.1])
 def test_a_node_killed_at_any_moment_leaves_a_bag_that_repairs_and_resimulates(tmp_path, delay):
-    """docs/recordings.md and §9: after SIGKILL and repair the bag holds every sample up to 1 s before the
-    kill and re-runs bit for bit up to its end (bench/kills.py does 10 random moments)."""
+    """docs/node.md: after SIGKILL and repair the bag holds every sample the node published more than 0.6 s
+    before the kill and re-runs bit for bit up to its end (bench/kills.py does 10 random moments). Every
+    case kills late enough that some samples are that old (at factor 5, 500 a second of wall time)."""
     from kill_targets import kill_and_repair
 
     result = kill_and_repair(tmp_path, delay, f"killed_after_{delay}")
-    assert result["kept"] >= result["older_than_1s"]
+    assert result["older"] > 100 and result["kept"] >= result["older"]
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -353,7 +346,7 @@ def truncated_copy(bag: Path, tmp_path: Path, fraction: float) -> Path:
 
 def unknown_type_bag(tmp_path: Path) -> Path:
     bag = tmp_path / "unknown"
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = typestore()
     store.register(get_types_from_msg("float64 depth\nstring formation\n", "rig_msgs/msg/Formation"))
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connection = writer.add_connection("/formation", "rig_msgs/msg/Formation", typestore=store)
@@ -413,7 +406,8 @@ def test_play_and_inspect_use_what_a_truncated_bag_holds(node_bag, tmp_path):
         readable = [float64_value(data) for info, _, data in reader.messages() if info.topic == "/bit/rpm"]
     assert 0 < len(readable) < len(full["/bit/rpm"])
     assert readable == [float64_value(d) for _, d in full["/bit/rpm"][:len(readable)]]  # the start of the bag
-    result, (rpm,) = play_to("truncated_client", {"/bit/rpm": Float64}, str(cut), "--rate", "8", "--delay", "3")
+    result, (rpm,) = play_to("truncated_client", {"/bit/rpm": Float64}, str(cut), "--rate", "8", "--delay", "3",
+                             heard=lambda r: bool(r[0]) and r[0][-1][1].data == readable[-1])  # the newest is kept
     assert result.returncode == 0 and "incomplete" in result.stderr, result.stderr
     assert f"published {count} messages" in result.stderr  # all that inspect found readable, and no more
     # The client hears those messages in order. A Python client can miss a few (reliable, keep-last 10, at

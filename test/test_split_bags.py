@@ -4,23 +4,21 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import time
 
 import pytest
 import yaml
-from helpers import cli_env, config
+from helpers import cli_env, config, tool
 from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
-from ros_helpers import NodeProcess
+from ros_helpers import Client, NodeProcess
+from rosgraph_msgs.msg import Clock
 from rosbags.highlevel import AnyReader
 
 from drill_sim.bags.reader import BagReader
 from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.topics import SAMPLE_TOPICS
 
-
-def tool(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run(list(args), capture_output=True, text=True, env=cli_env(), timeout=timeout)
+CHUNK = (1 << 20) + 100_000  # one chunk, and the summary a finished file ends with (schemas, indexes, statistics)
 
 
 @pytest.fixture(scope="module")
@@ -104,26 +102,52 @@ def test_a_bag_split_by_size_keeps_each_file_near_the_limit(tmp_path):
     assert result.returncode == 0, result.stderr
     files = sorted(bag.glob("*.mcap"))
     assert len(files) >= 2
-    assert all(f.stat().st_size < 1500000 + (1 << 21) for f in files)  # within one chunk of the limit
+    # a file is closed at the first chunk (1 MiB before compression) that takes it to the limit: every file
+    # but the last at least that full, none past it by more than a chunk and the file's closing summary
+    assert all(1500000 <= f.stat().st_size < 1500000 + CHUNK for f in files[:-1])
+    assert files[-1].stat().st_size < 1500000 + CHUNK
     with BagReader(bag) as reader:
         assert sum(1 for info, _, _ in reader.messages() if info.topic == "/clock") == 6000
 
 
-def test_drill_sim_record_splits_a_live_recording_and_play_plays_it_all(tmp_path):
-    bag = tmp_path / "live"
-    recorder = subprocess.Popen(["drill_sim_record", "-o", str(bag), "--topics", "/clock", "/bit/torque",
-                                 "--max-bag-duration", "1"], env=cli_env(), stdout=subprocess.DEVNULL,
-                                stderr=subprocess.PIPE, text=True)
-    node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
-    time.sleep(5.0)
-    recorder.send_signal(signal.SIGINT)
-    _, err = recorder.communicate(timeout=30)
+def test_live_recordings_split_by_duration_and_size_and_play_plays_them_all(tmp_path):
+    """The node's record.max_bag_duration (simulated s), drill_sim_record's --max-bag-duration (wall s)
+    and --max-bag-size, in one live run of 30 s of simulated time at factor 5."""
+    node_bag, by_time, by_size = tmp_path / "node", tmp_path / "live", tmp_path / "sized"
+    recorders = [subprocess.Popen(["drill_sim_record", "-o", str(out), *args], env=cli_env(),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                 for out, args in ((by_time, ["--topics", "/clock", "/bit/torque", "--max-bag-duration", "1"]),
+                                   (by_size, ["--all", "--max-bag-size", "300000"]))]
+    client = Client("live_split")
+    clock = client.subscribe("/clock", Clock)
+    try:
+        node = NodeProcess(tmp_path, "sim.real_time_factor:=5.0", f"record.path:={node_bag}",
+                           "record.max_bag_duration:=8.0")
+        client.wait_for_sim_time(clock, 30.0, 120.0)  # 6 s of wall time at factor 5
+    finally:
+        client.close()
+    errors = []
+    for recorder in recorders:
+        recorder.send_signal(signal.SIGINT)
+        errors.append(recorder.communicate(timeout=30)[1])
     assert node.stop() == 0
-    files = sorted(bag.glob("*.mcap"))
-    assert len(files) >= 3, err
-    with BagReader(bag) as reader:
+    # the node's bag: 8 s of simulated time per file (log time is simulated time)
+    files = sorted(node_bag.glob("*.mcap"))
+    assert len(files) >= 4, node.output
+    for file in files:
+        with file.open("rb") as stream:
+            times = [message.log_time for _, _, message in make_reader(stream).iter_messages()]
+        assert (max(times) - min(times)) * 1e-9 < 8.0
+    # the recorder by wall time: over 1-s files
+    assert len(sorted(by_time.glob("*.mcap"))) >= 4, errors[0]
+    # the recorder by size: every file but the last at least the limit, none over it by more than a chunk
+    sized = sorted(by_size.glob("*.mcap"))
+    assert len(sized) >= 2, errors[1]
+    assert all(300000 <= f.stat().st_size < 300000 + CHUNK for f in sized[:-1])
+    assert sized[-1].stat().st_size < 300000 + CHUNK
+    with BagReader(by_time) as reader:
         total = sum(1 for _ in reader.messages())
-    play = tool("drill_sim_play", str(bag), "--rate", "20")
+    play = tool("drill_sim_play", str(by_time), "--rate", "20")
     assert play.returncode == 0, play.stderr
     assert f"published {total} messages" in play.stderr
 

@@ -239,7 +239,11 @@ class BagWriter:
             self.flush()
         elif len(self._chunk) >= self._chunk_size:
             self._finish_chunk()  # to the chunk thread; the file is flushed on the interval
-        if self._max_size and self._file_size() + len(self._chunk) >= self._max_size:
+        else:
+            return
+        # a size split once the file on disk has reached the limit, looked at as each chunk closes: every
+        # file but the last holds at least the limit and passes it by less than one chunk
+        if self._max_size and self._file_size() >= self._max_size:
             self.split()
 
     def _file_size(self) -> int:
