@@ -13,6 +13,7 @@ import pytest
 from helpers import ROOT, cli_env, config
 
 from drill_sim.config import load_params
+from drill_sim.model.ensemble import Ensemble
 from drill_sim.model.simulation import Simulation
 
 CASES = (("default.yaml", ["surface.rpm=60"]),
@@ -45,6 +46,39 @@ def test_the_kernel_without_the_compiler_gives_the_same_numbers():
         compiled = np.concatenate([rows[n] for n in rows.dtype.names])
         plain = np.array(eval(line, {"inf": np.inf, "nan": np.nan}))
         np.testing.assert_array_equal(plain, compiled, err_msg=str(case))
+
+
+LONG = """
+import sys
+import numpy as np
+from drill_sim.config import load_params
+from drill_sim.model.ensemble import Ensemble
+from drill_sim.model.simulation import Simulation
+out = sys.argv[1]
+np.save(out + "/single.npy", Simulation(load_params({lossless!r}, ["surface.rpm=60"])).run(3000))
+stats = Ensemble([load_params(name, case) for name, case in {members!r}]).statistics(3000, 1000)
+np.save(out + "/ensemble.npy", np.array([getattr(stats, f) for f in stats.__dataclass_fields__]))
+"""
+MEMBERS = ((str(config("default.yaml")), ["surface.rpm=60"]),
+           (str(config("default_distributed.yaml")), ["surface.rpm=60"]),
+           (str(config("default.yaml")), ["surface.rpm=150", "sim.initial_state=rest"]))
+
+
+def test_without_the_compiler_30_s_of_stick_slip_alone_and_in_a_parallel_ensemble_are_the_same_numbers(tmp_path):
+    """30 s of simulated time, where stick-slip would amplify any difference of one bit: the lossless
+    distributed string (transport by index, no losses) alone, and the ensemble path (prange) over a lumped,
+    that distributed and a from-rest member."""
+    script = LONG.format(lossless=str(config("default_distributed.yaml")), members=MEMBERS)
+    result = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True, text=True,
+                            timeout=600, env=cli_env(NUMBA_DISABLE_JIT="1"))
+    assert result.returncode == 0, result.stderr
+    single = Simulation(load_params(config("default_distributed.yaml"), ["surface.rpm=60"])).run(3000)
+    assert single["time"][-1] == 30.0 and np.any(single["mode"] == 1)  # it sticks
+    np.testing.assert_array_equal(np.load(tmp_path / "single.npy"), single)
+    stats = Ensemble([load_params(name, case) for name, case in MEMBERS]).statistics(3000, 1000)
+    compiled = np.array([getattr(stats, f) for f in stats.__dataclass_fields__])
+    assert compiled.shape == (9, 3) and np.all(compiled[0] == 2000)
+    np.testing.assert_array_equal(np.load(tmp_path / "ensemble.npy"), compiled)
 
 
 RUN = """
