@@ -4,6 +4,8 @@ from __future__ import annotations
 import math
 import re
 import signal
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from helpers import config, stamp_ns
 from rcl_interfaces.srv import GetParameters
-from ros_helpers import Client, NodeProcess
+from ros_helpers import Client, NodeProcess, sim_time
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -332,14 +334,31 @@ def test_hook_load_setpoint_shows_in_the_very_next_sample(driven):
     assert hook[applied_at + 10_000_000] == pytest.approx(HOOK_LOAD)   # the next sample
 
 
-def test_the_overrun_warning_waits_for_a_sustained_shortfall(tmp_path):
-    """Factor 5 is within reach (no warning, not even while starting); 10000 is not (a warning that says
-    what was achieved). The per-tick overrun count in /diagnostics is kept either way."""
-    client = Client("overrun")
+def rss_mb(pid: int) -> float:
+    """Resident memory of a process, MB."""
+    return int(re.search(r"VmRSS:\s+(\d+) kB", Path(f"/proc/{pid}/status").read_text()).group(1)) / 1024
+
+
+def test_a_short_soak_keeps_pace_memory_and_every_sample_and_the_overrun_warning_waits(tmp_path):
+    """A short soak: the node at factor 50 recording a bag for 7 minutes of simulated time keeps up (no
+    warning, not even while starting), its memory stays flat after the first minute (within 3 MB; a leak of
+    200 bytes a sample, a fifth of its 18 messages, would add 6 MB; measured 1.1-1.9 MB, the warm-up of the
+    first minutes: bench/soak.py sees it flat over 10 wall minutes) and the bag holds every sample it published.
+    Factor 10000 is beyond reach: a warning after a sustained shortfall, saying what was achieved."""
+    client = Client("soak")
     clock = client.subscribe("/clock", Clock)
+    bag = tmp_path / "soak"
     try:
-        easy = NodeProcess(tmp_path, "sim.real_time_factor:=5.0")
-        client.wait_for_sim_time(clock, 40.0, 120.0)  # 8 s of wall time, more than the 5 s the warning waits
+        easy = NodeProcess(tmp_path, "sim.real_time_factor:=50.0", f"record.path:={bag}")
+        # RSS moves by +-2 MB from moment to moment (allocator, DDS buffers): the median of a minute of
+        # simulated time, read every 0.05 s of wall time, against the first minute's
+        memory: dict[str, list[float]] = {"first": [], "last": []}
+        for window, (start, end) in (("first", (60.0, 120.0)), ("last", (360.0, 420.0))):
+            client.wait_for_sim_time(clock, start, 120.0)
+            while sim_time(clock) < end:  # 7 minutes in all: more than the 5 s of wall time the warning waits
+                memory[window].append(rss_mb(easy.process.pid))
+                time.sleep(0.05)
+        grown = float(np.median(memory["last"]) - np.median(memory["first"]))
         assert easy.stop() == 0
         assert "cannot keep up" not in easy.output
         hard = NodeProcess(tmp_path, "sim.real_time_factor:=10000.0")
@@ -347,6 +366,10 @@ def test_the_overrun_warning_waits_for_a_sustained_shortfall(tmp_path):
         assert hard.stop() == 0
     finally:
         client.close()
+    assert grown < 3.0, f"RSS grew by {grown:.1f} MB after the first minute"
+    with Reader(bag) as reader:  # the counts the bag's metadata gives, read by rosbags
+        recorded = next(c.msgcount for c in reader.connections if c.topic == "/clock")
+    assert recorded == published_count(easy.output) > 42000
     match = re.search(r"cannot keep up with real-time factor 10000: achieved ([\d.e+]+) for (\d+) s", hard.output)
     assert match, hard.output
     assert float(match.group(1)) < 9000 and int(match.group(2)) >= 5
