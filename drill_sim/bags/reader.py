@@ -7,6 +7,7 @@ kept, and ``complete`` is False with ``problem`` saying what stopped the read.
 """
 from __future__ import annotations
 
+import heapq
 import struct
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,16 +15,19 @@ from types import TracebackType
 from typing import BinaryIO, Iterator
 
 import yaml
+import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from zstandard import ZstdError
 
 from .errors import BagError
 
 # What the mcap reader raises on damaged bytes, wherever in a record the damage falls (found by
 # test/test_fuzz.py: a flipped length byte overflows, a flipped chunk byte fails zstd).
+OP_MESSAGE = 0x05
+MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 READ_ERRORS = (McapError, EOFError, ValueError, KeyError, IndexError, OSError, MemoryError, struct.error,
                OverflowError, ZstdError, RuntimeError)
 
@@ -141,6 +145,28 @@ class BagReader:
         self.close()
 
 
+def _chunk_messages(chunk: Chunk) -> Iterator[tuple[int, int, int, bytes]]:
+    """(channel id, log time, publish time, data) of each message record in a chunk, in file order."""
+    if chunk.compression == "zstd":
+        data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
+    elif chunk.compression == "":
+        data = bytes(chunk.data)
+    else:  # another compression: mcap's own parser
+        for record in breakup_chunk(chunk):
+            if isinstance(record, Message):
+                yield record.channel_id, record.log_time, record.publish_time, record.data
+        return
+    view, position, end = memoryview(data), 0, len(data)
+    while position + 9 <= end:
+        opcode, length = data[position], int.from_bytes(data[position + 1:position + 9], "little")
+        body, position = position + 9, position + 9 + length
+        if position > end:
+            raise EOFError("a record runs past the end of its chunk")
+        if opcode == OP_MESSAGE:
+            channel_id, _, log_time, publish_time = MESSAGE_HEAD.unpack_from(data, body)
+            yield channel_id, log_time, publish_time, bytes(view[body + MESSAGE_HEAD.size:position])
+
+
 class _FileReader:
     """One MCAP file, whole or truncated."""
 
@@ -195,14 +221,48 @@ class _FileReader:
         self._stream.seek(0)
         if self._summary is not None:
             try:
-                for _, channel, message in make_reader(self._stream).iter_messages(log_time_order=True):
-                    yield self.topics[channel.id], message.log_time, message.publish_time, message.data
+                if self._summary.chunk_indexes:
+                    yield from self._merged_chunks()
+                else:
+                    for _, channel, message in make_reader(self._stream).iter_messages(log_time_order=True):
+                        yield self.topics[channel.id], message.log_time, message.publish_time, message.data
                 return
             except READ_ERRORS as error:
                 self.complete = False
                 self.problem = f"damaged data ({type(error).__name__}); stopped there"
                 return
         yield from self._scan()
+
+    def _merged_chunks(self) -> Iterator[tuple[TopicInfo, int, int, bytes]]:
+        """The chunks in file order, merged by log time: a message goes out once no chunk still to come
+        starts before it (the summary's chunk indexes say where each starts). Plain tuples on a heap and a
+        struct parse of each chunk: mcap's own ordered reader compares objects in Python, several times
+        slower on a node's bag, whose chunks overlap by the seconds a tick's messages span."""
+        indexes = sorted(self._summary.chunk_indexes, key=lambda index: index.chunk_start_offset)
+        later_start = [0] * len(indexes)  # the earliest start of the chunks after each
+        earliest = 2 ** 64
+        for k in range(len(indexes) - 1, -1, -1):
+            later_start[k] = earliest
+            earliest = min(earliest, indexes[k].message_start_time)
+        heap: list[tuple[int, int, int, int, bytes]] = []
+        order = 0
+        chunk = 0
+        for record in StreamReader(self._stream, emit_chunks=True).records:
+            if isinstance(record, Chunk):
+                for channel_id, log_time, publish_time, data in _chunk_messages(record):
+                    heapq.heappush(heap, (log_time, order, channel_id, publish_time, data))
+                    order += 1
+                bound = later_start[chunk] if chunk < len(later_start) else 2 ** 64
+                chunk += 1
+                while heap and heap[0][0] <= bound:
+                    log_time, _, channel_id, publish_time, data = heapq.heappop(heap)
+                    yield self.topics[channel_id], log_time, publish_time, data
+            elif isinstance(record, Message):  # outside any chunk
+                heapq.heappush(heap, (record.log_time, order, record.channel_id, record.publish_time, record.data))
+                order += 1
+        while heap:
+            log_time, _, channel_id, publish_time, data = heapq.heappop(heap)
+            yield self.topics[channel_id], log_time, publish_time, data
 
     def _scan(self) -> Iterator[tuple[TopicInfo, int, int, bytes]]:
         schemas: dict[int, Schema] = {}
