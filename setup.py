@@ -26,13 +26,13 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "drill_sim = drill_sim.cli:main",
-            "drill_sim_node = drill_sim.node:main",
-            "drill_sim_scenario = drill_sim.scenario_driver:main",
-            "drill_sim_play = drill_sim.player:main",
-            "drill_sim_record = drill_sim.recorder:main",
-            "drill_sim_controller = drill_sim.controller:main",
-            "drill_sim_foxglove = drill_sim.live_view:main",
+            "drill_sim = drill_sim.entry:drill_sim",
+            "drill_sim_node = drill_sim.entry:drill_sim_node",
+            "drill_sim_scenario = drill_sim.entry:drill_sim_scenario",
+            "drill_sim_play = drill_sim.entry:drill_sim_play",
+            "drill_sim_record = drill_sim.entry:drill_sim_record",
+            "drill_sim_controller = drill_sim.entry:drill_sim_controller",
+            "drill_sim_foxglove = drill_sim.entry:drill_sim_foxglove",
         ],
     },
 )

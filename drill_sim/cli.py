@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -24,6 +23,7 @@ from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
 from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples
 from drill_sim.config import ConfigError, load_params, load_scenario
+from drill_sim.entry import reader_gone
 from drill_sim.formats import drive_from_log
 from drill_sim.model import kernel
 from drill_sim.model.distributed import first_torsional_frequency, torsional_frequencies
@@ -693,9 +693,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"drill_sim {args.command}: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # the reader went away (| head): nothing more to say, and no traceback at exit
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+    except BrokenPipeError:  # the reader went away (| head)
+        return reader_gone()
     return 0
 
 

@@ -31,7 +31,7 @@ class NodeProcess:
     """`drill_sim_node` as a subprocess with a params file, overrides and optional namespace."""
 
     def __init__(self, tmp_path: Path, *overrides: str, namespace: str = "", params: str = "default.yaml",
-                 extra_ros_args: tuple[str, ...] = ()) -> None:
+                 extra_ros_args: tuple[str, ...] = (), env: dict[str, str] | None = None) -> None:
         args = ["drill_sim_node", "--ros-args", "--params-file", str(config(params)), *extra_ros_args]
         for override in overrides:
             args += ["-p", override]
@@ -39,7 +39,7 @@ class NodeProcess:
             args += ["-r", f"__ns:={namespace}"]
         self.log_path = tmp_path / f"drill_sim_node-{time.monotonic_ns()}.log"
         self._log = self.log_path.open("w")
-        self.process = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, env=cli_env())
+        self.process = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, env=cli_env(**(env or {})))
 
     def stop(self, signum: int = signal.SIGINT, timeout: float = 20.0) -> int:
         if self.process.poll() is None:

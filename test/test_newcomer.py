@@ -2,8 +2,11 @@
 for doubles, no traceback for a closed pipe (the offline tools' standard, README)."""
 from __future__ import annotations
 
+import signal
 import subprocess
+import time
 
+import numpy as np
 import pytest
 from helpers import claim_domain, cli_env, config, tool
 
@@ -95,9 +98,6 @@ def test_a_closed_pipe_is_no_traceback(tmp_path):
 
 
 def test_the_controller_checks_its_own_parameters_and_takes_an_integer_time(tmp_path):
-    import signal
-    import time
-
     bad = subprocess.run(["drill_sim_controller", "--mode", "torque_feedback", "--ros-args", "-p", "enable_at:=30.0"],
                          capture_output=True, text=True, env=cli_env(), timeout=30)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
@@ -118,8 +118,6 @@ def test_the_controller_checks_its_own_parameters_and_takes_an_integer_time(tmp_
 
 
 def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
-    import signal
-
     alone = subprocess.run(["drill_sim_scenario", str(config("scenarios/rpm_step.yaml")), "--wait", "1"],
                            capture_output=True, text=True, env=cli_env(ROS_DOMAIN_ID=str(claim_domain())), timeout=60)
     assert alone.returncode == 2 and "Traceback" not in alone.stderr
@@ -136,7 +134,6 @@ def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
 
 
 def test_the_examples_run_against_a_live_node_and_stop_cleanly(tmp_path):
-    import signal
     import sys
 
     from ros_helpers import NodeProcess
@@ -185,3 +182,77 @@ def test_nothing_to_do_is_said_in_one_line_and_exit_2(tmp_path):
         assert result.returncode == 2 and words in result.stderr, result.stderr
         assert "Traceback" not in result.stderr and "published 0 messages" not in result.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+# Every executable as a user starts it, running until stopped ({tmp}: this test's directory; {bag}: a bag).
+RUNNING = {
+    "drill_sim": ["drill_sim", "simulate", "--duration", "100000", "-o", "{tmp}/simulated", "--quiet"],
+    "drill_sim_node": ["drill_sim_node"],
+    "drill_sim_scenario": ["drill_sim_scenario", str(config("scenarios/rpm_step.yaml"))],
+    "drill_sim_play": ["drill_sim_play", "{bag}", "--loop"],
+    "drill_sim_record": ["drill_sim_record", "-o", "{tmp}/recorded", "--all"],
+    "drill_sim_controller": ["drill_sim_controller", "--mode", "torque_feedback"],
+    "drill_sim_foxglove": ["drill_sim_foxglove", "--port", "0"],
+}
+# what a Ctrl-C ends each with: 0 (a clean stop), 130 (interrupted), 2 for a recorder that recorded nothing
+STOPPED = {0, 130, 2}
+
+
+@pytest.mark.parametrize("delay", [0.1, 0.5, 1.2, 3.0])
+def test_ctrl_c_at_any_moment_of_every_executable_is_no_traceback(tmp_path, delay):
+    """All seven started together (in one DDS domain: they see each other, as on a rig) and interrupted
+    while importing, while starting ROS, and running: each ends with its status and no traceback."""
+    bag = tmp_path / "bag"
+    assert tool("drill_sim", "simulate", "--duration", "2", "-o", str(bag), "--quiet").returncode == 0
+    env = cli_env(ROS_DOMAIN_ID=str(claim_domain()))
+    started = {name: subprocess.Popen([a.format(tmp=tmp_path, bag=bag) for a in command], stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True, env=env)
+               for name, command in RUNNING.items()}
+    time.sleep(delay)  # the moment of the Ctrl-C, not a wait for anything
+    for process in started.values():
+        process.send_signal(signal.SIGINT)
+    for name, process in started.items():
+        out, err = process.communicate(timeout=30)
+        assert process.returncode in STOPPED, (name, process.returncode, err[-500:])
+        assert "Traceback" not in err and "KeyboardInterrupt" not in err, (name, err[-800:])
+
+
+@pytest.mark.parametrize("command", [
+    "drill_sim --help", "drill_sim info", "drill_sim inspect {bag}", "drill_sim summary {bag}",
+    "drill_sim_node --help", "drill_sim_scenario --help", "drill_sim_play --help", "drill_sim_record --help",
+    "drill_sim_controller --help", "drill_sim_foxglove --help", "drill_sim info --params {config}/well_a.yaml",
+])
+def test_a_closed_pipe_is_silence_from_every_executable(tmp_path, command):
+    """``| head -1``: the reader goes away after one line, and the program (unbuffered, PYTHONUNBUFFERED=1,
+    so each line is its own write) meets the closed pipe with the lines after it: silence, no traceback."""
+    bag = tmp_path / "bag"
+    if "{bag}" in command:
+        assert tool("drill_sim", "simulate", "--duration", "30", "-o", str(bag), "--quiet").returncode == 0
+    line = command.format(bag=bag, config=config("")) + " | head -1"
+    piped = subprocess.run(line, shell=True, capture_output=True, text=True, env=cli_env(), timeout=60)
+    assert len(piped.stdout.splitlines()) == 1 and piped.stderr == "", (command, piped.stderr[-500:])
+
+
+def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
+    """The node compiles its kernel (an empty compile cache) before it starts its real-time clock: at factor
+    1 the first second of simulated time reaches a client at the pace of the seconds after it (a ratio of
+    the two paces, measured in the same run), not as a burst (it once came in 46 ms)."""
+    from ros_helpers import Client, NodeProcess
+    from rosgraph_msgs.msg import Clock
+
+    client = Client("pacing")
+    clock = client.subscribe_received("/clock", Clock)
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=1.0", env={"NUMBA_CACHE_DIR": str(tmp_path / "cache")})
+    try:
+        client.wait_for_sim_time(clock, 3.0, 180.0)
+    finally:
+        assert node.stop() == 0, node.output
+        client.close()
+    assert "compiling the model kernel" in node.output  # it did start cold
+    received = np.array([at for at, _ in clock])
+    stamps = np.array([m.clock.sec + m.clock.nanosec * 1e-9 for _, m in clock])
+    assert stamps[0] <= 0.05  # the client heard the run from its first samples
+    first, rest = stamps <= 1.0, (stamps > 1.0) & (stamps <= 3.0)
+    pace_first = np.ptp(stamps[first]) / np.ptp(received[first])  # simulated s per wall s
+    pace_rest = np.ptp(stamps[rest]) / np.ptp(received[rest])
+    assert pace_first / pace_rest == pytest.approx(1.0, abs=0.2), (pace_first, pace_rest)

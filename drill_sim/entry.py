@@ -1,0 +1,50 @@
+"""The executables' entry points (setup.py's console_scripts).
+
+Each imports its program with a Ctrl-C handler that ends it quietly with status 130: the imports take a
+second or so at start, and a Ctrl-C then would otherwise print a KeyboardInterrupt traceback. Once
+imported, the program's own handling of Ctrl-C applies (a clean stop, the bag closed). A reader that goes
+away (``| head``) ends any of them silently with status 0.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import signal
+import sys
+from collections.abc import Callable
+from types import FrameType
+
+
+def _interrupted(signum: int, frame: FrameType | None) -> None:
+    raise SystemExit(130)
+
+
+def reader_gone() -> int:
+    """After a BrokenPipeError on stdout: nothing more to say, and no second error when Python flushes
+    stdout at exit. The status of a program whose reader stopped reading: 0."""
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
+
+
+def _program(module: str) -> Callable[[], int]:
+    def start() -> int:
+        previous = signal.signal(signal.SIGINT, _interrupted)
+        try:
+            main = importlib.import_module(module).main
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        try:
+            return main()
+        except BrokenPipeError:
+            return reader_gone()
+    start.__doc__ = f"{module}.main, imported quietly interruptible"
+    return start
+
+
+drill_sim = _program("drill_sim.cli")
+drill_sim_node = _program("drill_sim.node")
+drill_sim_scenario = _program("drill_sim.scenario_driver")
+drill_sim_play = _program("drill_sim.player")
+drill_sim_record = _program("drill_sim.recorder")
+drill_sim_controller = _program("drill_sim.controller")
+drill_sim_foxglove = _program("drill_sim.live_view")
