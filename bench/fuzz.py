@@ -1,6 +1,8 @@
-"""Fuzz every offline input boundary with hypothesis, over 1000 cases each, and print the outcomes.
+"""Fuzz every offline input boundary with hypothesis, 10 000 cases each, and print the outcomes.
 
-    .venv/bin/python bench/fuzz.py [--cases 1000]
+    .venv/bin/python bench/fuzz.py [--cases 10000] [--seed N]
+
+The seed is printed first; the same seed gives the same cases (``--seed`` replays a run).
 
 The same targets as test/test_fuzz.py (which runs a fixed-seed subset): params files, scenario
 files, setpoint values, command lines of `drill_sim` and damaged bags. A case that ends in anything
@@ -34,15 +36,18 @@ from fuzz_targets import (  # noqa: E402
     scenario_files,
     setpoint_values,
 )
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+import random  # noqa: E402
+
+from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from drill_sim import cli  # noqa: E402
 
 
-def run(name: str, cases: int, strategy, check) -> None:
+def run(name: str, cases: int, run_seed: int, strategy, check) -> None:
     outcomes: collections.Counter = collections.Counter()
 
+    @seed(run_seed)
     @settings(max_examples=cases, deadline=None, database=None, suppress_health_check=list(HealthCheck))
     @given(strategy)
     def fuzz(value) -> None:
@@ -57,22 +62,27 @@ def run(name: str, cases: int, strategy, check) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--cases", type=int, default=1000)
+    parser.add_argument("--cases", type=int, default=10000)
+    parser.add_argument("--seed", type=int, default=None)
     args = parser.parse_args()
+    run_seed = args.seed if args.seed is not None else random.SystemRandom().randrange(2 ** 32)
+    print(f"seed {run_seed} ({args.cases} cases per boundary; replay with --seed {run_seed})")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        run("params files", args.cases, params_files(), lambda content: check_params_file(work / "p.yaml", content))
-        run("scenario files", args.cases, scenario_files(),
+        run("params files", args.cases, run_seed, params_files(),
+            lambda content: check_params_file(work / "p.yaml", content))
+        run("scenario files", args.cases, run_seed, scenario_files(),
             lambda content: check_scenario_file(work / "s.yaml", content))
-        run("setpoints", args.cases, st.tuples(st.sampled_from(["rpm", "wob", "hook_load"]), setpoint_values()),
+        run("setpoints", args.cases, run_seed,
+            st.tuples(st.sampled_from(["rpm", "wob", "hook_load"]), setpoint_values()),
             lambda pair: check_setpoint_value(*pair))
         counter = iter(range(10 ** 9))
-        run("command lines", args.cases, command_lines(),
+        run("command lines", args.cases, run_seed, command_lines(),
             lambda argv: check_command_line(argv, Path(tempfile.mkdtemp(dir=work, prefix=f"c{next(counter)}"))))
         with contextlib.redirect_stdout(io.StringIO()):
             assert cli.main(["simulate", "--duration", "2", "-o", str(work / "bag"), "--quiet"]) == 0
         source = next((work / "bag").glob("*.mcap")).read_bytes()
-        run("damaged bags", args.cases, st.integers(0, 2 ** 32),
+        run("damaged bags", args.cases, run_seed, st.integers(0, 2 ** 32),
             lambda seed: check_bag_bytes(work / "d.mcap", damaged_copies(source, seed)))
 
 

@@ -11,6 +11,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def use_test_helpers() -> None:
     sys.path[:0] = [str(ROOT), str(ROOT / "test")]
+    from helpers import claim_domain  # a domain no concurrent test run or benchmark holds
+
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    if "ROS_DOMAIN_ID" not in os.environ:
+        os.environ["ROS_DOMAIN_ID"] = str(claim_domain())
     os.environ["PATH"] = str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")

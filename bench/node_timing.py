@@ -7,6 +7,8 @@
 2. Setpoint-to-output latency: publish an rpm setpoint, wait for surface/rpm to show it.
 3. CPU of the node process over that run, as % of one core (lumped, lumped recording a bag, distributed).
 4. The highest real_time_factor the node sustains with every output published.
+5. The node's CPU against the floor: bench/bare_loop.py, a bare rclpy loop publishing the same 18
+   serialized messages at 100 Hz, in the same window, with the same subscriber and with none.
 """
 from __future__ import annotations
 
@@ -32,7 +34,9 @@ from drill_sim.topics import SAMPLE_TOPICS  # noqa: E402
 from msg_adapters.ros import QOS  # noqa: E402
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+from harness import use_test_helpers  # noqa: E402  (a DDS domain no concurrent run holds)
+
+use_test_helpers()
 
 
 def start_node(factor: float, params: str = "default.yaml", record: str = "", **env: str) -> subprocess.Popen:
@@ -41,6 +45,11 @@ def start_node(factor: float, params: str = "default.yaml", record: str = "", **
     return subprocess.Popen([str(executable), "--ros-args", "--params-file", str(ROOT / "config" / params),
                              "-p", f"sim.real_time_factor:={factor}", *recording],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, **env})
+
+
+def start_bare_loop() -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, str(ROOT / "bench" / "bare_loop.py")], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=os.environ)
 
 
 def cpu_seconds(pid: int) -> float:
@@ -128,6 +137,35 @@ def real_time(probe: Probe, params: str = "default.yaml", record: str = "") -> N
         node.wait(timeout=20)
 
 
+def cpu_share(process: subprocess.Popen, seconds: float) -> float:
+    """CPU of ``process`` over the next ``seconds`` of wall time, as a fraction of one core."""
+    cpu_start, wall_start = cpu_seconds(process.pid), time.monotonic()
+    time.sleep(seconds)
+    return (cpu_seconds(process.pid) - cpu_start) / (time.monotonic() - wall_start)
+
+
+def against_the_floor(probe: Probe | None, window: float = 10.0) -> None:
+    """The node at real_time_factor 1 and the bare loop, one after the other, over the same window: with
+    ``probe`` subscribed to their outputs, or with no subscriber at all (``probe`` None)."""
+    shares = {}
+    for name, start in (("node", lambda: start_node(1.0)), ("bare loop", start_bare_loop)):
+        process = start()
+        try:
+            if probe is None:
+                time.sleep(3.0)  # started and publishing; nobody listens
+            else:
+                first = len(probe.rpm)
+                probe.wait(lambda: len(probe.rpm) > first + 100, 30.0)
+            shares[name] = cpu_share(process, window)
+        finally:
+            process.send_signal(signal.SIGINT)
+            process.wait(timeout=20)
+    label = "no subscriber" if probe is None else "one subscriber of every output"
+    print(f"CPU at 100 Hz, {label}: node {100 * shares['node']:.1f} %, bare rclpy loop "
+          f"{100 * shares['bare loop']:.1f} % of one core: the node at {shares['node'] / shares['bare loop']:.2f}x "
+          "the floor (goal <= 1.5x)")
+
+
 def sustained(probe: Probe) -> None:
     best = 0.0
     for factor in (10, 25, 50, 100, 150, 200, 300, 400, 600):
@@ -159,10 +197,12 @@ def sustained(probe: Probe) -> None:
 
 def main() -> None:
     rclpy.init()
+    against_the_floor(None)
     probe = Probe("start_probe", light=True)
     first_sample(probe)
     probe.close()
     probe = Probe("timing_probe")
+    against_the_floor(probe)
     real_time(probe)
     with tempfile.TemporaryDirectory() as bags:
         real_time(probe, record=f"{bags}/run")

@@ -32,7 +32,9 @@ from rosgraph_msgs.msg import Clock
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+from harness import use_test_helpers  # noqa: E402  (a DDS domain no concurrent run holds)
+
+use_test_helpers()
 sys.path.insert(0, str(ROOT))
 
 from msg_adapters.ros import QOS  # noqa: E402

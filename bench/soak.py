@@ -20,7 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+from harness import use_test_helpers  # noqa: E402  (a DDS domain no concurrent run holds)
+
+use_test_helpers()
 BIN = Path(sys.executable).parent
 
 from drill_sim.bags.reader import BagReader  # noqa: E402
