@@ -6,7 +6,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from closed_loop import FEEDBACK, FIELD_3000M, TWO_RIGS, ZETA_P, phases, run_rigs, stats
+from closed_loop import DEFAULT, FEEDBACK, FIELD_3000M, TWO_RIGS, ZETA_P, phases, run_rigs, stats
 from helpers import bag_messages, cli_env, config
 
 from drill_sim.bags.simulation_bag import read_samples
@@ -17,21 +17,32 @@ from drill_sim.model.simulation import Simulation
 from msg_adapters.cdr import float64_value
 
 
+def longest_setpoint_gap(bag, start: float, end: float) -> float:
+    """The longest stretch of simulated time (s) between start and end with no rpm setpoint from the
+    controller applied: how long the controller, a Python process, was held up."""
+    times = np.array([t for t, _ in bag_messages(bag)["/surface/rpm_setpoint"]]) * 1e-9
+    times = np.concatenate([[start], times[(times > start) & (times <= end)], [end]])
+    return float(np.max(np.diff(times)))
+
+
 @pytest.mark.parametrize("top_drive", ["ideal", "pi"])
 def test_torque_feedback_removes_stick_slip(tmp_path, top_drive):
+    """docs/controllers.md: open loop stick 0.16-0.19, severity 1.21-1.22; with Z = zeta_p from 30 s on no
+    sticking and severity 0.09-0.10 over 70-90 s (bench/controller.py, five runs of each drive). The
+    controller runs in its own process and now and then is held up (twelve gaps of 50-94 ms wall between
+    torque callbacks in 15 s in one instrumented run, each 0.3-0.56 s of simulated time at 6x); after such a
+    stall a run was left in a large oscillation (severity 0.37, 0.83). So the stated figure (severity below
+    0.2, twice the spread's top) is asked of a run whose controller kept up, as the bag shows (no stretch of
+    0.3 s of simulated time without a setpoint from switch-on to the end; suite runs show 0.16-0.27 s at 6x);
+    of any run, the loop's effect: a tenth of the open loop's sticking at most and a severity below 0.9."""
     bags = run_rigs(tmp_path, {"": ([f"top_drive.model:={top_drive}"], FEEDBACK)})
     before, after = phases(bags[""])
     stick_before, severity_before = stats(before)
     stick_after, severity_after = stats(after)
-    # README: open loop stick 0.16-0.19, severity 1.21-1.22; closed loop stick 0, severity 0.09-0.19 in most
-    # runs. The Python controller in its own process is held up now and then (in a run instrumented for it,
-    # twelve gaps of 50-94 ms wall between torque callbacks in 15 s, each 0.3-0.56 s of simulated time at 6x),
-    # and with the stiff PI drive some runs are left in a large oscillation: severity 0.83 (no sticking), 0.37,
-    # and once 0.85 with the bit grazing zero for 0.21 s (stick 0.0105). Through topics the claim is therefore
-    # the loop's effect, a tenth of the open loop's sticking at most and a severity below 0.9; that the
-    # matched Z removes the sticking outright is checked offline, with the setpoint delay fixed (below).
-    assert stick_before > 0.14 and severity_before > 1.1
+    assert 0.14 < stick_before < 0.21 and 1.1 < severity_before < 1.35
     assert stick_after <= 0.1 * stick_before and severity_after < 0.9
+    if longest_setpoint_gap(bags[""], DEFAULT.switch_on, DEFAULT.end) < 0.3:
+        assert stick_after == 0.0 and severity_after < 0.2, (stick_after, severity_after)
     setpoints = [float64_value(d) for _, d in bag_messages(bags[""])["/surface/rpm_setpoint"]]
     assert len(setpoints) > 5000 and min(setpoints) >= 0.0
 
@@ -94,7 +105,11 @@ def test_torque_feedback_removes_stick_slip_on_the_3000m_distributed_string(tmp_
     alone = alone[alone["time"] > loop.end - loop.window + 1e-6]
     # offline (the same kernel): open loop stick 0.14 over 25-45 s and 0.17 over 70-90 s; closed loop stick 0
     assert stats(before)[0] > 0.1 and stats(alone)[0] > 0.05
+    # docs/controllers.md: severity 0.06 after over five runs (bench/controller.py); the stated figure, with
+    # room for twice it, where the controller kept up (see test_torque_feedback_removes_stick_slip)
     assert stats(after)[0] == 0.0 and stats(after)[1] < stats(before)[1]
+    if longest_setpoint_gap(bags[""], loop.switch_on, loop.end) < 0.3:  # 0.04-0.07 s at 3x
+        assert stats(after)[1] < 0.12, stats(after)
 
 
 def test_the_band_pass_passes_its_centre_and_follows_the_analog_response():

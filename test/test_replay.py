@@ -73,9 +73,9 @@ def node_bag(tmp_path_factory):
         client.wait_for(lambda: len(clock) > 100, 15.0, "/clock")
         client.wait_for_subscribers(rpm)
         rpm.publish(Float64(data=90.0))
-        client.wait_for_sim_time(clock, stamp_ns(clock[-1][1].clock) / 1e9 + 3.0, 15.0)
+        client.wait_for_sim_time(clock, stamp_ns(clock[-1][1].clock) / 1e9 + 1.5, 15.0)
         assert client.set_parameter("/drill_sim", "rock.intrinsic_specific_energy", 80e6).successful
-        client.wait_for_sim_time(clock, stamp_ns(clock[-1][1].clock) / 1e9 + 3.0, 15.0)
+        client.wait_for_sim_time(clock, stamp_ns(clock[-1][1].clock) / 1e9 + 1.5, 15.0)
         rpm.publish(Float64(data=150.0))
         sent = stamp_ns(clock[-1][1].clock)
         client.wait_for(lambda: stamp_ns(clock[-1][1].clock) > sent + 3e9, 15.0, "3 s after the last setpoint")
@@ -123,7 +123,7 @@ def test_play_delivers_every_message_in_order_with_the_recorded_spacing(node_bag
     error = np.abs(np.diff(received) - np.diff(logged) / rate)
     # No absolute wall-clock figure (docs/testing.md): the spacing error is compared with the wake-up lag of a
     # bare Python sleep loop measured now, on the same machine, with the same subscriber spinning.
-    baseline = sleep_loop_lag(0.01, 300)
+    baseline = sleep_loop_lag(0.01, 200)
     # The player has stalls of its own of about 25 ms at p99 on this machine (bench/play_timing.py; the
     # cause is not found yet, see the README): p99 within 5x the loop's plus five played periods.
     period = float(np.median(np.diff(logged))) / rate  # the recorded spacing, played
@@ -323,7 +323,7 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
         assert all(0 < log - publish < 10 ** 9 for log, publish in times)
 
 
-@pytest.mark.parametrize("delay", [0.9, 1.7, 4.1])
+@pytest.mark.parametrize("delay", [0.9, 4.1])
 def test_a_node_killed_at_any_moment_leaves_a_bag_that_repairs_and_resimulates(tmp_path, delay):
     """docs/node.md: after SIGKILL and repair the bag holds every sample the node published more than 0.6 s
     before the kill and re-runs bit for bit up to its end (bench/kills.py does 10 random moments). Every

@@ -90,7 +90,8 @@ def bags(tmp_path_factory):
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         client.wait_for_node("drill_sim_record")
-        node = NodeProcess(tmp, "sim.real_time_factor:=10.0", f"record.path:={tmp / 'node'}")
+        node = NodeProcess(tmp, "sim.real_time_factor:=10.0", f"record.path:={tmp / 'node'}",
+                           "record.max_bag_size:=300000")  # split, so that the plots read a split bag
         client.wait_for_readers("/bit/twist")  # the recorder has found the node's outputs
         client.wait_for_sim_time(clock, sim_time(clock) + 20.0, 120.0)
         assert node.stop() == 0
@@ -113,12 +114,13 @@ def test_plot_draws_the_bags_values_at_the_requested_size(bags, source, tmp_path
     recorded = read_samples(bags / source)
     pictures = run_picture_data(recorded.rows, recorded.params)
     twist, wrench = {}, {}  # by header stamp (simulated time), ns
-    for message in read_ros2_messages(str(next((bags / source).glob("*.mcap"))), topics=["/bit/twist", "/bit/wrench"]):
-        stamp = message.ros_msg.header.stamp.sec * 10 ** 9 + message.ros_msg.header.stamp.nanosec
-        if message.channel.topic == "/bit/twist":
-            twist[stamp] = message.ros_msg.twist.angular.z * 60 / (2 * math.pi)
-        else:
-            wrench[stamp] = message.ros_msg.wrench.force.z / 1e3
+    for file in sorted((bags / source).glob("*.mcap")):  # every file of a split bag
+        for message in read_ros2_messages(str(file), topics=["/bit/twist", "/bit/wrench"]):
+            stamp = message.ros_msg.header.stamp.sec * 10 ** 9 + message.ros_msg.header.stamp.nanosec
+            if message.channel.topic == "/bit/twist":
+                twist[stamp] = message.ros_msg.twist.angular.z * 60 / (2 * math.pi)
+            else:
+                wrench[stamp] = message.ros_msg.wrench.force.z / 1e3
     stamps = np.round(recorded.rows["time"] * 1e9).astype(np.int64)
     for drawn, independent in ((pictures["speed"]["bit"], twist), (pictures["wob"]["WOB"], wrench)):
         known = np.isfinite(drawn)
@@ -138,6 +140,14 @@ def test_the_es_diagrams_landmarks_are_the_papers_cutting_point_and_friction_lin
     assert cutting == pytest.approx((36e6, 60e6), rel=1e-12)
     np.testing.assert_allclose(line[1], 38.4e6 + 0.6 * line[0], rtol=1e-12)
     assert line[0][0] > 36e6 and line[0][-1] > 2 * 36e6  # from near the cutting point to well beyond
+
+
+def test_the_node_splits_its_bag_by_size(bags):
+    """record.max_bag_size on the live node: every file but the last holds at least the limit and passes it
+    by less than a chunk (1 MiB before compression) and the file's closing summary."""
+    files = sorted((bags / "node").glob("*.mcap"))
+    assert len(files) >= 2
+    assert all(300000 <= f.stat().st_size < 300000 + (1 << 20) + 100_000 for f in files[:-1])
 
 
 def test_plot_crops_and_limits_panels(bags, tmp_path):
