@@ -1,6 +1,6 @@
 """Fuzz every offline input boundary with hypothesis, 10 000 cases each, and print the outcomes.
 
-    .venv/bin/python bench/fuzz.py [--cases 10000] [--seed N]
+    .venv/bin/python bench/fuzz.py [--cases 10000] [--seed N] [--only params scenario setpoints command damaged]
 
 The seed is printed first; the same seed gives the same cases (``--seed`` replays a run).
 
@@ -44,7 +44,12 @@ from hypothesis import strategies as st  # noqa: E402
 from drill_sim import cli  # noqa: E402
 
 
+ONLY: set[str] = set()  # --only: the boundaries to run (all when empty)
+
+
 def run(name: str, cases: int, run_seed: int, strategy, check) -> None:
+    if ONLY and name.split()[0] not in ONLY:
+        return
     outcomes: collections.Counter = collections.Counter()
 
     @seed(run_seed)
@@ -64,7 +69,10 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--cases", type=int, default=10000)
     parser.add_argument("--seed", type=int, default=None)
+    parser.add_argument("--only", nargs="+", default=[], choices=["params", "scenario", "setpoints", "command", "damaged"],
+                        help="run these boundaries only (by their first word)")
     args = parser.parse_args()
+    ONLY.update(args.only)
     run_seed = args.seed if args.seed is not None else random.SystemRandom().randrange(2 ** 32)
     print(f"seed {run_seed} ({args.cases} cases per boundary; replay with --seed {run_seed})")
     with tempfile.TemporaryDirectory() as tmp:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drill_sim.arguments import OneLineParser
+from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.inspect import summarize_bag
 from drill_sim.bags.reader import BagReader
@@ -685,10 +685,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         func(args)
     except (ConfigError, BagError, UsageError, UnknownMessageType) as error:
-        print(f"drill_sim {args.command}: {error}", file=sys.stderr)
+        say_error(f"drill_sim {args.command}", error)
         return EXIT_USAGE
     except Mismatch as error:
-        print(f"drill_sim {args.command}: {error}", file=sys.stderr)
+        say_error(f"drill_sim {args.command}", error)
         return 1
     except KeyboardInterrupt:
         print(f"drill_sim {args.command}: interrupted", file=sys.stderr)

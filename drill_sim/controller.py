@@ -37,7 +37,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from drill_sim.arguments import OneLineParser
+from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.config import ConfigError, load_params
 from drill_sim.feedback import BandPass, TorqueFeedback
 from drill_sim.lifecycle import StopRequest, split_ros_args
@@ -239,7 +239,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         check_parameters(requested_parameters(parse_ros_arguments(ros), "drill_sim_controller"), check_ros_parameter)
     except ConfigError as error:
-        print(f"drill_sim_controller: {error}", file=sys.stderr)
+        say_error("drill_sim_controller", error)
         return 2
     stop = StopRequest(["drill_sim_controller", *ros])
     controller = None
@@ -254,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         executor.add_node(controller)
         stop.spin(executor)
     except ConfigError as error:
-        print(f"drill_sim_controller: {error}", file=sys.stderr)
+        say_error("drill_sim_controller", error)
         status = 2
     except ExternalShutdownException:
         pass

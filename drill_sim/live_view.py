@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from std_msgs.msg import Float64
 
-from drill_sim.arguments import OneLineParser
+from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.lifecycle import StopRequest, split_ros_args
 from drill_sim.topics import DIAGNOSTICS, INPUTS, PROFILE_TOPICS, SAMPLE_TOPICS
 from msg_adapters.definitions import UnknownMessageType, message_definition
@@ -177,7 +177,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                            capabilities=[Capability.ClientPublish], supported_encodings=["cdr"],
                                            server_listener=view)
         except RuntimeError as error:
-            print(f"drill_sim_foxglove: cannot serve on {args.host}:{args.port}: {error}", file=sys.stderr)
+            say_error("drill_sim_foxglove", f"cannot serve on {args.host}:{args.port}: {error}")
             return 2
         view.server = server
         print(f"drill_sim_foxglove: serving on ws://{args.host}:{server.port} (open it in Foxglove: Open connection, "

@@ -35,6 +35,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
+from drill_sim.arguments import say_error
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.simulation_bag import SimulationBagWriter, profile_label
 from drill_sim.config import ConfigError
@@ -438,7 +439,7 @@ def main(args: list[str] | None = None) -> int:
     try:
         checked_command_line(argv)
     except ConfigError as error:
-        print(f"drill_sim_node: {error}", file=sys.stderr)
+        say_error("drill_sim_node", error)
         return 2
     # Our own signal handling, so that the bag is closed and logged while the context is valid.
     stop = StopRequest(argv)
@@ -452,7 +453,7 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ConfigError, BagError) as error:
-        print(f"drill_sim_node: {error}", file=sys.stderr)
+        say_error("drill_sim_node", error)
         status = 2
     finally:
         if node is not None:

@@ -19,7 +19,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from drill_sim.arguments import OneLineParser
+from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.reader import BagReader, TopicInfo
 from drill_sim.lifecycle import StopRequest, split_ros_args
@@ -199,7 +199,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     else "it has no message on the topics chosen")
             raise BagError(args.bag, f"nothing to play: {what}")
     except (BagError, UnknownMessageType) as error:
-        print(f"drill_sim_play: {error}", file=sys.stderr)
+        say_error("drill_sim_play", error)
         status = 2
     finally:
         if player is not None:

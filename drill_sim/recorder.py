@@ -16,7 +16,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from drill_sim.arguments import OneLineParser
+from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.writer import BagWriter
 from drill_sim.lifecycle import StopRequest, split_ros_args
@@ -107,7 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         writer = BagWriter(args.output, max_bag_size=args.max_bag_size, max_bag_duration=args.max_bag_duration)
     except BagError as error:
-        print(f"drill_sim_record: {error}", file=sys.stderr)
+        say_error("drill_sim_record", error)
         return 2
     stop = StopRequest(["drill_sim_record", *ros])
     recorder = None

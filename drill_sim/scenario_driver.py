@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from drill_sim.arguments import OneLineParser
+from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.formats import drive_from_log
 from drill_sim.lifecycle import StopRequest, split_ros_args
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
                    else drive_from_log(args.drive, params, submerged_weight))
         scenario = stepper.scenario(entries)
     except ConfigError as error:
-        print(f"drill_sim_scenario: {error}", file=sys.stderr)
+        say_error("drill_sim_scenario", error)
         return 2
     until = args.until if args.until is not None else scenario.end_time + 20.0
     stop = StopRequest(["drill_sim_scenario", *ros])

@@ -256,3 +256,15 @@ def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
     pace_first = np.ptp(stamps[first]) / np.ptp(received[first])  # simulated s per wall s
     pace_rest = np.ptp(stamps[rest]) / np.ptp(received[rest])
     assert pace_first / pace_rest == pytest.approx(1.0, abs=0.2), (pace_first, pace_rest)
+
+
+@pytest.mark.parametrize("command", [
+    ["drill_sim", "inspect", "no\nsuch"], ["drill_sim", "info", "--params", "no\nsuch.yaml"],
+    ["drill_sim_play", "no\nsuch"], ["drill_sim_scenario", "no\nsuch.yaml"],
+    ["drill_sim_controller", "--mode", "torque_feedback", "--params", "no\nsuch.yaml"],
+    ["drill_sim_node", "--ros-args", "--params-file", "no\nsuch.yaml"],
+])
+def test_a_file_name_with_a_newline_is_still_one_line(command):
+    """Found by bench/fuzz.py (seed 4089816546): the name was printed as it was, over two lines."""
+    result = tool(*command, timeout=60)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and "no\\nsuch" in result.stderr, result.stderr
