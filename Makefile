@@ -1,6 +1,5 @@
 # drill_sim: `make install`, `make demo`, `make test`. Everything the project needs is installed
-# here, into .venv at the repository root; a second `make install` does nothing slow. --no-compile: Python
-# compiles what is imported on first use (a third of the install's time went to compiling all of it).
+# here, into .venv at the repository root; a second `make install` does nothing slow.
 SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -18,7 +17,7 @@ install: $(STAMP)
 
 $(STAMP): requirements.txt requirements-test.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --disable-pip-version-check --no-compile -r requirements-test.txt
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements-test.txt
 	$(PY) -m pip install -q --disable-pip-version-check --no-deps -e .
 	touch $(STAMP)
 

@@ -2,8 +2,9 @@
 
 Each imports its program with a Ctrl-C handler that ends it quietly with status 130: the imports take a
 second or so at start, and a Ctrl-C then would otherwise print a KeyboardInterrupt traceback. Once
-imported, the program's own handling of Ctrl-C applies (a clean stop, the bag closed). A reader that goes
-away (``| head``) ends any of them silently with status 0.
+imported, the program's own handling of Ctrl-C applies (a clean stop, the bag closed); a Ctrl-C before it
+takes over ends it quietly with 130 too. A reader that goes away (``| head``) ends any of them silently
+with status 0.
 """
 from __future__ import annotations
 
@@ -35,6 +36,8 @@ def _program(module: str) -> Callable[[], int]:
             signal.signal(signal.SIGINT, previous)
         try:
             return main()
+        except KeyboardInterrupt:  # before the program took Ctrl-C over (its argument parsing, rclpy.init)
+            return 130
         except BrokenPipeError:
             return reader_gone()
     start.__doc__ = f"{module}.main, imported quietly interruptible"
