@@ -16,7 +16,11 @@ from collections.abc import Callable
 from types import FrameType
 
 
+_INTERRUPTED: list[bool] = []  # a Ctrl-C came while importing
+
+
 def _interrupted(signum: int, frame: FrameType | None) -> None:
+    _INTERRUPTED.append(True)
     raise SystemExit(130)
 
 
@@ -32,6 +36,10 @@ def _program(module: str) -> Callable[[], int]:
         previous = signal.signal(signal.SIGINT, _interrupted)
         try:
             main = importlib.import_module(module).main
+        except Exception:
+            if _INTERRUPTED:  # a library that turns what interrupted its import into an ImportError (rclpy)
+                return 130
+            raise
         finally:
             signal.signal(signal.SIGINT, previous)
         try:
