@@ -26,6 +26,7 @@ use_test_helpers()
 BIN = Path(sys.executable).parent
 
 from drill_sim.bags.reader import BagReader  # noqa: E402
+from helpers import rss_mb  # noqa: E402  (test/ is on the path: use_test_helpers)
 
 CLIENT = """
 import sys, rclpy
@@ -44,11 +45,6 @@ except BaseException:
 gaps = sum(max(0, round((b - a) / 1e7) - 1) for a, b in zip(stamps, stamps[1:]))
 print(f"client received {len(stamps)} samples, missed {gaps}", flush=True)
 """
-
-
-def rss_mb(pid: int) -> float:
-    match = re.search(r"VmRSS:\s+(\d+) kB", Path(f"/proc/{pid}/status").read_text())
-    return int(match.group(1)) / 1024 if match else float("nan")
 
 
 def cpu_seconds(pid: int) -> float:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import fcntl
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -120,3 +121,9 @@ def peak_frequency(signals, interval: float, low: float = 0.0, high: float = mat
     peak = band[np.argmax(power[band])]
     a, b, c = np.log(power[peak - 1:peak + 2])
     return float((peak + 0.5 * (a - c) / (a - 2 * b + c)) / (padded * interval))
+
+
+def rss_mb(pid: int) -> float:
+    """Resident memory of a process, MB (nan once it is gone)."""
+    match = re.search(r"VmRSS:\s+(\d+) kB", Path(f"/proc/{pid}/status").read_text())
+    return int(match.group(1)) / 1024 if match else float("nan")

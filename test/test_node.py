@@ -5,13 +5,12 @@ import math
 import re
 import signal
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
-from helpers import config, stamp_ns
+from helpers import config, rss_mb, stamp_ns
 from rcl_interfaces.srv import GetParameters
 from ros_helpers import Client, NodeProcess, sim_time
 from rosbags.rosbag2 import Reader
@@ -332,11 +331,6 @@ def test_hook_load_setpoint_shows_in_the_very_next_sample(driven):
     hook = {t: v for topic, t, v in messages if topic == "/surface/hook_load"}
     assert hook[applied_at] == pytest.approx(SUBMERGED_WEIGHT - 80000.0)  # the sample before it applied
     assert hook[applied_at + 10_000_000] == pytest.approx(HOOK_LOAD)   # the next sample
-
-
-def rss_mb(pid: int) -> float:
-    """Resident memory of a process, MB."""
-    return int(re.search(r"VmRSS:\s+(\d+) kB", Path(f"/proc/{pid}/status").read_text()).group(1)) / 1024
 
 
 def test_a_short_soak_keeps_pace_memory_and_every_sample_and_the_overrun_warning_waits(tmp_path):
