@@ -9,7 +9,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import replace
 from datetime import timedelta
 from pathlib import Path
@@ -238,9 +238,12 @@ def cmd_simulate(args: argparse.Namespace) -> None:
     chunks = []
     # The next block is computed in a thread while this one goes into the bag: the kernel runs without
     # the GIL (nogil) and so does zstd, so on two cores the stepping is mostly hidden. One worker keeps
-    # the blocks in order and the run identical to a loop.
+    # the blocks in order and the run identical to a loop. The first block runs here, in the main thread:
+    # it compiles (or loads) the kernel, and a Ctrl-C during that ends the run at once instead of waiting
+    # for a compile in the worker.
     with SimulationBagWriter(args.output, params) as bag, ThreadPoolExecutor(max_workers=1) as ahead:
-        pending, done = ahead.submit(block, counts[0]), 0
+        pending, done = Future(), 0
+        pending.set_result(block(counts[0]))
         for index in range(len(counts)):
             rows, applied, profiles = pending.result()
             if index + 1 < len(counts):

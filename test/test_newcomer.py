@@ -260,6 +260,22 @@ def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
     assert pace_first / pace_rest == pytest.approx(1.0, abs=0.2), (pace_first, pace_rest)
 
 
+def test_a_ctrl_c_during_the_first_compile_ends_simulate_without_finishing_the_compile(tmp_path):
+    """An empty compile cache: simulate says it compiles, and a Ctrl-C then ends it with 130 before the
+    compiled kernel is saved (a fresh-clone run once waited for a compile in a worker thread, more than 30 s
+    under load). Order, not time: had it waited for the compile, the cache would hold the kernel."""
+    cache = tmp_path / "cache"
+    process = subprocess.Popen(["drill_sim", "simulate", "--duration", "1000", "-o", str(tmp_path / "bag")],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=cli_env(NUMBA_CACHE_DIR=str(cache)))
+    assert "compiling the model kernel" in process.stderr.readline()
+    time.sleep(1.0)  # the moment of the Ctrl-C: within the compile (5-15 s), not a wait for anything
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 130 and "Traceback" not in err, err[-800:]
+    assert not list(cache.rglob("kernel.run_samples-*.nbi"))  # what the first block compiles
+
+
 @pytest.mark.parametrize("command", [
     ["drill_sim", "inspect", "no\nsuch"], ["drill_sim", "info", "--params", "no\nsuch.yaml"],
     ["drill_sim_play", "no\nsuch"], ["drill_sim_scenario", "no\nsuch.yaml"],
