@@ -42,6 +42,8 @@ def _program(module: str) -> Callable[[], int]:
             raise
         finally:
             signal.signal(signal.SIGINT, previous)
+        if _INTERRUPTED:  # a library that caught what interrupted its import (a bare except) and carried on
+            return 130
         try:
             return main()
         except KeyboardInterrupt:  # before the program took Ctrl-C over (its argument parsing, rclpy.init)

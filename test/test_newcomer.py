@@ -2,13 +2,15 @@
 for doubles, no traceback for a closed pipe (the offline tools' standard, README)."""
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
 import pytest
-from helpers import claim_domain, cli_env, config, tool
+from helpers import ROOT, claim_domain, cli_env, config, tool
 
 PARAMS_HEAD = "/**:\n  ros__parameters:\n"
 GOOD = PARAMS_HEAD + "    surface:\n      rpm: 60.0\n"
@@ -258,6 +260,28 @@ def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
     pace_first = np.ptp(stamps[first]) / np.ptp(received[first])  # simulated s per wall s
     pace_rest = np.ptp(stamps[rest]) / np.ptp(received[rest])
     assert pace_first / pace_rest == pytest.approx(1.0, abs=0.2), (pace_first, pace_rest)
+
+
+def test_a_ctrl_c_that_a_library_swallows_while_importing_still_ends_the_program(tmp_path):
+    """A library that catches everything around an import of its own (a bare except) swallows what entry's
+    handler raised, and the program would start with the Ctrl-C lost (fresh-clone runs: drill_sim_record
+    and drill_sim_controller interrupted at 0.3-0.55 s went on spinning). Here the program's module
+    interrupts itself inside such a try; its main must not run."""
+    (tmp_path / "swallowing.py").write_text(
+        "import os, signal, time\n"
+        "try:\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    time.sleep(5)\n"
+        "except:\n"
+        "    pass\n"
+        "def main():\n"
+        "    print('main ran')\n"
+        "    return 0\n")
+    script = "import sys; from drill_sim.entry import _program; sys.exit(_program('swallowing')())"
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60,
+                            env=cli_env(PYTHONPATH=f"{tmp_path}{os.pathsep}{ROOT}"))
+    assert result.returncode == 130 and "main ran" not in result.stdout, (result.stdout, result.stderr)
+    assert result.stderr == ""
 
 
 def test_a_ctrl_c_during_the_first_compile_ends_simulate_without_finishing_the_compile(tmp_path):
