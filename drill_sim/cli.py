@@ -540,6 +540,8 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
     if late:
         raise UsageError(f"--duration {args.duration:g}: the run ends before {late[0].name} switches the controller "
                          f"on at {late[0].switch_on:g} s")
+    if args.external and not (args.wait > 0 and math.isfinite(args.wait)):
+        raise UsageError(f"--wait: {args.wait:g} is out of range: expected a number of seconds > 0")
     if args.workers < 0 or (args.workers and args.scheduler):
         raise UsageError("--workers must be >= 0; give --workers N or --scheduler ADDRESS, not both")
     out = Path(args.output)
@@ -548,6 +550,12 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
     started = time.monotonic()
     progress = None if args.quiet else CountProgress("runs")
     runs = run_benchmark(params, controllers, scenarios, args.duration, args.workers, args.scheduler, progress)
+    if args.external:
+        from drill_sim.external_benchmark import run_external
+
+        external = run_external(params, args.params, args.set, scenarios, args.duration, args.wait, out,
+                                lambda line: print(line, file=sys.stderr))
+        runs = [run for scenario in scenarios for run in runs + external if run.scenario == scenario.name]
     title = Path(args.params).name if args.params else "defaults"
     write_scorecard(out, runs, title)
     for scenario in scenarios:
@@ -675,6 +683,12 @@ def build_parser() -> argparse.ArgumentParser:
     benchmark.add_argument("--duration", type=float, default=120.0, metavar="S", help="simulated s per run (120)")
     benchmark.add_argument("--workers", type=int, default=0, metavar="N", help="a local Dask cluster of N processes")
     benchmark.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask cluster")
+    benchmark.add_argument("--external", action="store_true",
+                           help="also score your controller node: the live simulator runs each scenario (at "
+                                "sim.real_time_factor), the scenario's rpm on controller/rpm_reference, and your "
+                                "node commands surface/rpm_setpoint or surface/torque_setpoint")
+    benchmark.add_argument("--wait", type=float, default=30.0, metavar="S",
+                           help="--external: give up when no command comes within S wall seconds of a run's start (30)")
     benchmark.add_argument("-o", "--output", required=True, metavar="DIR")
     benchmark.add_argument("--quiet", action="store_true", help="no progress bar")
     benchmark.set_defaults(func=cmd_benchmark)

@@ -42,12 +42,16 @@ from msg_adapters.ros import QOS
 class ScenarioDriver(Node):
     """Publishes a scenario's setpoints against the simulator's clock and keeps what the bit did."""
 
-    def __init__(self, scenario: Scenario, submerged_weight: float, until: float) -> None:
+    def __init__(self, scenario: Scenario, submerged_weight: float, until: float, rpm_topic: str = RPM_SETPOINT.name,
+                 rpm_every_sample: bool = False) -> None:
+        """``rpm_topic``: where the surface speed goes (a controller's reference instead of the simulator's
+        setpoint), on change or with ``rpm_every_sample`` at every /clock."""
         super().__init__("drill_sim_scenario")
         self.scenario = scenario
         self.submerged_weight = submerged_weight
         self.until = until
-        self.rpm_publisher = self.create_publisher(Float64, RPM_SETPOINT.name, QOS)
+        self.rpm_every_sample = rpm_every_sample
+        self.rpm_publisher = self.create_publisher(Float64, rpm_topic, QOS)
         self.hook_load_publisher = self.create_publisher(Float64, HOOK_LOAD_SETPOINT.name, QOS)
         self.sent_rpm = scenario.rpm.initial
         self.sent_weight = scenario.applied_weight.initial
@@ -71,7 +75,7 @@ class ScenarioDriver(Node):
             request = SetParameters.Request(parameters=[Parameter(name, value=named).to_parameter_msg()])
             self.parameters.call_async(request)
         rpm = self.scenario.rpm(now)
-        if rpm != self.sent_rpm:
+        if rpm != self.sent_rpm or self.rpm_every_sample:
             self.rpm_publisher.publish(Float64(data=rpm))
             self.sent_rpm = rpm
         weight = self.scenario.applied_weight(now)

@@ -3,7 +3,8 @@
     .venv/bin/python examples/my_controller.py [--reference 60] [--impedance 295.9]
 
 setpoint = reference - HP(surface torque) / Z: the top drive gives way to a torque wave instead of sending it
-back down the string (the idea of ZTorque). Ctrl-C stops it cleanly.
+back down the string (the idea of ZTorque). The reference follows controller/rpm_reference when something
+publishes it (``drill_sim benchmark --external`` does). Ctrl-C stops it cleanly.
 """
 import argparse
 import math
@@ -22,6 +23,10 @@ class MyController(Node):
         self.low_passed = None
         self.setpoint = self.create_publisher(Float64, "surface/rpm_setpoint", 10)
         self.create_subscription(Float64, "surface/torque", self.on_torque, 1000)
+        self.create_subscription(Float64, "controller/rpm_reference", self.on_reference, 10)
+
+    def on_reference(self, msg: Float64) -> None:
+        self.reference = msg.data
 
     def on_torque(self, msg: Float64) -> None:
         torque = msg.data

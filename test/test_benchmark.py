@@ -7,13 +7,15 @@ import subprocess
 
 import numpy as np
 import pytest
-from helpers import cli_env, config
+from helpers import bag_messages, claim_domain, cli_env, config
 
+from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.benchmark import BUILT_IN, SCORES, built_in_scenarios, case_parameters, run_case, score
 from drill_sim.config import load_params
 from drill_sim.model.lumped import RPM_TO_RAD_S
 from drill_sim.model.simulation import SAMPLE_DTYPE
 from drill_sim.model.stepper import CUTTING, STICK
+from msg_adapters.cdr import float64_value
 
 RATE = 100.0
 
@@ -106,3 +108,47 @@ def test_bad_benchmark_arguments_are_one_line(tmp_path, args, words):
     result = subprocess.run(["drill_sim", "benchmark", "-o", str(tmp_path / "out"), *args], capture_output=True,
                             text=True, env=cli_env(), timeout=60)
     assert result.returncode == 2 and result.stderr.count("\n") == 1 and words in result.stderr, result.stderr
+
+
+def test_the_benchmark_scores_an_external_controller_from_the_live_node(tmp_path):
+    """``--external``: the live node runs the scenario, the user's node (here the reference controller in
+    passthrough, which sets the surface rpm to controller/rpm_reference) commands it, and its row, scored
+    from the node's bag, stands beside the built-in one. The controller followed the scenario's doubling of
+    the rpm at 60 s over the reference topic alone; the row's stick fraction is the bag's share of stuck
+    samples after switch-on, counted here."""
+    env = cli_env(ROS_DOMAIN_ID=str(claim_domain()))
+    user = subprocess.Popen(["drill_sim_controller", "--mode", "passthrough", "--params", str(config("default.yaml"))],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    try:
+        result = subprocess.run(["drill_sim", "benchmark", "--params", str(config("default.yaml")), "--set",
+                                 "sim.real_time_factor=20", "--controllers", "stiff", "--scenarios", "rpm_step",
+                                 "--duration", "70", "--external", "-o", str(tmp_path), "--quiet"],
+                                capture_output=True, text=True, env=env, timeout=300)
+    finally:
+        user.terminate()
+        user.communicate(timeout=30)
+    assert result.returncode == 0, result.stderr
+    assert "scenario rpm_step (1 of 1)" in result.stderr
+    with open(tmp_path / "scorecard.csv") as file:
+        table = list(csv.DictReader(file))
+    assert [(row["scenario"], row["controller"]) for row in table] == [("rpm_step", "stiff"), ("rpm_step", "external")]
+    bag = tmp_path / "external" / "rpm_step"
+    commanded = [float64_value(data) for _, data in bag_messages(bag)["/surface/rpm_setpoint"]]
+    rpm = load_params(config("default.yaml"))["surface.rpm"]
+    assert commanded[0] == pytest.approx(rpm) and commanded[-1] == pytest.approx(2 * rpm)
+    rows = read_samples(bag).rows
+    after = rows[rows["time"] >= 30.0]
+    assert rows["time"][-1] >= 70.0 - 1e-9
+    assert float(table[1]["stick_fraction"]) == pytest.approx(np.count_nonzero(after["angular_velocity"] == 0.0)
+                                                              / len(after))
+    assert "| rpm_step | external |" in (tmp_path / "scorecard.md").read_text()
+
+
+def test_an_external_benchmark_without_a_controller_gives_up_in_one_line(tmp_path):
+    result = subprocess.run(["drill_sim", "benchmark", "--set", "sim.real_time_factor=10", "--controllers", "stiff",
+                             "--scenarios", "rpm_step", "--duration", "40", "--external", "--wait", "2", "-o",
+                             str(tmp_path), "--quiet"], capture_output=True, text=True,
+                            env=cli_env(ROS_DOMAIN_ID=str(claim_domain())), timeout=300)
+    lines = [line for line in result.stderr.splitlines() if "scenario rpm_step (1 of 1)" not in line]
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert "rpm_step: no command on surface/rpm_setpoint or surface/torque_setpoint within 2 s" in lines[0]

@@ -1,0 +1,122 @@
+"""``drill_sim benchmark --external``: a user's controller node scored on the live simulator (docs/controllers.md).
+
+For each scenario this process starts ``drill_sim_node`` (the run's parameters, its bag in the output
+directory), follows its /clock and plays the scenario as ``drill_sim_scenario`` does, with one difference:
+the scenario's surface speed goes to ``controller/rpm_reference`` (every sample, so a controller that joins
+late hears it at once), not to the simulator. The user's node reads that reference and commands the rig,
+speed on ``surface/rpm_setpoint`` or torque on ``surface/torque_setpoint`` (``top_drive.command: torque``);
+the weight still goes to the simulator as a hook load. When the run ends the node's bag is scored as the
+built-in runs are.
+"""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import Float64
+
+from drill_sim.bags.simulation_bag import read_samples
+from drill_sim.benchmark import BenchmarkRun, BenchmarkScenario, score
+from drill_sim.config import ConfigError
+from drill_sim.lifecycle import StopRequest
+from drill_sim.model.parameters import Value
+from drill_sim.model.stepper import Stepper
+from drill_sim.scenario_driver import ScenarioDriver
+from drill_sim.topics import RPM_REFERENCE, RPM_SETPOINT, TORQUE_SETPOINT
+from msg_adapters.ros import QOS
+
+EXTERNAL = "external"  # the scorecard's name for the user's controller
+
+
+class ExternalRun(ScenarioDriver):
+    """The scenario driver that also counts the user's commands to the simulator."""
+
+    def __init__(self, scenario, submerged_weight: float, until: float) -> None:
+        super().__init__(scenario, submerged_weight, until, rpm_topic=RPM_REFERENCE.name, rpm_every_sample=True)
+        self.commands = 0
+        for topic in (RPM_SETPOINT, TORQUE_SETPOINT):
+            self.create_subscription(Float64, topic.name, self._on_command, QOS)
+
+    def _on_command(self, msg: Float64) -> None:
+        self.commands += 1
+
+
+def _node_command(params_file: str | None, settings: Sequence[str], overrides: Mapping[str, Value],
+                  bag: Path) -> list[str]:
+    command = [sys.executable, "-m", "drill_sim.node", "--ros-args"]
+    if params_file:
+        command += ["--params-file", params_file]
+    for setting in settings:
+        name, _, value = setting.partition("=")
+        command += ["-p", f"{name}:={value}"]
+    for name, value in {**overrides, "record.path": str(bag)}.items():
+        command += ["-p", f"{name}:={value}"]
+    return command
+
+
+def run_external(params: Mapping[str, Value], params_file: str | None, settings: Sequence[str],
+                 scenarios: Sequence[BenchmarkScenario], duration: float, wait: float, directory: Path,
+                 say: Callable[[str], None]) -> list[BenchmarkRun]:
+    """One live run per scenario, scored from the node's bag (``directory``/external/<scenario>)."""
+    stop = StopRequest(["drill_sim"])
+    runs = []
+    try:
+        for number, scenario in enumerate(scenarios, 1):
+            say(f"drill_sim benchmark --external: scenario {scenario.name} ({number} of {len(scenarios)}), "
+                f"{duration:g} s simulated at real-time factor {float(params['sim.real_time_factor']):g}")
+            bag = directory / EXTERNAL / scenario.name
+            rows = _one_run(stop, params, params_file, settings, scenario, duration, wait, bag)
+            runs.append(BenchmarkRun(EXTERNAL, scenario.name, rows,
+                                     score(rows, float(params["bit.radius"]), scenario.switch_on)))
+    finally:
+        rclpy.try_shutdown()
+    return runs
+
+
+def _one_run(stop: StopRequest, params: Mapping[str, Value], params_file: str | None, settings: Sequence[str],
+             scenario: BenchmarkScenario, duration: float, wait: float, bag: Path) -> np.ndarray:
+    stepper = Stepper({**params, **scenario.overrides})
+    plan = stepper.scenario(scenario.entries)
+    overrides = {**scenario.overrides, "surface.rpm": plan.rpm.initial}
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    log = (bag.parent / f"{scenario.name}.log").open("w")
+    node = subprocess.Popen(_node_command(params_file, settings, overrides, bag), stdout=log,
+                            stderr=subprocess.STDOUT)
+    driver = ExternalRun(plan, stepper.string.submerged_weight, duration)
+    executor = SingleThreadedExecutor()
+    executor.add_node(driver)
+    try:
+        def ended() -> bool:  # the node gave up (its log says why)
+            return node.poll() is not None
+
+        stop.spin(executor, until=time.monotonic() + wait + 60.0, done=lambda: driver.clock_seen or ended())
+        if not driver.clock_seen and not stop.requested:
+            raise ConfigError(f"{scenario.name}: the simulator did not start (its log: {log.name})")
+        stop.spin(executor, until=time.monotonic() + wait, done=lambda: driver.commands > 0 or ended())
+        if driver.commands == 0 and not stop.requested:
+            raise ConfigError(f"{scenario.name}: no command on {RPM_SETPOINT.name} or {TORQUE_SETPOINT.name} "
+                              f"within {wait:g} s (is your controller running, in this ROS_DOMAIN_ID?)")
+        stop.spin(executor, done=lambda: driver.done or ended())
+        if stop.requested:  # Ctrl-C: the node is stopped below, nothing is scored
+            raise KeyboardInterrupt
+    finally:
+        executor.remove_node(driver)
+        driver.destroy_node()
+        if node.poll() is None:
+            node.send_signal(signal.SIGINT)
+        try:
+            status = node.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            node.kill()
+            status = node.wait()
+        log.close()
+    if status != 0:
+        raise ConfigError(f"{scenario.name}: the simulator ended with status {status} (its log: {log.name})")
+    return read_samples(bag).rows
