@@ -37,9 +37,6 @@ DEFAULT = Loop("default.yaml", factor=6.0, switch_on=30.0, end=90.0, window=20.0
 # The 3000 m distributed string (README "The 3000 m string under torque feedback"): at 3x the setpoint
 # lags its torque sample by one or two samples, which the pipe's damping per metre tolerates.
 FIELD_3000M = Loop("field_3000m_distributed.yaml", factor=3.0, switch_on=45.0, end=90.0, window=20.0)
-# Two rigs side by side (the namespace test): the controller on early, the claim only that each rig
-# hears its own; offline the matched Z has stopped the sticking 10 s after switch-on at lags up to 200 ms.
-TWO_RIGS = Loop("default.yaml", factor=6.0, switch_on=10.0, end=40.0, window=10.0)
 FEEDBACK = DEFAULT.feedback
 ZETA_P = drillstring_from(load_params(config("default.yaml"))).pipe_impedance
 

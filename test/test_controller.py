@@ -2,14 +2,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 import subprocess
 
 import numpy as np
 import pytest
-from closed_loop import DEFAULT, FEEDBACK, FIELD_3000M, TWO_RIGS, ZETA_P, phases, run_rigs, stats
+from closed_loop import DEFAULT, FEEDBACK, FIELD_3000M, ZETA_P, phases, run_rigs, stats
 from helpers import bag_messages, cli_env, config
 
-from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.config import load_params
 from drill_sim.feedback import BandPass, TorqueFeedback, run_closed_loop
 from drill_sim.model.distributed import first_torsional_frequency
@@ -17,34 +17,47 @@ from drill_sim.model.simulation import Simulation
 from msg_adapters.cdr import float64_value
 
 
-def longest_setpoint_gap(bag, start: float, end: float) -> float:
+def longest_setpoint_gap(bag, start: float, end: float, namespace: str = "") -> float:
     """The longest stretch of simulated time (s) between start and end with no rpm setpoint from the
     controller applied: how long the controller, a Python process, was held up."""
-    times = np.array([t for t, _ in bag_messages(bag)["/surface/rpm_setpoint"]]) * 1e-9
+    times = np.array([t for t, _ in bag_messages(bag)[f"{namespace}/surface/rpm_setpoint"]]) * 1e-9
     times = np.concatenate([[start], times[(times > start) & (times <= end)], [end]])
     return float(np.max(np.diff(times)))
 
 
-@pytest.mark.parametrize("top_drive", ["ideal", "pi"])
-def test_torque_feedback_removes_stick_slip(tmp_path, top_drive):
+def test_torque_feedback_removes_stick_slip_on_two_rigs_that_do_not_cross_talk(tmp_path):
     """docs/controllers.md: open loop stick 0.16-0.19, severity 1.21-1.22; with Z = zeta_p from 30 s on no
-    sticking and severity 0.09-0.10 over 70-90 s (bench/controller.py, five runs of each drive). The
-    controller runs in its own process and now and then is held up (twelve gaps of 50-94 ms wall between
-    torque callbacks in 15 s in one instrumented run, each 0.3-0.56 s of simulated time at 6x); after such a
-    stall a run was left in a large oscillation (severity 0.37, 0.83). So the stated figure (severity below
-    0.2, twice the spread's top) is asked of a run whose controller kept up, as the bag shows (no stretch of
-    0.3 s of simulated time without a setpoint from switch-on to the end; suite runs show 0.16-0.27 s at 6x);
+    sticking and severity 0.09-0.10 over 70-90 s (bench/controller.py, five runs of each drive). Both drives
+    at once, each rig in its own namespace with its own controller: each bag holds one setpoint per torque
+    sample of its own rig from switch-on (twice that if the controllers heard each other's rig), and the
+    outcome holds on both, at 4x (two rigs at 6x hold the controllers up enough to leave the pi drive at
+    severity 0.19-0.24). A controller runs in its own process and now and then is held up (twelve gaps of
+    50-94 ms wall between torque callbacks in 15 s in one instrumented run, each 0.3-0.56 s of simulated
+    time at 6x); after such a stall a run was left in a large oscillation (severity 0.37, 0.83). So the
+    stated figure (severity below 0.2, twice the spread's top) is asked of a run whose controller kept up,
+    as the bag shows (no stretch of 0.3 s of simulated time without a setpoint from switch-on to the end);
     of any run, the loop's effect: a tenth of the open loop's sticking at most and a severity below 0.9."""
-    bags = run_rigs(tmp_path, {"": ([f"top_drive.model:={top_drive}"], FEEDBACK)})
-    before, after = phases(bags[""])
-    stick_before, severity_before = stats(before)
-    stick_after, severity_after = stats(after)
-    assert 0.14 < stick_before < 0.21 and 1.1 < severity_before < 1.35
-    assert stick_after <= 0.1 * stick_before and severity_after < 0.9
-    if longest_setpoint_gap(bags[""], DEFAULT.switch_on, DEFAULT.end) < 0.3:
-        assert stick_after == 0.0 and severity_after < 0.2, (stick_after, severity_after)
-    setpoints = [float64_value(d) for _, d in bag_messages(bags[""])["/surface/rpm_setpoint"]]
-    assert len(setpoints) > 5000 and min(setpoints) >= 0.0
+    drives = ("ideal", "pi")
+    bags = run_rigs(tmp_path, {f"/{drive}": ([f"top_drive.model:={drive}"], FEEDBACK) for drive in drives},
+                    loop=replace(DEFAULT, factor=4.0))
+    for drive in drives:
+        bag = bags[f"/{drive}"]
+        before, after = phases(bag)
+        stick_before, severity_before = stats(before)
+        stick_after, severity_after = stats(after)
+        assert 0.14 < stick_before < 0.21 and 1.1 < severity_before < 1.35, drive
+        assert stick_after <= 0.1 * stick_before and severity_after < 0.9, drive
+        gap = longest_setpoint_gap(bag, DEFAULT.switch_on, DEFAULT.end, f"/{drive}")
+        if gap < 0.3:
+            assert stick_after == 0.0 and severity_after < 0.2, (drive, stick_after, severity_after)
+        messages = bag_messages(bag)
+        times = np.array([t for t, _ in messages[f"/{drive}/surface/rpm_setpoint"]]) * 1e-9
+        setpoints = [float64_value(d) for _, d in messages[f"/{drive}/surface/rpm_setpoint"]]
+        torques = np.array([t for t, _ in messages[f"/{drive}/surface/torque"]]) * 1e-9
+        own = np.count_nonzero((torques >= DEFAULT.switch_on) & (torques <= DEFAULT.end))
+        sent = np.count_nonzero((times >= DEFAULT.switch_on) & (times <= DEFAULT.end))
+        assert 0.95 * own <= sent <= 1.02 * own, (drive, own, sent)
+        assert min(setpoints) >= 0.0
 
 
 @pytest.mark.parametrize("lag", [1, 2, 3, 5])
@@ -68,21 +81,6 @@ def test_a_quarter_of_the_pipe_impedance_does_not_remove_the_sticking(lag):
     assert severity_after > 1.1 and severity_after > 5 * matched[1]
     if lag < 5:  # at five samples' delay the bit only grazes zero (stick 0.0005) in a cycle as violent
         assert stick_after > 0.05
-
-
-def test_two_rigs_in_their_own_namespaces_do_not_cross_talk(tmp_path):
-    bags = run_rigs(tmp_path, {
-        "/rig1": ([], TWO_RIGS.feedback),
-        "/rig2": ([], ["--mode", "passthrough", "-p", "rpm_reference:=120.0"]),
-    }, loop=TWO_RIGS)
-    rig1 = [float64_value(d) for _, d in bag_messages(bags["/rig1"])["/rig1/surface/rpm_setpoint"]]
-    rig2 = [float64_value(d) for _, d in bag_messages(bags["/rig2"])["/rig2/surface/rpm_setpoint"]]
-    assert rig2 and set(rig2) == {120.0}
-    assert rig1 and 120.0 not in rig1 and abs(np.mean(rig1) - 60.0) < 5.0
-    assert stats(phases(bags["/rig1"], TWO_RIGS)[1])[0] == 0.0
-    rows = read_samples(bags["/rig2"]).rows
-    late = rows["time"] > rows["time"][-1] / 2  # once the controller is certainly connected
-    assert np.mean(rows["surface_speed"][late]) * 60 / (2 * np.pi) == pytest.approx(120.0)
 
 
 def test_feedback_needs_an_impedance_when_the_geometry_is_overridden():

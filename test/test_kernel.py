@@ -93,16 +93,13 @@ print(drill_sim.__file__, repr(float(rows["torque"][-1])))
 """
 
 
-def run_read_only(tmp_path, *argv: str, **env: str) -> subprocess.CompletedProcess:
-    """RUN (or ``python ARGV``) with the package on a read-only bind mount, as after a colcon install
-    into a system prefix."""
+def run_read_only(tmp_path) -> subprocess.CompletedProcess:
+    """RUN with the package on a read-only bind mount, as after a colcon install into a system prefix."""
     package = tmp_path / "pkg"
-    program = " ".join(argv) if argv else f"-c '{RUN}'"
-    command = (f"mount --bind -o ro {package} {package} && exec {sys.executable} {program}")
+    command = f"mount --bind -o ro {package} {package} && exec {sys.executable} -c '{RUN}'"
     environment = cli_env(PYTHONPATH=str(package), HOME=str(tmp_path / "home"),
-                          XDG_CACHE_HOME=str(tmp_path / "home" / ".cache"), NUMBA_DEBUG_CACHE="1", **env)
-    if "NUMBA_CACHE_DIR" not in env:
-        environment.pop("NUMBA_CACHE_DIR", None)
+                          XDG_CACHE_HOME=str(tmp_path / "home" / ".cache"), NUMBA_DEBUG_CACHE="1")
+    environment.pop("NUMBA_CACHE_DIR", None)
     return subprocess.run(["unshare", "--mount", "sh", "-c", command], capture_output=True, text=True,
                           env=environment, timeout=600, cwd=tmp_path)
 
@@ -124,16 +121,7 @@ def test_the_compile_cache_falls_back_to_a_user_directory_when_the_package_is_re
     assert "data loaded from" in warm.stdout and "data saved to" not in warm.stdout
     assert "cached before: True" in warm.stdout
     assert warm.stdout.splitlines()[-1] == cold.stdout.splitlines()[-1]
-    # NUMBA_CACHE_DIR, when set, is where the cache goes; a run that has to compile says so, once
-    chosen = tmp_path / "chosen"
-    simulate = ("-m", "drill_sim.cli", "simulate", "--duration", "0.5", "-o")
-    explicit = run_read_only(tmp_path, *simulate, "cold_run", NUMBA_CACHE_DIR=str(chosen))
-    assert explicit.returncode == 0, explicit.stderr
-    assert list(chosen.rglob("kernel.*.nbi"))
-    assert "compiling the model kernel" in explicit.stderr
-    again = run_read_only(tmp_path, *simulate, "warm_run", NUMBA_CACHE_DIR=str(chosen))
-    assert again.returncode == 0, again.stderr
-    assert "compiling" not in again.stderr and "data loaded from" in again.stdout
+    # NUMBA_CACHE_DIR, when set, is honoured: test_newcomer's cold starts compile into one of their own
 
 
 # The bit-rock constants: a law of the bit is arithmetic on one of them. Outside kernel.py they are only

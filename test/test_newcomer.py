@@ -253,6 +253,7 @@ def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
         assert node.stop() == 0, node.output
         client.close()
     assert "compiling the model kernel" in node.output  # it did start cold
+    assert list((tmp_path / "cache").rglob("kernel.run_samples-*.nbi"))  # into the NUMBA_CACHE_DIR given
     received = np.array([at for at, _ in clock])
     stamps = np.array([m.clock.sec + m.clock.nanosec * 1e-9 for _, m in clock])
     assert stamps[0] <= 0.05  # the client heard the run from its first samples
