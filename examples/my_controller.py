@@ -10,7 +10,7 @@ import argparse
 import math
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -40,11 +40,14 @@ def main() -> None:
     parser.add_argument("--reference", type=float, default=60.0, help="rev/min")
     parser.add_argument("--impedance", type=float, default=295.9, help="Z, N m s/rad (zeta_p of the 5-inch pipe)")
     args = parser.parse_args()
-    rclpy.init()
+    # Ctrl-C as a KeyboardInterrupt between two spins: rclpy's own handler shuts the context down under a
+    # running executor, which under load sometimes ends in a RuntimeError from take_message
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = MyController(args.reference, args.impedance)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while True:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except KeyboardInterrupt:
         pass
     finally:
         node.destroy_node()

@@ -8,7 +8,7 @@ before and after. Run it beside `make run` (same ROS_DOMAIN_ID).
 import argparse
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -42,7 +42,9 @@ def main() -> None:
     parser.add_argument("--at", type=float, default=5.0, help="simulated s")
     parser.add_argument("--until", type=float, default=15.0, help="simulated s")
     args = parser.parse_args()
-    rclpy.init()
+    # Ctrl-C as a KeyboardInterrupt between two spins: rclpy's own handler shuts the context down under a
+    # running executor, which under load sometimes ends in a RuntimeError from take_message
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = ReadAndDrive(args.rpm, args.at, args.until)
     try:
         while rclpy.ok() and not node.done:
@@ -50,7 +52,7 @@ def main() -> None:
         mean = lambda values: sum(values) / len(values) if values else float("nan")  # noqa: E731
         print(f"bit rpm: {mean(node.before):.1f} before, {mean(node.after):.1f} after the setpoint "
               f"({len(node.before) + len(node.after)} samples)")
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
         pass
     finally:
         node.destroy_node()

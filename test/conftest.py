@@ -1,6 +1,10 @@
+import fcntl
 import os
 import sys
+import tempfile
 from pathlib import Path
+
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -10,3 +14,21 @@ from helpers import claim_domain  # noqa: E402  (importable once the line above 
 # sees another run or another machine.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = str(claim_domain())
+
+
+def pytest_configure(config) -> None:
+    config.addinivalue_line("markers", "live: runs real-time ROS processes; runs alone on the machine (below)")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """``make test`` runs two pytest workers, one per core. A test marked ``live`` (real-time nodes, players,
+    recorders, controllers: pacing, losses and stalls depend on the CPU they get) runs alone: it takes a
+    lock exclusively that every other test takes shared, so it starts once the other worker's test has
+    ended and the other worker waits until it has ended (setup, module fixtures and teardown included).
+    Offline tests run two at a time. Without workers the lock is never contended."""
+    exclusive = item.get_closest_marker("live") is not None
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID", f"pid{os.getpid()}")
+    with open(Path(tempfile.gettempdir()) / f"drill_sim_test_share_{run}.lock", "w") as share:
+        fcntl.flock(share, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        yield

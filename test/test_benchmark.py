@@ -110,6 +110,7 @@ def test_bad_benchmark_arguments_are_one_line(tmp_path, args, words):
     assert result.returncode == 2 and result.stderr.count("\n") == 1 and words in result.stderr, result.stderr
 
 
+@pytest.mark.live
 def test_the_benchmark_scores_an_external_controller_from_the_live_node(tmp_path):
     """``--external``: the live node runs the scenario, the user's node (here the reference controller in
     passthrough, which sets the surface rpm to controller/rpm_reference) commands it, and its row, scored
@@ -144,6 +145,7 @@ def test_the_benchmark_scores_an_external_controller_from_the_live_node(tmp_path
     assert "| rpm_step | external |" in (tmp_path / "scorecard.md").read_text()
 
 
+@pytest.mark.live
 def test_an_external_benchmark_without_a_controller_gives_up_in_one_line(tmp_path):
     result = subprocess.run(["drill_sim", "benchmark", "--set", "sim.real_time_factor=10", "--controllers", "stiff",
                              "--scenarios", "rpm_step", "--duration", "40", "--external", "--wait", "2", "-o",

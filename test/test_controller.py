@@ -16,6 +16,8 @@ from drill_sim.model.distributed import first_torsional_frequency
 from drill_sim.model.simulation import Simulation
 from msg_adapters.cdr import float64_value
 
+pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (conftest.py)
+
 
 def longest_setpoint_gap(bag, start: float, end: float, namespace: str = "") -> float:
     """The longest stretch of simulated time (s) between start and end with no rpm setpoint from the

@@ -214,6 +214,7 @@ def test_distributed_overrides_of_the_lumped_spring_are_refused():
 
 
 # --- D7: the node, bags and resimulate with the distributed string ------------------------------------
+@pytest.mark.live
 def test_d7_the_node_publishes_waves_and_its_bag_resimulates_bit_for_bit(tmp_path):
     import subprocess
 

@@ -132,6 +132,7 @@ def test_a_constant_motor_torque_accelerates_the_drive_by_its_excess_over_the_pi
 
 
 # --- C5: switched while running -------------------------------------------------------------------------------------
+@pytest.mark.live
 def test_a_controller_switched_through_the_parameter_service_is_in_the_bag_and_resimulates(tmp_path):
     from ros_helpers import Client, NodeProcess
     from rosgraph_msgs.msg import Clock
@@ -173,6 +174,7 @@ def test_a_controller_switched_through_the_parameter_service_is_in_the_bag_and_r
     assert again.returncode == 0 and "bit for bit" in again.stdout, again.stdout + again.stderr
 
 
+@pytest.mark.live
 def test_the_node_takes_motor_torques_clips_those_over_the_limit_and_counts_them(tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from ros_helpers import Client, NodeProcess
@@ -205,6 +207,7 @@ def test_the_node_takes_motor_torques_clips_those_over_the_limit_and_counts_them
     assert "torque setpoint 1e+06 N m clipped to the motor limit 60000" in node.output
 
 
+@pytest.mark.live
 def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loop(tmp_path):
     """drill_sim_controller --mode soft_torque closes the drive's loop over topics: the node's motor torque is
     its commands, and the surface turns at the setpoint as with the loop inside the simulator."""

@@ -125,6 +125,7 @@ def test_a_bad_log_is_one_line_naming_file_row_and_column(tmp_path, text, words)
     assert result.returncode == 2 and result.stderr.count("\n") == 1 and words in result.stderr, result.stderr
 
 
+@pytest.mark.live
 def test_a_rig_log_drives_the_live_node_through_the_scenario_driver(tmp_path):
     from ros_helpers import NodeProcess
 

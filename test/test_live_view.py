@@ -20,6 +20,8 @@ from drill_sim.bags.simulation_bag import read_run, read_samples
 from drill_sim.topics import PROFILE_TOPICS, SAMPLE_TOPICS
 from msg_adapters.definitions import message_definition
 
+pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (conftest.py)
+
 websockets = pytest.importorskip("websockets")
 
 

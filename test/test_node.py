@@ -32,6 +32,8 @@ from drill_sim.model.simulation import AppliedSetpoint, Simulation
 from drill_sim.topics import SAMPLE_TOPICS
 from msg_adapters.cdr import float64_value
 
+pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (conftest.py)
+
 SUBMERGED_WEIGHT = drillstring_from(load_params(config("default.yaml"))).submerged_weight
 FACTOR = 10.0
 STEP_TIME = 30.0       # s of simulated time: rpm 60 -> 180
@@ -344,15 +346,17 @@ def test_a_short_soak_keeps_pace_memory_and_every_sample_and_the_overrun_warning
     bag = tmp_path / "soak"
     try:
         easy = NodeProcess(tmp_path, "sim.real_time_factor:=50.0", f"record.path:={bag}")
-        # RSS moves by +-2 MB from moment to moment (allocator, DDS buffers): the median of a minute of
-        # simulated time, read every 0.05 s of wall time, against the first minute's
-        memory: dict[str, list[float]] = {"first": [], "last": []}
-        for window, (start, end) in (("first", (60.0, 120.0)), ("last", (360.0, 420.0))):
-            client.wait_for_sim_time(clock, start, 120.0)
-            while sim_time(clock) < end:  # 7 minutes in all: more than the 5 s of wall time the warning waits
-                memory[window].append(rss_mb(easy.process.pid))
-                time.sleep(0.05)
-        grown = float(np.median(memory["last"]) - np.median(memory["first"]))
+        # RSS moves by +-2 MB from moment to moment (allocator, DDS buffers): the median of the minute
+        # 360-420 s of simulated time against that of 60-120 s, read every 0.05 s of wall time (a minute is
+        # 1.2 s of wall time: if this process was held up across one, its five readings nearest to it)
+        client.wait_for_sim_time(clock, 60.0, 120.0)
+        readings = []
+        while sim_time(clock) < 420.0:  # 7 minutes in all: more than the 5 s of wall time the warning waits
+            readings.append((sim_time(clock), rss_mb(easy.process.pid)))
+            time.sleep(0.05)
+        first = [rss for at, rss in readings if at < 120.0] or [rss for _, rss in readings[:5]]
+        last = [rss for at, rss in readings if at >= 360.0] or [rss for _, rss in readings[-5:]]
+        grown = float(np.median(last) - np.median(first))
         assert easy.stop() == 0
         assert "cannot keep up" not in easy.output
         hard = NodeProcess(tmp_path, "sim.real_time_factor:=10000.0")

@@ -17,10 +17,12 @@ from drill_sim.model.kernel import STICK
 from drill_sim.plots import run_picture_data
 from drill_sim.topics import BIT_TWIST, BIT_WRENCH, CLOCK, SAMPLE_TOPICS
 
+pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (conftest.py)
+
 
 @pytest.fixture(scope="module")
 def both(tmp_path_factory):
-    """A stick-slip run (60 rpm, 80 kN) at real-time factor 4, in the node's bag and in a recorder's."""
+    """A stick-slip run (60 rpm, 80 kN) at real-time factor 2, in the node's bag and in a recorder's."""
     tmp = tmp_path_factory.mktemp("recordings")
     client = Client("recordings")
     clock = client.subscribe("/clock", Clock)
@@ -28,7 +30,7 @@ def both(tmp_path_factory):
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         client.wait_for_node("drill_sim_record")
-        node = NodeProcess(tmp, "sim.real_time_factor:=4.0", f"record.path:={tmp / 'node'}")
+        node = NodeProcess(tmp, "sim.real_time_factor:=2.0", f"record.path:={tmp / 'node'}")
         client.wait_for_readers("/bit/twist")  # the recorder has found the node's outputs
         client.wait_for_sim_time(clock, sim_time(clock) + 24.0, 120.0)
         assert node.stop() == 0

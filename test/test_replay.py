@@ -30,6 +30,8 @@ from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.topics import SAMPLE_TOPICS
 from msg_adapters.cdr import float64_value
 
+pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (conftest.py)
+
 HERE = Path(__file__).resolve().parent
 
 

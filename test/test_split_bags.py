@@ -18,6 +18,8 @@ from drill_sim.bags.reader import BagReader
 from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.topics import SAMPLE_TOPICS
 
+pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (conftest.py)
+
 CHUNK = (1 << 20) + 100_000  # one chunk, and the summary a finished file ends with (schemas, indexes, statistics)
 
 

@@ -102,6 +102,7 @@ def bags(tmp_path_factory):
     return tmp
 
 
+@pytest.mark.live
 @pytest.mark.parametrize("source", ["simulate", "node", "record"])
 def test_plot_draws_the_bags_values_at_the_requested_size(bags, source, tmp_path):
     """What the plot is handed, checked against the bag read by the independent reader (mcap-ros2-support) at
@@ -142,6 +143,7 @@ def test_the_es_diagrams_landmarks_are_the_papers_cutting_point_and_friction_lin
     assert line[0][0] > 36e6 and line[0][-1] > 2 * 36e6  # from near the cutting point to well beyond
 
 
+@pytest.mark.live
 def test_the_node_splits_its_bag_by_size(bags):
     """record.max_bag_size on the live node: every file but the last holds at least the limit and passes it
     by less than a chunk (1 MiB before compression) and the file's closing summary."""
@@ -150,6 +152,7 @@ def test_the_node_splits_its_bag_by_size(bags):
     assert all(300000 <= f.stat().st_size < 300000 + (1 << 20) + 100_000 for f in files[:-1])
 
 
+@pytest.mark.live
 def test_plot_crops_and_limits_panels(bags, tmp_path):
     png = tmp_path / "crop.png"
     result = tool("drill_sim", "plot", str(bags / "simulate"), "-o", str(png), "--start", "5", "--end", "10",

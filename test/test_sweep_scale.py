@@ -110,6 +110,7 @@ def runs_by_chunk(events: list[tuple[str, str]]) -> dict[str, list[str]]:
     return runs
 
 
+@pytest.mark.live
 def test_a_worker_killed_mid_sweep_has_its_chunk_rerun_and_the_table_is_unchanged(tmp_path):
     """The scheduler logs which worker each chunk went to and where it finished (dask_chunk_log.py): the
     chunk the killed worker held when it died went to the other worker and finished there, every chunk

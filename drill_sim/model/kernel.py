@@ -171,16 +171,19 @@ def drive_step(drive, dt, omega_o, omega_top, controller):
     tau = tau_m - I_TD dOmega_top/dt estimates the pipe's torque on the drive from the motor torque and the
     drive's acceleration of the last step, BP a first-order high-pass then low-pass, each advanced exactly
     over dt. A commanded torque leaves the filters where they are."""
-    _, _, tau_max, tau_min, dt_td = drive
-    command, gain, impedance, highpass_decay, lowpass_decay, tau_m, integral, previous, slow, band, setpoint = controller
+    _, _, tau_max, tau_min, _ = drive
+    (command, feedback_gain, inertia_per_step, highpass_decay, lowpass_decay, tau_m, integral, previous, slow, band,
+     setpoint) = controller
     if command:
         return min(tau_max, max(tau_min, setpoint)), integral, omega_top, slow, band
     # The band-pass runs whatever the controller, so that z_torque switched on finds it settled.
-    estimate = tau_m - (omega_top - previous) / dt_td
+    # tau = tau_m - I_TD (Omega_top - Omega_top,previous) / dt
+    estimate = tau_m - (omega_top - previous) * inertia_per_step
     slow += (1.0 - highpass_decay) * (estimate - slow)
     band += (1.0 - lowpass_decay) * (estimate - slow - band)
-    # the impedance feedback slows the drive down to rest at most, never backwards
-    reference = max(0.0, omega_o - gain * band / impedance) if gain > 0.0 else omega_o
+    # omega_ref = omega_sp - (k / zeta_p) BP[tau]: the impedance feedback slows the drive down to rest at
+    # most, never backwards
+    reference = max(0.0, omega_o - feedback_gain * band) if feedback_gain > 0.0 else omega_o
     tau_m, integral = top_drive_torque(drive, dt, reference - omega_top, integral)
     return tau_m, integral, omega_top, slow, band
 
@@ -535,7 +538,9 @@ def advance(p, s, ring, pipe, steps):
     twist, omega_top, integral, tau_m = s[S_TWIST], s[S_OMEGA_TOP], s[S_INTEGRAL], s[S_TAU_M]
     t, w, d, g = s[S_TORQUE], s[S_WEIGHT], s[S_DEPTH_OF_CUT], s[S_CONTACT]
     surface_torque, hook_velocity = s[S_SURFACE_TORQUE], s[S_HOOK_VELOCITY]
-    command, gain, impedance = p[P_TORQUE_COMMAND] != 0.0, p[P_IMPEDANCE_GAIN], p[P_PIPE_IMPEDANCE]
+    # k / zeta_p and I_TD / dt once a call: the step multiplies (a division a step is z_torque's whole cost)
+    command, feedback_gain = p[P_TORQUE_COMMAND] != 0.0, p[P_IMPEDANCE_GAIN] / p[P_PIPE_IMPEDANCE]
+    inertia_per_step = 1.0 / p[P_DT_TD]
     highpass_decay, lowpass_decay = p[P_HIGHPASS_DECAY], p[P_LOWPASS_DECAY]
     torque_setpoint, previous, slow, band = s[S_TORQUE_SETPOINT], s[S_TOP_PREVIOUS], s[S_HIGHPASS], s[S_BANDPASS]
     step = int(s[S_STEP])
@@ -568,8 +573,8 @@ def advance(p, s, ring, pipe, steps):
             # tau(0) = U(0) + Z_T Omega_top; the PI drive turns I_TD dOmega_top/dt = tau_m - tau(0).
             if pi_drive:
                 tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_o, omega_top, (
-                    command, gain, impedance, highpass_decay, lowpass_decay, tau_m, integral, previous, slow, band,
-                    torque_setpoint))
+                    command, feedback_gain, inertia_per_step, highpass_decay, lowpass_decay, tau_m, integral,
+                    previous, slow, band, torque_setpoint))
                 new_top = (omega_top + dt_td * (tau_m - torque_up - z_t * 0.5 * omega_top)) / (1.0 + dt_td * z_t * 0.5)
                 top_mean = 0.5 * (omega_top + new_top)
                 omega_top = new_top
@@ -602,8 +607,8 @@ def advance(p, s, ring, pipe, steps):
             if pi_drive:
                 # I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)
                 tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_o, omega_top, (
-                    command, gain, impedance, highpass_decay, lowpass_decay, tau_m, integral, previous, slow, band,
-                    torque_setpoint))
+                    command, feedback_gain, inertia_per_step, highpass_decay, lowpass_decay, tau_m, integral,
+                    previous, slow, band, torque_setpoint))
                 omega_top += drive[4] * (tau_m - stiffness * twist)
             else:
                 omega_top = omega_o
