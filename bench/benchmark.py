@@ -4,7 +4,11 @@
 
 `drill_sim benchmark` end to end (a new process, compile cache warm) on config/well_a.yaml and on the
 default field case: the scorecard, and the wall time of its 15 runs of 120 s. Then the kernel's cost per
-step of each controller on the drive with inertia against the plain PI loop, on well_a.
+step of each controller on the drive with inertia against the plain PI loop. A controller changes what the
+string does, and that changes the step's cost too (on well_a at 60 rpm z_torque keeps the pipe turning
+slowly, near the speed below which the wall's static coefficient holds, the stiff loop leaves it in
+stick-slip); at 200 rpm every controller turns the string smoothly, and the difference is the controller's
+own arithmetic.
 """
 from __future__ import annotations
 
@@ -35,15 +39,22 @@ def scorecard(config: str) -> None:
     print(f"benchmark of {config}: 15 runs of 120 s end to end in {elapsed:.1f} s (process start included)")
 
 
-def controller_cost(config: str, steps: int = 200_000) -> None:
-    costs = {}
+def controller_cost(config: str, steps: int = 200_000, settings: tuple[str, ...] = ()) -> None:
+    steppers = {}
     for controller in CONTROLLERS:
-        stepper = Stepper(load_params(ROOT / "config" / config, ["top_drive.model=pi", f"top_drive.controller={controller}"]))
-        stepper.advance(10)
-        best = min(_timed(stepper, steps) for _ in range(3))
-        costs[controller] = best / steps * 1e9
+        steppers[controller] = Stepper(load_params(ROOT / "config" / config, [
+            "top_drive.model=pi", f"top_drive.controller={controller}", *settings]))
+        steppers[controller].advance(10)
+    # the controllers in turn, seven rounds, the best of each: a slow spell of the machine (these virtual
+    # machines have them) then falls on every controller's round alike, not on one controller
+    best = {controller: _timed(stepper, steps) for controller, stepper in steppers.items()}
+    for _ in range(6):
+        for controller, stepper in steppers.items():
+            best[controller] = min(best[controller], _timed(stepper, steps))
+    costs = {controller: elapsed / steps * 1e9 for controller, elapsed in best.items()}
+    label = config + "".join(f", {setting}" for setting in settings)
     for controller, cost in costs.items():
-        print(f"{config}, {controller}: {cost:7.1f} ns per step, {cost / costs['pi']:.3f} x the plain pi loop")
+        print(f"{label}, {controller}: {cost:7.1f} ns per step, {cost / costs['pi']:.3f} x the plain pi loop")
 
 
 def _timed(stepper: Stepper, steps: int) -> float:
@@ -56,6 +67,7 @@ def main() -> None:
     for config in ("well_a.yaml", "default.yaml"):
         scorecard(config)
     controller_cost("well_a.yaml")
+    controller_cost("well_a.yaml", settings=("surface.rpm=200",))
     controller_cost("default.yaml", 1_000_000)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"{time.strftime('%Y-%m-%d')}")
