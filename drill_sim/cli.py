@@ -22,6 +22,7 @@ from drill_sim.bags.inspect import summarize_bag
 from drill_sim.bags.reader import BagReader
 from drill_sim.bags.repair import repair
 from drill_sim.bags.simulation_bag import SimulationBagWriter, read_run, read_samples
+from drill_sim.bags.writer import check_new_bag
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.entry import reader_gone
 from drill_sim.formats import drive_from_log
@@ -516,8 +517,7 @@ def cmd_import(args: argparse.Namespace) -> None:
     log = read_log(args.log)
     if not log.channels:
         raise UsageError(f"{args.log}: no channel drill_sim knows (SRPM, RPM, STOR, TQ, HKLD, WOB, BDEP, ROP, ...)")
-    if Path(args.output).exists():
-        raise UsageError(f"{args.output}: already exists; choose another output or remove it")
+    check_new_bag(args.output)
     topics = import_log(log, Path(args.output))
     print(f"wrote {args.output}: {len(log.time)} rows over {log.time[-1]:g} s on {', '.join(topics)}")
 

@@ -38,6 +38,7 @@ from std_srvs.srv import SetBool, Trigger
 from drill_sim.arguments import say_error
 from drill_sim.bags.errors import BagError
 from drill_sim.bags.simulation_bag import SimulationBagWriter, profile_label
+from drill_sim.bags.writer import check_new_bag
 from drill_sim.config import ConfigError
 from drill_sim.lifecycle import StopRequest, split_ros_args
 from drill_sim.node_arguments import check_parameters, parse_ros_arguments, requested_parameters
@@ -123,6 +124,8 @@ class DrillSimNode(Node):
             except (InvalidParameterTypeException, InvalidParameterValueException) as error:
                 raise ConfigError(f"parameter {spec.name}: expected {spec.range_text()} ({error})") from None
         self.params = self._read_parameters()
+        if self.params["record.path"]:
+            check_new_bag(str(self.params["record.path"]))
         if not kernel.compiled(kernel.run_samples):
             self.get_logger().info(kernel.COMPILE_NOTICE)
         self.sim = Simulation(self.params)

@@ -57,8 +57,11 @@ def test_a_bad_parameter_stops_the_node_with_one_line(tmp_path, capsys, content,
     (("--bogus",), "unrecognized arguments: --bogus"),
     (("--ros-args", "-p", f"record.path:={config('')}"), "already exists"),  # found once ROS runs
 ])
-def test_a_bad_command_line_is_one_line(args, words):
-    result = node(*args)
+def test_a_bad_command_line_is_one_line(args, words, tmp_path):
+    """With an empty compile cache too: the node says what is wrong before it compiles (a fresh-clone run
+    once printed the compile notice before the line about an existing record.path)."""
+    result = subprocess.run(["drill_sim_node", *args], capture_output=True, text=True, timeout=60,
+                            env=cli_env(NUMBA_CACHE_DIR=str(tmp_path / "cache")))
     assert result.returncode == 2 and result.stderr.count("\n") == 1 and words in result.stderr, result.stderr
 
 

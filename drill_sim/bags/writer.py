@@ -83,6 +83,12 @@ class _Channel:
         self.single_offsets: list[int] = []
 
 
+def check_new_bag(path: str | Path) -> None:
+    """A bag is never written over: a program checks its output before it spends time (a compile, a run)."""
+    if Path(path).exists():
+        raise BagError(Path(path), "already exists; choose another output or remove it")
+
+
 class BagWriter:
     """One rosbag2 bag being written; use as a context manager so that it is always finished."""
 
@@ -91,8 +97,7 @@ class BagWriter:
         """``max_bag_size`` (bytes) and ``max_bag_duration`` (s of log time) split the bag into
         NAME_0.mcap, NAME_1.mcap, ... as rosbag2 does; 0 = never."""
         self.path = Path(path)
-        if self.path.exists():
-            raise BagError(self.path, "already exists; choose another output or remove it")
+        check_new_bag(self.path)
         try:
             self.path.mkdir(parents=True)
         except OSError as error:
