@@ -1,4 +1,4 @@
-"""A stick-slip controller through topics in 30 lines: impedance matching with a high-pass.
+"""A stick-slip controller through topics in 40 lines: impedance matching with a high-pass.
 
     .venv/bin/python examples/my_controller.py [--reference 60] [--impedance 295.9]
 
@@ -7,6 +7,7 @@ back down the string (the idea of ZTorque). The reference follows controller/rpm
 publishes it (``drill_sim benchmark --external`` does). Ctrl-C stops it cleanly.
 """
 import argparse
+import signal
 import math
 
 import rclpy
@@ -40,15 +41,15 @@ def main() -> None:
     parser.add_argument("--reference", type=float, default=60.0, help="rev/min")
     parser.add_argument("--impedance", type=float, default=295.9, help="Z, N m s/rad (zeta_p of the 5-inch pipe)")
     args = parser.parse_args()
-    # Ctrl-C as a KeyboardInterrupt between two spins: rclpy's own handler shuts the context down under a
-    # running executor, which under load sometimes ends in a RuntimeError from take_message
+    # Ctrl-C ends the loop between two spins: raised as an exception it can land inside rclpy's message
+    # conversion and come out as an unrelated RuntimeError
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stopped = []
+    signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(True))
     node = MyController(args.reference, args.impedance)
     try:
-        while True:
+        while not stopped:
             rclpy.spin_once(node, timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -6,6 +6,7 @@ Waits for /clock, sets the surface rpm at simulated time --at, and at --until pr
 before and after. Run it beside `make run` (same ROS_DOMAIN_ID).
 """
 import argparse
+import signal
 
 import rclpy
 from rclpy.signals import SignalHandlerOptions
@@ -42,18 +43,19 @@ def main() -> None:
     parser.add_argument("--at", type=float, default=5.0, help="simulated s")
     parser.add_argument("--until", type=float, default=15.0, help="simulated s")
     args = parser.parse_args()
-    # Ctrl-C as a KeyboardInterrupt between two spins: rclpy's own handler shuts the context down under a
-    # running executor, which under load sometimes ends in a RuntimeError from take_message
+    # Ctrl-C ends the loop between two spins: raised as an exception it can land inside rclpy's message
+    # conversion and come out as an unrelated RuntimeError
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stopped = []
+    signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(True))
     node = ReadAndDrive(args.rpm, args.at, args.until)
     try:
-        while rclpy.ok() and not node.done:
+        while not stopped and not node.done:
             rclpy.spin_once(node, timeout_sec=0.1)
-        mean = lambda values: sum(values) / len(values) if values else float("nan")  # noqa: E731
-        print(f"bit rpm: {mean(node.before):.1f} before, {mean(node.after):.1f} after the setpoint "
-              f"({len(node.before) + len(node.after)} samples)")
-    except KeyboardInterrupt:
-        pass
+        if node.done:
+            mean = lambda values: sum(values) / len(values) if values else float("nan")  # noqa: E731
+            print(f"bit rpm: {mean(node.before):.1f} before, {mean(node.after):.1f} after the setpoint "
+                  f"({len(node.before) + len(node.after)} samples)")
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
