@@ -145,7 +145,6 @@ def test_the_benchmark_scores_an_external_controller_from_the_live_node(tmp_path
     assert "| rpm_step | external |" in (tmp_path / "scorecard.md").read_text()
 
 
-@pytest.mark.live
 def test_an_external_benchmark_without_a_controller_gives_up_in_one_line(tmp_path):
     result = subprocess.run(["drill_sim", "benchmark", "--set", "sim.real_time_factor=10", "--controllers", "stiff",
                              "--scenarios", "rpm_step", "--duration", "40", "--external", "--wait", "2", "-o",

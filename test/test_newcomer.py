@@ -73,7 +73,6 @@ def test_node_help_lists_its_ros_parameters_and_starts_nothing():
     assert "top_drive.controller * [-] 'pi': one of pi, stiff, soft_torque, z_torque" in result.stdout
 
 
-@pytest.mark.live
 def test_integers_are_doubles_in_the_file_on_the_command_line_and_at_run_time(tmp_path):
     from ros_helpers import Client, NodeProcess
     from rosgraph_msgs.msg import Clock
@@ -103,7 +102,6 @@ def test_a_closed_pipe_is_no_traceback(tmp_path):
     assert len(piped.stdout.splitlines()) == 2 and piped.stderr == "", piped.stderr
 
 
-@pytest.mark.live
 def test_the_controller_checks_its_own_parameters_and_takes_an_integer_time(tmp_path):
     bad = subprocess.run(["drill_sim_controller", "--mode", "torque_feedback", "--ros-args", "-p", "enable_at:=30.0"],
                          capture_output=True, text=True, env=cli_env(), timeout=30)
@@ -124,7 +122,6 @@ def test_the_controller_checks_its_own_parameters_and_takes_an_integer_time(tmp_
     assert "one setpoint every 1 samples, off" in text and "Traceback" not in text
 
 
-@pytest.mark.live
 def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
     alone = subprocess.run(["drill_sim_scenario", str(config("scenarios/rpm_step.yaml")), "--wait", "1"],
                            capture_output=True, text=True, env=cli_env(ROS_DOMAIN_ID=str(claim_domain())), timeout=60)
@@ -177,7 +174,6 @@ def test_the_examples_run_against_a_live_node_and_stop_cleanly(tmp_path):
     assert 120.0 in rpms and len(rpms) > 20  # the example's step, then the controller's setpoints
 
 
-@pytest.mark.live
 def test_nothing_to_do_is_said_in_one_line_and_exit_2(tmp_path):
     bag = tmp_path / "short"
     assert subprocess.run(["drill_sim", "simulate", "--duration", "2", "-o", str(bag), "--quiet"], env=cli_env(),

@@ -30,8 +30,6 @@ from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.topics import SAMPLE_TOPICS
 from msg_adapters.cdr import float64_value
 
-pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (conftest.py)
-
 HERE = Path(__file__).resolve().parent
 
 
@@ -97,6 +95,7 @@ def short_bag(tmp_path_factory):
 
 
 # --- play --------------------------------------------------------------------------------
+@pytest.mark.live
 @pytest.mark.parametrize("rate", [1.0, 2.0])
 def test_play_delivers_every_message_in_order_with_the_recorded_spacing(node_bag, rate):
     recorded = bag_messages(node_bag)
@@ -147,6 +146,7 @@ def sleep_loop_lag(period: float, count: int) -> np.ndarray:
     return np.array(lags)
 
 
+@pytest.mark.live
 def test_play_loop_repeats(short_bag):
     count = len(bag_messages(short_bag)["/clock"])
     client = Client("play_loop")
@@ -162,6 +162,7 @@ def test_play_loop_repeats(short_bag):
     assert stamps[:count] == stamps[count:2 * count]
 
 
+@pytest.mark.live
 def test_play_topics_and_remap_select_and_rename(short_bag):
     recorded = bag_messages(short_bag)
     mcap = next(short_bag.glob("*.mcap"))  # a single .mcap file plays as well as the bag directory
@@ -174,6 +175,7 @@ def test_play_topics_and_remap_select_and_rename(short_bag):
     assert not original and not clock
 
 
+@pytest.mark.live
 def test_play_resolves_relative_topic_names_as_ros_does(short_bag):
     recorded = bag_messages(short_bag)
     result, (replayed,) = play_to("play_relative", {"/replay/torque": Float64}, str(short_bag), "--topics",
@@ -192,6 +194,7 @@ def test_play_of_a_topic_not_in_the_bag_exits_2_naming_the_bag_topics(short_bag)
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.live
 def test_play_clock_drives_a_use_sim_time_client(short_bag):
     client = Client("sim_time_client")
     client.node.set_parameters([Parameter("use_sim_time", value=True)])
@@ -209,6 +212,7 @@ def test_play_clock_drives_a_use_sim_time_client(short_bag):
     assert seen == sorted(seen) and seen[-1] - seen[0] > 1_000_000_000
 
 
+@pytest.mark.live
 def test_play_a_bag_written_by_another_tool(tmp_path):
     bag = tmp_path / "imu"
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
@@ -231,6 +235,7 @@ def test_play_a_bag_written_by_another_tool(tmp_path):
 
 
 # --- record ------------------------------------------------------------------------------
+@pytest.mark.live
 def test_record_five_topics_at_1khz_for_10_s_loses_nothing(tmp_path):
     bag = tmp_path / "load"
     recorder = start("drill_sim_record", "-o", str(bag), "--topics", *[f"/load/topic_{j}" for j in range(5)])
@@ -255,6 +260,7 @@ def test_record_five_topics_at_1khz_for_10_s_loses_nothing(tmp_path):
 
 
 # --- resimulate ----------------------------------------------------------------------------
+@pytest.mark.live
 def test_resimulate_reproduces_a_live_node_bag_bit_for_bit(node_bag, tmp_path):
     out = tmp_path / "again"
     result = tool("drill_sim", "resimulate", str(node_bag), "-o", str(out))
@@ -270,6 +276,7 @@ def test_resimulate_reproduces_a_live_node_bag_bit_for_bit(node_bag, tmp_path):
         assert again[name] == original[name]
 
 
+@pytest.mark.live
 def test_resimulate_what_if_reports_the_differences(node_bag, tmp_path):
     result = tool("drill_sim", "resimulate", str(node_bag), "-o", str(tmp_path / "harder"),
                   "--set", "rock.contact_stress=90e6")
@@ -284,6 +291,7 @@ def test_resimulate_what_if_reports_the_differences(node_bag, tmp_path):
 
 
 # --- SIGKILL and repair --------------------------------------------------------------------
+@pytest.mark.live
 @pytest.mark.parametrize("writer", ["node", "recorder"])
 def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer):
     bag = tmp_path / "killed"
@@ -325,6 +333,7 @@ def test_repair_after_sigkill_recovers_all_but_the_last_second(tmp_path, writer)
         assert all(0 < log - publish < 10 ** 9 for log, publish in times)
 
 
+@pytest.mark.live
 @pytest.mark.parametrize("delay", [0.9, 4.1])
 def test_a_node_killed_at_any_moment_leaves_a_bag_that_repairs_and_resimulates(tmp_path, delay):
     """docs/node.md: after SIGKILL and repair the bag holds every sample the node published more than 0.6 s
@@ -396,6 +405,7 @@ def test_bad_bags_give_one_line_and_exit_2(case, short_bag, tmp_path):
             assert len(lines) == 1 and expected in lines[0], (command, lines)
 
 
+@pytest.mark.live
 def test_play_and_inspect_use_what_a_truncated_bag_holds(node_bag, tmp_path):
     full = bag_messages(node_bag)
     cut = truncated_copy(node_bag, tmp_path, 0.5)  # through the data: some chunks whole, one cut

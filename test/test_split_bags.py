@@ -18,8 +18,6 @@ from drill_sim.bags.reader import BagReader
 from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.topics import SAMPLE_TOPICS
 
-pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (conftest.py)
-
 CHUNK = (1 << 20) + 100_000  # one chunk, and the summary a finished file ends with (schemas, indexes, statistics)
 
 
@@ -112,6 +110,7 @@ def test_a_bag_split_by_size_keeps_each_file_near_the_limit(tmp_path):
         assert sum(1 for info, _, _ in reader.messages() if info.topic == "/clock") == 6000
 
 
+@pytest.mark.live
 def test_live_recordings_split_by_duration_and_size_and_play_plays_them_all(tmp_path):
     """The node's record.max_bag_duration (simulated s), drill_sim_record's --max-bag-duration (wall s)
     and --max-bag-size, in one live run of 30 s of simulated time at factor 5."""
