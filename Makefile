@@ -4,6 +4,10 @@ SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# uv installs the pinned requirements (about 10 s where pip takes 50; the same wheels from PyPI), with
+# their bytecode compiled: these machines set PYTHONDONTWRITEBYTECODE=1, so nothing else would write it.
+UV_PIN := uv==0.13.15
+UV := $(VENV)/bin/uv
 PYTHON ?= python3
 
 # DDS discovery stays on this machine; a user on a rig network overrides these.
@@ -17,8 +21,9 @@ install: $(STAMP)
 
 $(STAMP): requirements.txt requirements-test.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --disable-pip-version-check -r requirements-test.txt
-	$(PY) -m pip install -q --disable-pip-version-check --no-deps -e .
+	$(PY) -m pip install -q --disable-pip-version-check $(UV_PIN)
+	$(UV) pip install -q --python $(PY) --compile-bytecode -r requirements-test.txt
+	$(UV) pip install -q --python $(PY) --no-deps -e .
 	touch $(STAMP)
 
 # The live node at 5x real time for 60 s of simulated time, driven through the rpm-step scenario
