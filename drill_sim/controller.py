@@ -192,7 +192,8 @@ class SoftTorqueDrive(Node):
     the loop over topics: tau_m = Kp e + Ki integral(e), e = reference - surface speed, tuned by the SoftTorque
     rule of the simulator's params (drive.py: Kp = 4 zeta_p, Ki = (2 pi f_c)^2 I_TD), clipped to the motor limits
     without wind-up, one command per surface/rpm sample. The integral starts at the surface torque it first
-    hears, so that the drive carries on from where it is.
+    hears, so that the drive carries on from where it is. The reference follows controller/rpm_reference
+    (``drill_sim benchmark --external`` publishes its scenario's speed there).
     """
 
     def __init__(self, sim_params: dict[str, Value]) -> None:
@@ -206,8 +207,14 @@ class SoftTorqueDrive(Node):
         self.publisher = self.create_publisher(Float64, TORQUE_SETPOINT.name, QOS)
         self.create_subscription(Float64, SURFACE_TORQUE.name, self._on_torque, TORQUE_QUEUE)
         self.create_subscription(Float64, SURFACE_RPM.name, self._on_rpm, TORQUE_QUEUE)
+        self.max_rpm = float(sim_params["limits.max_rpm"])
+        self.create_subscription(Float64, RPM_REFERENCE.name, self._on_reference, QOS)
         self.get_logger().info(f"soft_torque through torque commands: Kp = {self.tuned.kp:.6g} N m s/rad, "
                                f"Ki = {self.tuned.ki:.6g} N m/rad, reference {self.reference / RPM_TO_RAD_S:g} rpm")
+
+    def _on_reference(self, msg: Float64) -> None:
+        if 0.0 <= msg.data <= self.max_rpm:
+            self.reference = msg.data * RPM_TO_RAD_S
 
     def _on_torque(self, msg: Float64) -> None:
         if self.integral is None:

@@ -210,7 +210,8 @@ def test_the_node_takes_motor_torques_clips_those_over_the_limit_and_counts_them
 @pytest.mark.live
 def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loop(tmp_path):
     """drill_sim_controller --mode soft_torque closes the drive's loop over topics: the node's motor torque is
-    its commands, and the surface turns at the setpoint as with the loop inside the simulator."""
+    its commands, and the surface turns at the setpoint as with the loop inside the simulator, then at the
+    reference sent on controller/rpm_reference."""
     import signal
 
     from ros_helpers import NodeProcess
@@ -229,10 +230,16 @@ def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loo
         from ros_helpers import Client
         from rosgraph_msgs.msg import Clock
 
+        from std_msgs.msg import Float64
+
         client = Client("external")
         clock = client.subscribe("/clock", Clock)
+        reference = client.publisher("/controller/rpm_reference", Float64)
         try:
             client.wait_for(lambda: clock and clock[-1][1].clock.sec >= 30, 60.0, "t = 30 s")
+            client.wait_for_subscribers(reference)
+            reference.publish(Float64(data=90.0))  # as drill_sim benchmark --external does
+            client.wait_for(lambda: clock[-1][1].clock.sec >= 45, 60.0, "t = 45 s")
         finally:
             client.close()
     finally:
@@ -246,3 +253,5 @@ def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loo
     built_in = Simulation(load_params(config("default_distributed.yaml"), [
         "top_drive.model=pi", "top_drive.controller=soft_torque", "surface.rpm=120"])).run(3000)[-1000:]
     assert np.mean(last["surface_torque"]) == pytest.approx(np.mean(built_in["surface_torque"]), rel=0.05)
+    followed = rows[(rows["time"] > 40) & (rows["time"] <= 45)]  # the new reference, heard over its topic
+    assert np.mean(followed["surface_speed"]) * 60 / (2 * math.pi) == pytest.approx(90.0, rel=0.02)
