@@ -140,7 +140,7 @@ def test_a_controller_switched_through_the_parameter_service_is_in_the_bag_and_r
     from drill_sim.bags.simulation_bag import read_run, read_samples
 
     bag = tmp_path / "switch"
-    node = NodeProcess(tmp_path, "sim.real_time_factor:=40.0", f"record.path:={bag}", "top_drive.controller:=stiff",
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=20.0", f"record.path:={bag}", "top_drive.controller:=stiff",
                        params="well_a.yaml")
     client = Client("switch")
     clock = client.subscribe("/clock", Clock)
