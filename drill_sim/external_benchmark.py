@@ -27,6 +27,7 @@ from drill_sim.benchmark import BenchmarkRun, BenchmarkScenario, score
 from drill_sim.config import ConfigError
 from drill_sim.lifecycle import StopRequest
 from drill_sim.model.parameters import Value
+from drill_sim.model.scenario import Scenario
 from drill_sim.model.stepper import Stepper
 from drill_sim.scenario_driver import ScenarioDriver
 from drill_sim.topics import RPM_REFERENCE, RPM_SETPOINT, TORQUE_SETPOINT
@@ -38,7 +39,7 @@ EXTERNAL = "external"  # the scorecard's name for the user's controller
 class ExternalRun(ScenarioDriver):
     """The scenario driver that also counts the user's commands to the simulator."""
 
-    def __init__(self, scenario, submerged_weight: float, until: float) -> None:
+    def __init__(self, scenario: Scenario, submerged_weight: float, until: float) -> None:
         super().__init__(scenario, submerged_weight, until, rpm_topic=RPM_REFERENCE.name, rpm_every_sample=True)
         self.commands = 0
         for topic in (RPM_SETPOINT, TORQUE_SETPOINT):
@@ -51,12 +52,9 @@ class ExternalRun(ScenarioDriver):
 def _node_command(params_file: str | None, settings: Sequence[str], overrides: Mapping[str, Value],
                   bag: Path) -> list[str]:
     command = [sys.executable, "-m", "drill_sim.node", "--ros-args"]
-    if params_file:
-        command += ["--params-file", params_file]
-    for setting in settings:
-        name, _, value = setting.partition("=")
-        command += ["-p", f"{name}:={value}"]
-    for name, value in {**overrides, "record.path": str(bag)}.items():
+    command += ["--params-file", params_file] if params_file else []
+    given = dict(setting.split("=", 1) for setting in settings)  # --set NAME=VALUE, checked by load_params
+    for name, value in {**given, **overrides, "record.path": str(bag)}.items():
         command += ["-p", f"{name}:={value}"]
     return command
 

@@ -28,7 +28,18 @@ def pytest_runtest_protocol(item, nextitem):
     ended and the other worker waits until it has ended (setup, module fixtures and teardown included).
     Offline tests run two at a time. Without workers the lock is never contended."""
     exclusive = item.get_closest_marker("live") is not None
-    run = os.environ.get("PYTEST_XDIST_TESTRUNUID", f"pid{os.getpid()}")
-    with open(Path(tempfile.gettempdir()) / f"drill_sim_test_share_{run}.lock", "w") as share:
+    with open(_share_lock(), "w") as share:
         fcntl.flock(share, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
         yield
+
+
+def _share_lock() -> Path:
+    """The lock the workers of this run share, named after the run's own process (the workers' parent), so
+    that a concurrent run is not held up."""
+    run = os.getppid() if "PYTEST_XDIST_WORKER" in os.environ else os.getpid()
+    return Path(tempfile.gettempdir()) / f"drill_sim_test_share_{run}.lock"
+
+
+def pytest_unconfigure(config) -> None:
+    if not hasattr(config, "workerinput"):  # the run itself, not one of its workers: the lock is done with
+        _share_lock().unlink(missing_ok=True)

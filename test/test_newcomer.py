@@ -140,8 +140,6 @@ def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
 
 @pytest.mark.live
 def test_the_examples_run_against_a_live_node_and_stop_cleanly(tmp_path):
-    import sys
-
     from ros_helpers import NodeProcess
 
     from drill_sim.bags.simulation_bag import read_run
