@@ -6,12 +6,14 @@ Stepper alone: the kernel's advance, warm, for the lumped and the distributed st
 config at 60 rpm / 80 kN: stick-slip; lossless, and the 3000 m string with damping per metre).
 End to end: `drill_sim simulate` as a new process (compile cache warm), every output topic at
 100 Hz into a bag, for --duration and for --long simulated seconds (the fixed costs of a process,
-~0.6 s of start, imports and loading the cached kernel, weigh less in a long run). The old pure-Python
-stepper measured 915 ns/step on this machine. The deviated wells add the wall friction's cost per pipe node.
+~0.6 s of start, imports and loading the cached kernel, weigh less in a long run). Each figure is the
+best of three runs. The old pure-Python stepper measured 915 ns/step on this machine. The deviated wells
+add the wall friction's cost per pipe node.
 """
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import subprocess
@@ -24,6 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from drill_sim.config import load_params  # noqa: E402
+from drill_sim.model import kernel as k  # noqa: E402
 from drill_sim.model.stepper import Stepper  # noqa: E402
 from drill_sim.topics import SAMPLE_TOPICS  # noqa: E402
 
@@ -37,17 +40,36 @@ CASES = {
 }
 
 
+ROUNDS = 3  # every figure is the best of this many runs: a neighbour on these shared machines can halve a run
+
+
 def simulate(config: str, overrides: list[str], duration: float) -> tuple[float, int]:
-    with tempfile.TemporaryDirectory() as tmp:
-        bag = Path(tmp) / "bench"
-        command = [sys.executable, "-m", "drill_sim.cli", "simulate", "--params", str(ROOT / "config" / config),
-                   "--duration", str(duration), "-o", str(bag), "--quiet"]
-        for override in overrides:
-            command += ["--set", override]
+    best, size = math.inf, 0
+    for _ in range(ROUNDS):
+        with tempfile.TemporaryDirectory() as tmp:
+            bag = Path(tmp) / "bench"
+            command = [sys.executable, "-m", "drill_sim.cli", "simulate", "--params", str(ROOT / "config" / config),
+                       "--duration", str(duration), "-o", str(bag), "--quiet"]
+            for override in overrides:
+                command += ["--set", override]
+            started = time.perf_counter()
+            subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+            best = min(best, time.perf_counter() - started)
+            size = sum(f.stat().st_size for f in bag.iterdir())
+    return best, size
+
+
+def stepper_time(config: str, overrides: list[str], duration: float) -> tuple[float, int, Stepper]:
+    """(wall s, steps) of the kernel's advance over ``duration`` from the configured start, best of ROUNDS."""
+    best = math.inf
+    for _ in range(ROUNDS):
+        stepper = Stepper(load_params(ROOT / "config" / config, overrides))
+        stepper.advance(10)  # load the compiled kernel
+        steps = round(duration / stepper.dt)
         started = time.perf_counter()
-        subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-        elapsed = time.perf_counter() - started
-        return elapsed, sum(f.stat().st_size for f in bag.iterdir())
+        stepper.advance(steps)
+        best = min(best, time.perf_counter() - started)
+    return best, steps, stepper
 
 
 def main() -> None:
@@ -56,17 +78,14 @@ def main() -> None:
     parser.add_argument("--long", type=float, default=3600.0, help="simulated seconds of the long end-to-end runs")
     args = parser.parse_args()
     for name, (config, overrides) in CASES.items():
-        stepper = Stepper(load_params(ROOT / "config" / config, overrides))
-        stepper.advance(10)  # load the compiled kernel
-        steps = round(args.duration / stepper.dt)
-        started = time.perf_counter()
-        stepper.advance(steps)
-        elapsed = time.perf_counter() - started
+        elapsed, steps, stepper = stepper_time(config, overrides, args.duration)
         per_node = ""
         if stepper.on_wall:  # wall friction: the cost per pipe node and step, both modes' nodes counted
-            grid = stepper.pipe_grid
+            grid, p = stepper.pipe_grid, stepper.p
             nodes = grid.torsional_nodes + grid.axial_nodes
-            per_node = f", {elapsed / steps * 1e9 / nodes:.2f} ns per node-step ({nodes} pipe nodes)"
+            resolved = nodes - int(p[k.P_WALL_FIRST_T]) - int(p[k.P_WALL_FIRST_A])  # below the vertical top
+            per_node = (f", {elapsed / steps * 1e9 / nodes:.2f} ns per node-step ({nodes} pipe nodes; "
+                        f"{elapsed / steps * 1e9 / resolved:.2f} per node resolved against the wall, {resolved})")
         print(f"stepper, {name}: {elapsed / steps * 1e9:6.1f} ns per step, {args.duration / elapsed:8.0f}x real time "
               f"({1 / stepper.dt:.0f} steps per simulated s){per_node}")
     for duration in (args.duration, args.long):

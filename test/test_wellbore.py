@@ -151,6 +151,28 @@ def test_the_bit_turns_only_once_the_surface_torque_reaches_the_break_off_torque
     assert 0.95 * break_off < reached < 1.05 * break_off, (reached, break_off)
 
 
+def test_the_vertical_top_of_a_deviated_well_is_left_to_lossless_transport():
+    """The kernel resolves the wall junctions only from a little above the kick-off: a node without normal
+    force passes its waves through unchanged, so a run that resolves every node is the same run to rounding.
+    Well A is vertical to 1500 m; its first resolved nodes lie above that, by less than three nodes."""
+    params = load_params(config("well_a.yaml"), [])
+    skipping, every = Stepper(params), Stepper(params)
+    grid = skipping.pipe_grid
+    for first, dx in ((skipping.p[kernel.P_WALL_FIRST_T], grid.torsional_node_length),
+                      (skipping.p[kernel.P_WALL_FIRST_A], grid.axial_node_length)):
+        assert 1500 - 3 * grid.axial_node_length < first * dx < 1500, (first, dx)
+    every.p[kernel.P_WALL_FIRST_T] = every.p[kernel.P_WALL_FIRST_A] = 1
+    traces = []
+    for stepper in (skipping, every):
+        trace = []
+        for _ in range(round(15 / stepper.dt / 50)):  # from rest through the break-off at 60 rpm
+            stepper.advance(50)
+            trace.append((stepper.surface_torque, stepper.angular_velocity, stepper.hook_load))
+        traces.append(np.array(trace))
+    assert np.ptp(traces[0][:, 1]) > 1.0  # the bit broke free within the run
+    np.testing.assert_allclose(traces[0], traces[1], rtol=1e-9, atol=1e-9)
+
+
 def test_a_stuck_pipe_node_turns_at_exactly_zero():
     """Loaded but held, a node's speed is 0.0, not a creep: while the deep string breaks free, its nodes hold
     every torque imbalance up to their static friction mu_s n r_c dx at exactly zero speed and move only past
@@ -235,15 +257,16 @@ def test_friction_only_takes_energy_and_the_string_comes_to_rest_held_by_it():
     nodes, dx = stepper.pipe_grid.torsional_nodes, stepper.pipe_grid.torsional_node_length
     md = np.arange(1, nodes) * dx
     speeds = stepper.pipe[kernel.SPEED_T, 1:nodes]
-    # where the pipe touches the wall (below the vertical 500 m, which has no friction to stop its lossless
-    # waves) it has come to rest
-    assert np.all(speeds[md > 500] == 0.0) and stepper.angular_velocity == 0.0
-    assert np.any(speeds[md < 500] != 0.0)
-    # at rest the torque steps across a node by what meets there, D_in - U_in: mu_s n r_c dx at most,
-    # n = w sin(theta) (weight_only), theta rising linearly from 0 at 500 m to 60 deg at 1600 m
     mask, step = int(stepper.p[kernel.P_PIPE_MASK]), stepper.step_index
     nodes_j = np.arange(1, nodes)
-    jumps = np.abs(stepper.pipe[kernel.D_T, (nodes_j - step) & mask] - stepper.pipe[kernel.U_T, (nodes_j + step) & mask])
+    downs, ups = stepper.pipe[kernel.D_T, (nodes_j - step) & mask], stepper.pipe[kernel.U_T, (nodes_j + step) & mask]
+    # where the pipe touches the wall (below the vertical 500 m, which has no friction to stop its lossless
+    # waves) it has come to rest; above, the waves that meet at a node, (D - U)/(2 Z_T), still turn it
+    assert np.all(speeds[md > 500] == 0.0) and stepper.angular_velocity == 0.0
+    assert np.any(np.abs(downs - ups)[md < 450] / (2 * stepper.pipe_grid.torsional_impedance) > 1e-5)
+    # at rest the torque steps across a node by what meets there, D_in - U_in: mu_s n r_c dx at most,
+    # n = w sin(theta) (weight_only), theta rising linearly from 0 at 500 m to 60 deg at 1600 m
+    jumps = np.abs(downs - ups)
     theta = np.radians(np.clip((md - 500) / 1100 * 60, 0, 60))
     w = buoyant_weight(0.1465, 0.123, 0.0)
     allowed = 0.3 * w * np.sin(theta) * 0.1465 / 2 * dx

@@ -88,7 +88,9 @@ P_IMPEDANCE_GAIN = 52   # k of z_torque (0: the plain speed loop)
 P_PIPE_IMPEDANCE = 53   # zeta_p, N m s/rad
 P_HIGHPASS_DECAY = 54   # exp(-dt / T_high) of the band-pass's high-pass
 P_LOWPASS_DECAY = 55    # exp(-dt / T_low) of its low-pass
-P_SIZE = 56
+P_WALL_FIRST_T = 56     # the first torsional node resolved against the wall (above it, no node can touch it)
+P_WALL_FIRST_A = 57     # the same on the axial grid
+P_SIZE = 58
 
 # --- s: state of one member --------------------------------------------------------------
 S_STEP = 0              # steps done
@@ -125,7 +127,10 @@ WEIGHT_A, BEND_A, CURVATURE_A = 10, 11, 12    # the same at the axial nodes
 STATIC_T, KINETIC_T, STATIC_A, KINETIC_A = 13, 14, 15, 16  # mu_s, mu_k of the wall at each node
 GRAVITY_A = 17                                # G_j: axial weight of the pipe above axial node j, N
 FORCE_AT_T, OTHER_T, OTHER_A = 18, 19, 20     # scratch of each step: f and the other mode's speed at each node
-PIPE_ROWS = 21
+FORCE_T = 21                                  # f as the torsional junctions used it (a row of its own: no alias)
+BELOW_T, FRACTION_T = 22, 23                  # the other grid's node above each node's depth and how far below it
+BELOW_A, FRACTION_A = 24, 25                  # (as a float), for the interpolation of the other mode's state
+PIPE_ROWS = 26
 SAMPLE_FIELDS = ("time", "torque", "weight", "angular_velocity", "depth_of_cut", "rate_of_penetration", "depth",
                  "surface_torque", "surface_speed", "hook_load", "mode", "severity", "stick_fraction", "mse",
                  "motor_torque", "hook_velocity")
@@ -189,11 +194,17 @@ def drive_step(drive, dt, omega_o, omega_top, controller):
 
 
 @njit(**STEP)
+def normal_force_squared(weight_term, bend_term, curvature_term, tension):
+    """n^2 of the soft-string normal force per metre n = |w (g - (g.t) t) + T dt/ds| (Johancsik et al. 1984,
+    sign-free). Both terms are normal to t, so n^2 = w^2 sin^2(theta) + 2 w T (g . dt/ds) + T^2 kappa^2: the
+    path gives the three terms (wellbore.normal_force_terms), the live tension T the rest."""
+    return max(0.0, weight_term + 2.0 * bend_term * tension + curvature_term * tension * tension)
+
+
+@njit(**STEP)
 def normal_force(weight_term, bend_term, curvature_term, tension):
-    """Soft-string normal force per metre n = |w (g - (g.t) t) + T dt/ds| (Johancsik et al. 1984, sign-free).
-    Both terms are normal to t, so n^2 = w^2 sin^2(theta) + 2 w T (g . dt/ds) + T^2 kappa^2: the path gives
-    the three terms (wellbore.normal_force_terms), the live tension T the rest."""
-    return math.sqrt(max(0.0, weight_term + 2.0 * bend_term * tension + curvature_term * tension * tension))
+    """The soft-string normal force per metre n (``normal_force_squared``)."""
+    return math.sqrt(normal_force_squared(weight_term, bend_term, curvature_term, tension))
 
 
 @njit(**STEP)
@@ -259,36 +270,77 @@ def coulomb_junction(imbalance, inverse_2z, capacity, static, kinetic, radius, o
     return 0.0 if holds else math.copysign(slip, imbalance)
 
 
+# Where the rows of one mode that its wall junctions use start in the flattened pipe (``advance`` flattens it once
+# a call): a row view made a step, or a run of nodes, would cost two atomic reference counts each time, more than
+# the junctions themselves, and the compiler vectorises the loops over one flat array.
+DOWNS, UPS, SPEEDS, FORCES, OTHERS, WEIGHTS, BENDS, CURVATURES, STATICS, KINETICS, BASES, BELOW, FRACTION = range(13)
+
+
+@njit(**STEP)
+def mode_rows(width, row_down, row_up, speed_row, force_row, other_row, terms, friction, base_row, below_row):
+    """One mode's rows as offsets into the flat pipe, in the order of the names above (terms, friction and
+    below_row each the first of theirs)."""
+    w = np.uint64(width)  # unsigned, as the indices of wall_node
+    return (np.uint64(row_down) * w, np.uint64(row_up) * w, np.uint64(speed_row) * w, np.uint64(force_row) * w,
+            np.uint64(other_row) * w, np.uint64(terms) * w, np.uint64(terms + 1) * w, np.uint64(terms + 2) * w,
+            np.uint64(friction) * w, np.uint64(friction + 1) * w, np.uint64(base_row) * w, np.uint64(below_row) * w,
+            np.uint64(below_row + 1) * w)
+
+
+@njit(**STEP)
+def wall_node(flat, rows, down, up, j, half, base_offset, offset, impedance, cell, radius, stribeck_speed,
+              exponential):
+    """The Coulomb junction (``coulomb_junction``) at node j, in place on the invariants that meet there (ring
+    slots ``down`` and ``up``): D_out = U_in + 2 Z v and U_out = D_in - 2 Z v, the stored rows shifted by
+    ``offset`` (the axial weight G_N; 0 for torsion). The axial force there is f = half (D_in + U_in) + base_j
+    + base_offset (the axial mode reads it off its own waves, half = 1/2; torsion, half = 0, gets it
+    interpolated in its base row); the tension -f sets the normal force, the other mode's speed the share of
+    the wall force."""
+    inverse_2z = 0.5 / impedance
+    down_in, up_in = flat[rows[DOWNS] + down], flat[rows[UPS] + up]
+    force = half * (down_in + up_in) + flat[rows[BASES] + j] + base_offset
+    imbalance = down_in - up_in + offset
+    slide = radius * imbalance * inverse_2z  # the free sliding speed of this mode at the contact
+    other = flat[rows[OTHERS] + j]
+    sliding2 = other * other + slide * slide
+    # n dx (r_c) times this mode's share |slide|/u of the wall force (all of it at rest): one square root
+    share2 = slide * slide / sliding2 if sliding2 > 0.0 else 1.0
+    squared = normal_force_squared(flat[rows[WEIGHTS] + j], flat[rows[BENDS] + j], flat[rows[CURVATURES] + j], -force)
+    capacity = cell * math.sqrt(squared * share2)
+    v = coulomb_junction(imbalance, inverse_2z, capacity, flat[rows[STATICS] + j], flat[rows[KINETICS] + j], radius,
+                         other, stribeck_speed, exponential)
+    flat[rows[DOWNS] + down] = up_in - offset + 2.0 * impedance * v
+    flat[rows[UPS] + up] = down_in + offset - 2.0 * impedance * v
+    flat[rows[SPEEDS] + j], flat[rows[FORCES] + j] = v, force
+
+
 @njit(**JIT)
-def wall_junctions(pipe, row_down, row_up, speed_row, force_row, other_row, terms, friction, nodes, mask, step,
-                   impedance, cell, radius, offset, stribeck_speed, exponential):
-    """The Coulomb junction (``coulomb_junction``) at every interior node of one pipe mode, in place on its
-    invariants: D_out = U_in + 2 Z v and U_out = D_in - 2 Z v, the stored rows shifted by ``offset`` (the
-    axial weight G_N; 0 for torsion). The node's normal force comes from the tension -f of ``force_row``, its
-    share of the wall force from the other mode's speed in ``other_row``. In runs of nodes whose ring slots
-    are contiguous, as ``pipe_losses``."""
-    downs, ups, speeds, forces, others = pipe[row_down], pipe[row_up], pipe[speed_row], pipe[force_row], pipe[other_row]
-    weight, bend, curvature, static, kinetic = pipe[terms], pipe[terms + 1], pipe[terms + 2], pipe[friction], pipe[friction + 1]
-    inverse_2z, two_z = 0.5 / impedance, 2.0 * impedance
-    node = 1
+def wall_run(flat, rows, down, up, node, run, half, base_offset, offset, impedance, cell, radius, stribeck_speed,
+             exponential):
+    """``wall_node`` over a run of nodes from ``node`` whose ring slots are contiguous from ``down`` and ``up``,
+    one loop per friction law, so that the step law's loop vectorises."""
+    down, up, node = np.uint64(down), np.uint64(up), np.uint64(node)  # unsigned: indices with no wraparound
+    if exponential:
+        for k in range(np.uint64(run)):
+            wall_node(flat, rows, down + k, up + k, node + k, half, base_offset, offset, impedance, cell, radius,
+                      stribeck_speed, True)
+    else:
+        for k in range(np.uint64(run)):
+            wall_node(flat, rows, down + k, up + k, node + k, half, base_offset, offset, impedance, cell, radius,
+                      stribeck_speed, False)
+
+
+@njit(**JIT)
+def wall_junctions(flat, rows, half, base_offset, first, nodes, mask, step, impedance, cell, radius, offset,
+                   stribeck_speed, exponential):
+    """``wall_run`` at the interior nodes of one pipe mode (``rows``, see ``mode_rows``) from ``first`` on, in
+    runs of nodes whose ring slots are contiguous (as ``pipe_losses``)."""
+    node = first
     while node < nodes:
         down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
         run = min(nodes - node, mask + 1 - down, mask + 1 - up)
-        going_down, going_up = downs[down:down + run], ups[up:up + run]
-        for k in range(run):
-            j = node + k
-            down_in, up_in = going_down[k], going_up[k]
-            imbalance = down_in - up_in + offset
-            slide = radius * imbalance * inverse_2z  # the free sliding speed of this mode at the contact
-            other = others[j]
-            sliding2 = other * other + slide * slide
-            share = abs(slide) / math.sqrt(sliding2) if sliding2 > 0.0 else 1.0
-            capacity = normal_force(weight[j], bend[j], curvature[j], -forces[j]) * cell * share
-            v = coulomb_junction(imbalance, inverse_2z, capacity, static[j], kinetic[j], radius, other,
-                                 stribeck_speed, exponential)
-            going_down[k] = up_in - offset + two_z * v
-            going_up[k] = down_in + offset - two_z * v
-            speeds[j] = v
+        wall_run(flat, rows, down, up, node, run, half, base_offset, offset, impedance, cell, radius, stribeck_speed,
+                 exponential)
         node += run
 
 
@@ -333,41 +385,48 @@ def bha_wall(p, tension, v, omega):
 
 @njit(**STEP)
 def interpolated(row, position, last):
-    """``row`` (indexed by node 0..last) at a fractional node ``position``."""
-    node = int(position)
-    if node >= last:
-        return row[last]
-    return row[node] + (position - node) * (row[node + 1] - row[node])
+    """``row`` (indexed by node 0..last) at a fractional node ``position`` (``row[last]`` past the end)."""
+    node = min(int(position), last - 1)
+    return row[node] + min(position - node, 1.0) * (row[node + 1] - row[node])
 
 
 @njit(**JIT)
-def wall_friction(p, pipe, step):
-    """Coulomb friction of the wall at every interior node of both pipe modes (``wall_junctions``).
+def interpolate_onto(flat, target, row, below, fraction, first, nodes, scale):
+    """The flat pipe's row ``target`` at node j = scale * its row ``row`` at the depth of node j of another grid,
+    for j in first..nodes-1: between that grid's nodes below_j and below_j + 1, fraction_j of the way (rows of
+    constants, see Stepper; all rows given by their offsets)."""
+    target, row, below, fraction = np.uint64(target), np.uint64(row), np.uint64(below), np.uint64(fraction)
+    for node in range(np.uint64(first), np.uint64(nodes)):  # unsigned: indices with no wraparound
+        i = row + np.uint64(flat[below + node])
+        flat[target + node] = scale * (flat[i] + flat[fraction + node] * (flat[i + np.uint64(1)] - flat[i]))
+
+
+@njit(**JIT)
+def wall_friction(p, flat, torsion, axial, step):
+    """Coulomb friction of the wall at the interior nodes of both pipe modes (``wall_junctions``; the flat pipe
+    and each mode's rows from ``mode_rows``).
 
     The normal force comes from the tension of the axial grid; for coupled friction the other mode's speed
     at that depth sets the direction of the sliding velocity. Torsion takes the axial state of the last
     step (interpolated onto its nodes), the axial mode its own tension and the torsional speeds just
     resolved. The stored axial invariants are shifted by the weight picked up (see ``advance``): the real
-    D_a - U_a is stored D - U + G_N, and f = (D_a + U_a)/2 = (stored D + U)/2 + G_j - G_N/2."""
+    D_a - U_a is stored D - U + G_N, and f = (D_a + U_a)/2 = (stored D + U)/2 + G_j - G_N/2.
+    Above the first node that touches the wall (a vertical top) the pipe is lossless transport: junctions
+    there would pass the waves through unchanged, so they are not resolved, nor their rows kept."""
     nodes_t, nodes_a, mask = int(p[P_NODES_T]), int(p[P_NODES_A]), int(p[P_PIPE_MASK])
     gravity, coupled, r_c = p[P_PIPE_GRAVITY], p[P_COUPLED] != 0.0, p[P_CONTACT_RADIUS]
-    exponential, u_c, t_to_a, a_to_t = p[P_EXPONENTIAL] != 0.0, p[P_STRIBECK], p[P_T_TO_A], p[P_A_TO_T]
-    forces, axial_speeds, speeds = pipe[FORCE_A], pipe[SPEED_A], pipe[SPEED_T]
-    forces_t, others_t, others_a = pipe[FORCE_AT_T], pipe[OTHER_T], pipe[OTHER_A]
-    for node in range(1, nodes_t):
-        forces_t[node] = interpolated(forces, node * t_to_a, nodes_a)
-        if coupled:
-            others_t[node] = interpolated(axial_speeds, node * t_to_a, nodes_a)
-    wall_junctions(pipe, D_T, U_T, SPEED_T, FORCE_AT_T, OTHER_T, WEIGHT_T, STATIC_T, nodes_t, mask, step,
-                   p[P_Z_T], p[P_TORQUE_CELL], r_c, 0.0, u_c, exponential)
-    downs, ups, shift = pipe[D_A], pipe[U_A], pipe[GRAVITY_A]
-    for node in range(1, nodes_a):
-        forces[node] = 0.5 * (downs[pipe_slot_down(node, step, mask)] + ups[pipe_slot_up(node, step, mask)]) \
-            + shift[node] - 0.5 * gravity
-        if coupled:
-            others_a[node] = r_c * interpolated(speeds, node * a_to_t, nodes_t)
-    wall_junctions(pipe, D_A, U_A, SPEED_A, FORCE_A, OTHER_A, WEIGHT_A, STATIC_A, nodes_a, mask, step,
-                   p[P_Z_A], p[P_FORCE_CELL], 1.0, gravity, u_c, exponential)
+    exponential, u_c = p[P_EXPONENTIAL] != 0.0, p[P_STRIBECK]
+    first_t, first_a = int(p[P_WALL_FIRST_T]), int(p[P_WALL_FIRST_A])
+    interpolate_onto(flat, torsion[BASES], axial[FORCES], torsion[BELOW], torsion[FRACTION], first_t, nodes_t, 1.0)
+    if coupled:
+        interpolate_onto(flat, torsion[OTHERS], axial[SPEEDS], torsion[BELOW], torsion[FRACTION], first_t, nodes_t,
+                         1.0)
+    wall_junctions(flat, torsion, 0.0, 0.0, first_t, nodes_t, mask, step, p[P_Z_T], p[P_TORQUE_CELL], r_c, 0.0, u_c,
+                   exponential)
+    if coupled:
+        interpolate_onto(flat, axial[OTHERS], torsion[SPEEDS], axial[BELOW], axial[FRACTION], first_a, nodes_a, r_c)
+    wall_junctions(flat, axial, 0.5, -0.5 * gravity, first_a, nodes_a, mask, step, p[P_Z_A], p[P_FORCE_CELL], 1.0,
+                   gravity, u_c, exponential)
 
 
 @njit(**STEP)
@@ -554,13 +613,16 @@ def advance(p, s, ring, pipe, steps):
         z_t, z_a, loss_t, loss_a = p[P_Z_T], p[P_Z_A], p[P_LOSS_T], p[P_LOSS_A]
         gravity = p[P_PIPE_GRAVITY]
         bha_weight, submerged_weight, dt_td = p[P_BHA_WEIGHT], p[P_SUBMERGED_WEIGHT], p[P_DT_TD]
+        width, flat = pipe.shape[1], pipe.reshape(pipe.size)
+        torsion = mode_rows(width, D_T, U_T, SPEED_T, FORCE_T, OTHER_T, WEIGHT_T, STATIC_T, FORCE_AT_T, BELOW_T)
+        axial = mode_rows(width, D_A, U_A, SPEED_A, FORCE_A, OTHER_A, WEIGHT_A, STATIC_A, GRAVITY_A, BELOW_A)
         for _ in range(steps):
             if loss_t > 0.0:
                 pipe_losses(pipe, D_T, U_T, nodes_t, mask, step, loss_t, z_t, 0.0)
             if loss_a > 0.0:
                 pipe_losses(pipe, D_A, U_A, nodes_a, mask, step, loss_a, z_a, gravity)
             if on_wall:  # a deviated well: the pipe drags on the wall at every node (docs/wellbore.md)
-                wall_friction(p, pipe, step)
+                wall_friction(p, flat, torsion, axial, step)
             # After this step D and D_a arrive at the BHA (node N) and U and U_a at the top (node 0);
             # the slots they leave free take the new D(0), D_a(0) and U(L), U_a(L).
             arrive_t, top_t = pipe_slot_down(nodes_t, step + 1, mask), pipe_slot_down(0, step + 1, mask)

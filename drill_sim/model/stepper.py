@@ -99,6 +99,12 @@ def cells_per_sector(blades: int, surface_speed: float, dt: float) -> int:
     return min(MAX_CELLS_PER_SECTOR, max(MIN_CELLS_PER_SECTOR, cells))
 
 
+# Columns past the ring in every pipe row: rows a power of two of doubles long would all start at the same
+# offset modulo 4 KiB, and the node loops, which read and write many rows at one node, would stall on the
+# processor's false store-to-load dependences (4K aliasing).
+PIPE_ROW_PADDING = 8
+
+
 def ring_length(slots: int) -> int:
     """The smallest power of two that holds ``slots``: ring slots are then indices masked, not divided."""
     return 1 << max(0, slots - 1).bit_length()
@@ -193,6 +199,7 @@ class Stepper:
         p[k.P_TORQUE_CELL], p[k.P_FORCE_CELL] = radius * grid.torsional_node_length, grid.axial_node_length
         p[k.P_T_TO_A] = grid.torsional_node_length / grid.axial_node_length
         p[k.P_A_TO_T] = grid.axial_node_length / grid.torsional_node_length
+        p[k.P_WALL_FIRST_T], p[k.P_WALL_FIRST_A] = self._first_wall_nodes()
         length = float(params["string.bha_length"])
         middle = np.array([grid.length + 0.5 * length])
         p[k.P_BHA_RADIUS], p[k.P_BHA_LENGTH] = 0.5 * float(params["string.bha_outer_diameter"]), length
@@ -200,6 +207,21 @@ class Stepper:
         p[k.P_BHA_WEIGHT_TERM], p[k.P_BHA_BEND_TERM], p[k.P_BHA_CURVATURE_TERM] = (float(t[0]) for t in terms)
         friction = wall_friction_at(params, middle)
         p[k.P_BHA_STATIC], p[k.P_BHA_KINETIC] = float(friction.static[0]), float(friction.kinetic[0])
+
+    def _first_wall_nodes(self) -> tuple[int, int]:
+        """The first node of each mode that the kernel resolves against the wall: where the path first leaves
+        the vertical (any normal-force term non-zero at a node of either grid), less two nodes of the coarser
+        grid, so that what a touching node reads of the other mode (interpolated) is kept up to date."""
+        grid = self.pipe_grid
+        steps = (grid.torsional_node_length, grid.axial_node_length)
+        touching = []
+        for nodes, step in zip((grid.torsional_nodes, grid.axial_nodes), steps):
+            md = np.arange(nodes + 1) * step
+            terms = normal_force_terms(self.params, self.path.terms(md), grid.weight_per_length)
+            contact = np.flatnonzero(np.any(np.stack(terms) != 0.0, axis=0))
+            touching.append(md[contact[0]] if contact.size else md[-1])
+        depth = min(touching) - 2.0 * max(steps)
+        return tuple(max(1, math.floor(depth / step)) for step in steps)
 
     def _wall_rows(self) -> None:
         """The well at every pipe node: normal-force terms, friction coefficients, the axial weight above."""
@@ -214,6 +236,14 @@ class Stepper:
             pipe[first_friction:first_friction + 2, : nodes + 1] = friction.static, friction.kinetic
             if gravity_row is not None:
                 pipe[gravity_row, : nodes + 1] = grid.weight_per_length * terms.tvd
+        # where each node's depth falls on the other grid, for the kernel's interpolation of the other mode
+        lengths = {k.BELOW_T: (grid.torsional_node_length, grid.axial_node_length, grid.torsional_nodes, grid.axial_nodes),
+                   k.BELOW_A: (grid.axial_node_length, grid.torsional_node_length, grid.axial_nodes, grid.torsional_nodes)}
+        for below_row, (step, other_step, nodes, other_nodes) in lengths.items():
+            position = np.arange(nodes + 1) * (step / other_step)
+            below = np.minimum(np.floor(position), other_nodes - 1)
+            pipe[below_row, : nodes + 1] = below
+            pipe[below_row + 1, : nodes + 1] = np.minimum(position - below, 1.0)  # the last node past the end
 
     def scenario(self, entries: Sequence[ScenarioEntry]) -> Scenario:
         """A scenario's setpoints over time, starting from this run's initial setpoints (an off-bottom start
@@ -280,7 +310,7 @@ class Stepper:
         self.set_applied_weight(float(self.params["surface.wob"]))
         self.surface = ring = np.zeros(int(self.p[k.P_RING_MASK]) + 1)
         grid = self.pipe_grid
-        self.pipe = np.zeros((k.PIPE_ROWS, int(self.p[k.P_PIPE_MASK]) + 1))
+        self.pipe = np.zeros((k.PIPE_ROWS, int(self.p[k.P_PIPE_MASK]) + 1 + PIPE_ROW_PADDING))
         if self.on_wall:
             self._wall_rows()
         initial_state = self.params["sim.initial_state"]
