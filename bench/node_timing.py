@@ -144,26 +144,33 @@ def cpu_share(process: subprocess.Popen, seconds: float) -> float:
     return (cpu_seconds(process.pid) - cpu_start) / (time.monotonic() - wall_start)
 
 
-def against_the_floor(probe: Probe | None, window: float = 10.0) -> None:
-    """The node at real_time_factor 1 and the bare loop, one after the other, over the same window: with
-    ``probe`` subscribed to their outputs, or with no subscriber at all (``probe`` None)."""
-    shares = {}
-    for name, start in (("node", lambda: start_node(1.0)), ("bare loop", start_bare_loop)):
-        process = start()
-        try:
-            if probe is None:
-                time.sleep(3.0)  # started and publishing; nobody listens
-            else:
-                first = len(probe.rpm)
-                probe.wait(lambda: len(probe.rpm) > first + 100, 30.0)
-            shares[name] = cpu_share(process, window)
-        finally:
-            process.send_signal(signal.SIGINT)
-            process.wait(timeout=20)
+FLOOR_ROUNDS = 3  # node and bare loop in turn: this VM's speed drifts by more than the gap being measured
+
+
+def against_the_floor(probe: Probe | None, window: float = 20.0) -> None:
+    """The node at real_time_factor 1 and the bare loop, in turn FLOOR_ROUNDS times over the same window,
+    with ``probe`` subscribed to their outputs or with no subscriber at all (``probe`` None); the median of
+    the rounds' ratios."""
+    shares: dict[str, list[float]] = {"node": [], "bare loop": []}
+    for _ in range(FLOOR_ROUNDS):
+        for name, start in (("node", lambda: start_node(1.0)), ("bare loop", start_bare_loop)):
+            process = start()
+            try:
+                if probe is None:
+                    time.sleep(3.0)  # started and publishing; nobody listens
+                else:
+                    first = len(probe.rpm)
+                    probe.wait(lambda: len(probe.rpm) > first + 100, 30.0)
+                shares[name].append(cpu_share(process, window))
+            finally:
+                process.send_signal(signal.SIGINT)
+                process.wait(timeout=20)
+    node, bare = (np.array(shares[name]) for name in ("node", "bare loop"))
     label = "no subscriber" if probe is None else "one subscriber of every output"
-    print(f"CPU at 100 Hz, {label}: node {100 * shares['node']:.1f} %, bare rclpy loop "
-          f"{100 * shares['bare loop']:.1f} % of one core: the node at {shares['node'] / shares['bare loop']:.2f}x "
-          "the floor (goal <= 1.5x)")
+    print(f"CPU at 100 Hz, {label}: node {100 * np.median(node):.1f} %, bare rclpy loop {100 * np.median(bare):.1f} % "
+          f"of one core (medians): the node at {np.median(node / bare):.2f}x the floor (the median of "
+          f"{FLOOR_ROUNDS} rounds of {window:g} s in turn, {np.min(node / bare):.2f}-{np.max(node / bare):.2f}x; "
+          "goal <= 1.5x)")
 
 
 def sustained(probe: Probe) -> None:

@@ -5,11 +5,14 @@ message, converting it) and come out as an unrelated RuntimeError; a flag cannot
 """
 from __future__ import annotations
 
+import os
 import signal
+import threading
 import time
 
 import rclpy
 from rclpy.executors import Executor
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 SPIN_TIMEOUT = 0.05  # s: the longest a stop request waits for the executor to notice it
@@ -26,6 +29,24 @@ class StopRequest:
 
     def _request(self, signum: int, frame: object) -> None:
         self.requested = True
+
+    def wake(self, node: Node) -> None:
+        """Let a stop request end the executor's wait at once, so that an idle executor need not wake up
+        to look for it: the signal's byte on Python's wakeup fd makes a thread of ours trigger a guard
+        condition of ``node`` (the flag itself is set only when the main thread runs Python again)."""
+        guard = node.create_guard_condition(lambda: None)
+        reader, writer = os.pipe()
+        os.set_blocking(writer, False)
+        signal.set_wakeup_fd(writer)
+
+        def watch() -> None:
+            while os.read(reader, 64):
+                try:
+                    guard.trigger()
+                except Exception:  # the node is already gone: nothing left to wake
+                    return
+
+        threading.Thread(target=watch, name="stop-watch", daemon=True).start()
 
     def spin(self, executor: Executor, until: float | None = None, done=lambda: False,
              period: float = SPIN_TIMEOUT) -> None:

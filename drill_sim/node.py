@@ -66,7 +66,7 @@ from drill_sim.model.scenario import (
     setpoint_limit,
 )
 from drill_sim.model.scenario import ROCK_PROPERTIES
-from drill_sim.model.simulation import SAMPLE_DTYPE, Simulation
+from drill_sim.model.simulation import SAMPLE_DTYPE, Simulation, samples_from_rows
 from drill_sim.model.stepper import MODE_NAMES
 from drill_sim.pacing import Pacer
 from drill_sim.topics import (
@@ -86,7 +86,7 @@ TICK_BLOCK = 64     # samples computed and published per tick at most
 CALLBACK_TURN = 0.001   # s the stepping thread leaves the lock free between ticks
 MAX_SLEEP = 0.05    # s the stepping thread sleeps at most before it looks again (paused, stopping)
 WARN_PERIOD = 2.0   # s between repeats of a throttled warning
-NODE_SPIN_PERIOD = 0.25  # s: an idle executor's wake-ups cost ~0.8 % of a core at 20 a second; Ctrl-C waits this long
+NODE_SPIN_PERIOD = 2.0  # s: a backstop only, a stop request wakes the executor at once (StopRequest.wake)
 OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
 RECORD_BATCH = 0.1  # s (wall) the samples of several ticks wait to go into the bag together
 SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
@@ -283,35 +283,34 @@ class DrillSimNode(Node):
 
     def _run_ticks(self) -> None:
         while not self._stopping.is_set():
-            behind = False
             with self._lock:
+                pacer, done = self.pacer, self.sim.samples_done
+                due = pacer.samples_due(time.monotonic(), self.rate, done)
+                if due > 0:
+                    self._tick(due)
+                    due = pacer.samples_due(time.monotonic(), self.rate, self.sim.samples_done)
+                    if pacer.behind(due) > max(1, self.rate * TICK_BUDGET):
+                        self.overruns += 1  # counted in /diagnostics; the warning waits for a sustained shortfall
                 now = time.monotonic()
-                delay = self.pacer.next_due(now, self.rate, self.sim.samples_done) - now
-                if delay <= 0:
-                    self._tick()
-                    behind = self.pacer.samples_due(time.monotonic(), self.rate, self.sim.samples_done) > 0
+                delay = pacer.next_due(now, self.rate, self.sim.samples_done) - now if due <= 0 else 0.0
             # A plain sleep, not an Event's timed wait: at 100 wake-ups a second the Condition machinery
             # of Event.wait is CPU of its own, and finish() waits at most MAX_SLEEP for the thread.
             if delay > 0:
                 time.sleep(min(delay, MAX_SLEEP))
-            elif behind:
+            elif due > 0:
                 # Behind (or at factor 0) the next tick is due at once; a lock released and taken again
                 # straight away starves the executor's callbacks (setpoints, services, diagnostics).
                 time.sleep(CALLBACK_TURN)
 
-    def _tick(self) -> None:
-        started = time.monotonic()
-        due = self.pacer.samples_due(started, self.rate, self.sim.samples_done)
-        if due <= 0:
-            return
-        # At most TICK_BLOCK samples a tick, published before the next: stepping is cheap, publishing is
-        # not, and the lock must come free for the callbacks every few milliseconds even when behind.
-        samples = self.sim.run(min(TICK_BLOCK, due))
-        if self.pacer.behind(time.monotonic(), self.rate, self.sim.samples_done) > max(1, self.rate * TICK_BUDGET):
-            self.overruns += 1  # counted in /diagnostics; the warning waits for a sustained shortfall
+    def _tick(self, due: int) -> None:
+        """At most TICK_BLOCK of the ``due`` samples, published before the next: stepping is cheap,
+        publishing is not, and the lock must come free for the callbacks every few milliseconds even when
+        behind."""
+        samples = self.sim.run_rows(min(TICK_BLOCK, due))
         self._publish(samples, self.sim.take_profiles())
 
     def _publish(self, samples: np.ndarray, profiles: list[tuple[float, np.ndarray]]) -> None:
+        """``samples``: the kernel's rows (Simulation.run_rows), cast to records only for the bag."""
         applied = self.sim.applied
         self.sim.applied = []
         publishers = self.sample_publishers
@@ -325,7 +324,7 @@ class DrillSimNode(Node):
                 for data in multi_array_batch(label, np.stack([profile[column] for _, profile in profiles])):
                     publisher.publish(data.tobytes())
         if self.recorder is not None:
-            self.recorder.write(samples, applied)
+            self.recorder.write(samples_from_rows(samples), applied)
             self.recorder.write_profiles(profiles)
 
     def _restart_rate_window(self) -> None:
@@ -452,6 +451,7 @@ def main(args: list[str] | None = None) -> int:
         node = DrillSimNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        stop.wake(node)
         stop.spin(executor, period=NODE_SPIN_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

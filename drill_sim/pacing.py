@@ -39,9 +39,10 @@ class Pacer:
             return now
         return self._wall_anchor + ((done + 1) / rate - self._sim_anchor) / self.factor
 
-    def behind(self, now: float, rate: float, done: int) -> int:
-        """Samples the run is behind its target (0 when on time)."""
-        return 0 if self.factor == 0 else self.samples_due(now, rate, done)
+    def behind(self, due: int) -> int:
+        """Samples the run is behind its target, given the samples ``due`` now (0 at factor 0, where every
+        sample is always due)."""
+        return 0 if self.factor == 0 else due
 
     def rebase(self, now: float, sim_time: float, factor: float | None = None) -> None:
         """Continue from ``sim_time`` at ``now`` (new factor, reset): no backlog is carried over."""

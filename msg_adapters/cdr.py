@@ -6,6 +6,7 @@ samples becomes bag payloads without a per-message Python call.
 """
 from __future__ import annotations
 
+import operator
 import struct
 from collections.abc import Iterator
 from functools import lru_cache
@@ -195,17 +196,19 @@ class SampleEncoder:
         # the arguments of a sample are [computed values..., sec, nanosec, constants...]
         first = {"value": 0, "sec": len(self._sources), "nanosec": len(self._sources) + 1,
                  "constant": len(self._sources) + 2}
-        self._order = [first[source] + k for source, k in picks]
+        self._pick = operator.itemgetter(*[first[source] + k for source, k in picks])  # the packing order
         self._constants = constants
 
     def messages(self, samples: np.ndarray) -> Iterator[list[bytes]]:
         """For each sample, the payloads of ``SAMPLE_TOPICS`` in order."""
-        pack, order, sources, constants = self._struct.pack, self._order, self._sources, self._constants
+        pack, pick, sources, constants, bounds = self._struct.pack, self._pick, self._sources, self._constants, self._bounds
         for row in samples.tolist():
             second, nanosecond = divmod(round(row[self._time] * 1e9), 1_000_000_000)  # = stamps_ns: half to even
-            arguments = [row[k] / divisor for k, divisor in sources] + [second, nanosecond] + constants
-            payload = pack(*[arguments[k] for k in order])
-            yield [payload[start:end] for start, end in self._bounds]
+            arguments = [row[k] / divisor for k, divisor in sources]
+            arguments += (second, nanosecond)
+            arguments += constants
+            payload = pack(*pick(arguments))
+            yield [payload[start:end] for start, end in bounds]
 
 
 def multi_array_dtype(label: str, size: int) -> np.dtype:

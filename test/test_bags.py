@@ -194,6 +194,9 @@ def test_the_node_encoder_gives_what_rclpy_serializes_and_the_bag_batch():
         return out
 
     encoder = cdr.SampleEncoder(SAMPLE_DTYPE.names)
+    # the node hands it the kernel's rows, a float per field, not records: the same bytes
+    floats = np.column_stack([rows[name].astype(float) for name in SAMPLE_DTYPE.names])
+    assert list(encoder.messages(floats)) == list(encoder.messages(rows))
     batch = [payload.tobytes() for payload in cdr.sample_payloads(rows)]
     for i, messages in enumerate(encoder.messages(rows)):
         assert len(messages) == len(SAMPLE_TOPICS)

@@ -42,6 +42,39 @@ class AppliedSetpoint:
     value: float
 
 
+def samples_from_rows(rows: np.ndarray) -> np.ndarray:
+    """The kernel's rows (samples x fields, C order) as SAMPLE_DTYPE records: one cast, not a copy per column."""
+    return rows.view(KERNEL_ROW).reshape(len(rows)).astype(SAMPLE_DTYPE)
+
+
+class Scratch:
+    """The kernel's output and setpoint arrays for up to ``samples`` samples a call, made once and reused: the
+    node asks for one sample a tick, where allocating them, and numpy's checks of a structured view, were a
+    quarter of its stepping thread."""
+
+    def __init__(self, samples: int, profile_every: int) -> None:
+        self.samples = samples
+        self.out = np.empty((samples, len(SAMPLE_DTYPE.names)))
+        room = samples // profile_every + 1 if profile_every else 0
+        self.profiles = np.empty((room, kernel.PROFILE_ROWS, kernel.PROFILE_POINTS))
+        self._setpoints = np.empty((2, samples))
+        self._key: tuple[int, float, float] | None = None  # what the views below hold
+        self._views: tuple[np.ndarray, np.ndarray] = (self._setpoints[0, :0], self._setpoints[1, :0])
+
+    def setpoints(self, samples: int, speed: float, weight: float) -> tuple[np.ndarray, np.ndarray]:
+        """Constant setpoint arrays for ``samples`` samples (views of one buffer, grown when needed), filled
+        again only when the count or a setpoint changes (at a node's tick, almost never)."""
+        key = (samples, speed, weight)
+        if key != self._key:
+            if samples > self._setpoints.shape[1]:
+                self._setpoints = np.empty((2, samples))
+            self._views = self._setpoints[0, :samples], self._setpoints[1, :samples]
+            self._views[0][:] = speed
+            self._views[1][:] = weight
+            self._key = key
+        return self._views
+
+
 class Simulation:
     """The stepper plus the sliding metrics and a log of every setpoint applied.
 
@@ -60,6 +93,7 @@ class Simulation:
         self.applied: list[AppliedSetpoint] = []
         self.profiles: list[tuple[float, np.ndarray]] = []  # (time, PROFILE_ROWS x PROFILE_POINTS) not yet taken
         self.samples_done = 0
+        self._scratch = Scratch(1, self.profile_every)
 
     @property
     def time(self) -> float:
@@ -101,24 +135,33 @@ class Simulation:
     def _block(self, speeds: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """One sample per entry of the setpoint arrays, through the kernel."""
         stepper, count = self.stepper, len(speeds)
-        out = np.empty((count, len(SAMPLE_DTYPE.names)))
-        room = count // self.profile_every + 1 if self.profile_every else 0
-        profiles = np.empty((room, kernel.PROFILE_ROWS, kernel.PROFILE_POINTS))
+        if count > self._scratch.samples:
+            self._scratch = Scratch(count, self.profile_every)
+        scratch = self._scratch
+        out = scratch.out[:count]  # the kernel makes a sample per row
         first = self.samples_done
         filled = kernel.run_samples(stepper.p, stepper.s, stepper.surface, stepper.pipe, self.metrics_state,
                                     self.metrics_window, self.metrics_queues, speeds, weights, out,
-                                    self.profile_every, profiles)
+                                    self.profile_every, scratch.profiles)
         self.samples_done += count
         if filled:
             numbers = [n for n in range(first + 1, first + count + 1) if n % self.profile_every == 0]
-            self.profiles += [(out[n - first - 1, 0], profiles[i]) for i, n in enumerate(numbers)]
-        return out.view(KERNEL_ROW).reshape(count).astype(SAMPLE_DTYPE)  # one cast, not a copy per column
+            self.profiles += [(out[n - first - 1, 0], scratch.profiles[i].copy())
+                              for i, n in enumerate(numbers)]
+        return out.copy()
+
+    def run_rows(self, samples: int) -> np.ndarray:
+        """``samples`` output samples at the current setpoints as the kernel's rows (a float per field of
+        SAMPLE_DTYPE, in its order): what the node publishes a tick at a time, without the cast to records
+        (``samples_from_rows``), which was half of a one-sample tick."""
+        stepper = self.stepper
+        return self._block(*self._scratch.setpoints(samples, stepper.surface_speed, stepper.applied_weight))
 
     def run(self, samples: int, scenario: Scenario | None = None) -> np.ndarray:
         """``samples`` output samples; a scenario's setpoints take effect at the sample boundaries."""
         stepper = self.stepper
         if scenario is None:
-            return self._block(np.full(samples, stepper.surface_speed), np.full(samples, stepper.applied_weight))
+            return samples_from_rows(self.run_rows(samples))
         times = (self.samples_done + np.arange(samples)) * stepper.steps_per_sample * stepper.dt
         rpms = scenario.rpm.values(times)
         weights = scenario.applied_weight.values(times)
@@ -155,7 +198,7 @@ class Simulation:
                 self.apply(name, value)
         applied_speeds[start:], applied_weights[start:] = stepper.surface_speed, stepper.applied_weight
         rows.append(self._block(applied_speeds[start:], applied_weights[start:]))
-        return np.concatenate(rows)
+        return samples_from_rows(np.concatenate(rows))
 
     def replay(self, samples: int, setpoints: Sequence[AppliedSetpoint]) -> np.ndarray:
         """``samples`` output samples, applying each logged setpoint at the step it applied before."""
