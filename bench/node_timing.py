@@ -5,8 +5,9 @@
 0. Start to first sample with an empty and with a warm compile cache.
 1. real_time_factor 1, publish_rate 100: wall interval between consecutive bit/rpm messages.
 2. Setpoint-to-output latency: publish an rpm setpoint, wait for surface/rpm to show it.
-3. CPU of the node process over that run, as % of one core (lumped, lumped recording a bag, distributed).
-4. The highest real_time_factor the node sustains with every output published.
+3. CPU of the node process over that run, as % of one core (lumped, lumped recording a bag, distributed,
+   and Well A, its deviated well, without the setpoints).
+4. The highest real_time_factor the node sustains with every output published (default config, Well A).
 5. The node's CPU against the floor: bench/bare_loop.py, a bare rclpy loop publishing the same 18
    serialized messages at 100 Hz, in the same window, with the same subscriber and with none.
 """
@@ -111,8 +112,9 @@ def first_sample(probe: Probe) -> None:
                 node.wait(timeout=20)
 
 
-def real_time(probe: Probe, params: str = "default.yaml", record: str = "") -> None:
-    """``record``: a bag path for the node to record into (none if empty)."""
+def real_time(probe: Probe, params: str = "default.yaml", record: str = "", latency: bool = True) -> None:
+    """``record``: a bag path for the node to record into (none if empty); ``latency``: time rpm setpoints
+    to surface/rpm (an ideal drive: surface/rpm is the setpoint; else ten seconds of output only)."""
     label = f"{params}, recording" if record else params
     node = start_node(1.0, params, record=record)
     try:
@@ -120,17 +122,20 @@ def real_time(probe: Probe, params: str = "default.yaml", record: str = "") -> N
         probe.wait(lambda: probe.setpoint.get_subscription_count() > 0, 10.0)
         cpu_start, wall_start, first = cpu_seconds(node.pid), time.monotonic(), len(probe.rpm)
         latencies = []
-        for trial in range(100):
+        for trial in range(100 if latency else 0):
             value = 60.0 + 0.01 * (trial + 1)
             sent = time.monotonic()
             probe.setpoint.publish(Float64(data=value))
             if probe.wait(lambda: probe.surface and abs(probe.surface[-1][1] - value) < 1e-9, 1.0):
                 latencies.append((probe.surface[-1][0] - sent) * 1e3)
             time.sleep(0.1 + 0.0037 * (trial % 7))
+        if not latency:
+            time.sleep(10.0)
         cpu = (cpu_seconds(node.pid) - cpu_start) / (time.monotonic() - wall_start)
         intervals = np.diff(np.array(probe.rpm[first:])) * 1e3
         print(f"real_time_factor 1, 100 Hz: bit/rpm interval {percentiles(intervals)} ({len(intervals)} intervals)")
-        print(f"setpoint -> surface/rpm latency: {percentiles(np.array(latencies))} ({len(latencies)} of 100 seen)")
+        if latency:
+            print(f"setpoint -> surface/rpm latency: {percentiles(np.array(latencies))} ({len(latencies)} of 100 seen)")
         print(f"node CPU at real_time_factor 1, {label}: {100 * cpu:.1f} % of one core")
     finally:
         node.send_signal(signal.SIGINT)
@@ -173,11 +178,11 @@ def against_the_floor(probe: Probe | None, window: float = 20.0) -> None:
           "goal <= 1.5x)")
 
 
-def sustained(probe: Probe) -> None:
+def sustained(probe: Probe, params: str = "default.yaml") -> None:
     best = 0.0
     for factor in (10, 25, 50, 100, 150, 200, 300, 400, 600):
         probe.clock.clear()
-        node = start_node(float(factor))
+        node = start_node(float(factor), params)
         try:
             probe.wait(lambda: len(probe.clock) > 10, 20.0)
             time.sleep(1.0)
@@ -199,7 +204,8 @@ def sustained(probe: Probe) -> None:
             best = float(factor)
         else:
             break
-    print(f"highest sustained real_time_factor ({len(SAMPLE_TOPICS)} topics at 100 Hz of simulated time): {best:g}")
+    print(f"highest sustained real_time_factor, {params} ({len(SAMPLE_TOPICS)} topics at 100 Hz of simulated time, "
+          f"string profiles at 10 Hz where distributed): {best:g}")
 
 
 def main() -> None:
@@ -214,9 +220,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as bags:
         real_time(probe, record=f"{bags}/run")
     real_time(probe, "default_distributed.yaml")
+    real_time(probe, "well_a.yaml", latency=False)  # a PI drive: surface/rpm follows its setpoint, not equals it
     probe.close()
     probe = Probe("clock_probe", light=True)
     sustained(probe)
+    sustained(probe, "well_a.yaml")
     probe.close()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"{time.strftime('%Y-%m-%d')}")

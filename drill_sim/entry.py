@@ -1,7 +1,8 @@
 """The executables' entry points (setup.py's console_scripts).
 
 Each imports its program with a Ctrl-C handler that ends it quietly with status 130: the imports take a
-second or so at start, and a Ctrl-C then would otherwise print a KeyboardInterrupt traceback. Once
+second or so at start, and a Ctrl-C then would otherwise print a KeyboardInterrupt traceback (or, where the
+handler's exception lands in a callback Python ignores exceptions of, an "Exception ignored" report). Once
 imported, the program's own handling of Ctrl-C applies (a clean stop, the bag closed); a Ctrl-C before it
 takes over ends it quietly with 130 too. A reader that goes away (``| head``) ends any of them silently
 with status 0.
@@ -24,6 +25,14 @@ def _interrupted(signum: int, frame: FrameType | None) -> None:
     raise SystemExit(130)
 
 
+def _quiet_when_interrupted(unraisable: sys.UnraisableHookArgs) -> None:
+    """sys.unraisablehook while importing: what ``_interrupted`` raised inside a callback whose exceptions
+    Python ignores (importlib's module-lock weakref callback) is not reported; the import goes on and the
+    program ends with 130 after it. Anything else is reported as usual."""
+    if not (_INTERRUPTED and isinstance(unraisable.exc_value, SystemExit)):
+        sys.__unraisablehook__(unraisable)
+
+
 def reader_gone() -> int:
     """After a BrokenPipeError on stdout: nothing more to say, and no second error when Python flushes
     stdout at exit. The status of a program whose reader stopped reading: 0."""
@@ -33,7 +42,8 @@ def reader_gone() -> int:
 
 def _program(module: str) -> Callable[[], int]:
     def start() -> int:
-        previous = signal.signal(signal.SIGINT, _interrupted)
+        previous, previous_hook = signal.signal(signal.SIGINT, _interrupted), sys.unraisablehook
+        sys.unraisablehook = _quiet_when_interrupted
         try:
             main = importlib.import_module(module).main
         except Exception:
@@ -42,6 +52,7 @@ def _program(module: str) -> Callable[[], int]:
             raise
         finally:
             signal.signal(signal.SIGINT, previous)
+            sys.unraisablehook = previous_hook
         if _INTERRUPTED:  # a library that caught what interrupted its import (a bare except) and carried on
             return 130
         try:

@@ -267,18 +267,24 @@ def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
     assert pace_first / pace_rest == pytest.approx(1.0, abs=0.2), (pace_first, pace_rest)
 
 
-def test_a_ctrl_c_that_a_library_swallows_while_importing_still_ends_the_program(tmp_path):
-    """A library that catches everything around an import of its own (a bare except) swallows what entry's
-    handler raised, and the program would start with the Ctrl-C lost (fresh-clone runs: drill_sim_record
-    and drill_sim_controller interrupted at 0.3-0.55 s went on spinning). Here the program's module
-    interrupts itself inside such a try; its main must not run."""
+SWALLOWING = {
+    # a library's bare except around an import of its own
+    "bare_except": "try:\n    os.kill(os.getpid(), signal.SIGINT)\n    time.sleep(5)\nexcept:\n    pass\n",
+    # a callback whose exceptions Python ignores, printing "Exception ignored in" with a traceback (importlib's
+    # module-lock weakref callback, a fresh-clone run of drill_sim_record interrupted at 0.6 s)
+    "weakref_callback": "class A:\n    pass\na = A()\nr = weakref.ref(a, lambda _: os.kill(os.getpid(), signal.SIGINT))\n"
+                        "del a\ntime.sleep(0.1)\n",
+}
+
+
+@pytest.mark.parametrize("where", sorted(SWALLOWING))
+def test_a_ctrl_c_that_a_library_swallows_while_importing_still_ends_the_program(tmp_path, where):
+    """What entry's handler raises can be swallowed where it lands: by a bare except (fresh-clone runs:
+    drill_sim_record and drill_sim_controller interrupted at 0.3-0.55 s went on spinning), or by a callback
+    whose exceptions Python reports as ignored. Here the program's module interrupts itself in such a place;
+    its main must not run, and nothing is printed."""
     (tmp_path / "swallowing.py").write_text(
-        "import os, signal, time\n"
-        "try:\n"
-        "    os.kill(os.getpid(), signal.SIGINT)\n"
-        "    time.sleep(5)\n"
-        "except:\n"
-        "    pass\n"
+        "import os, signal, time, weakref\n" + SWALLOWING[where] +
         "def main():\n"
         "    print('main ran')\n"
         "    return 0\n")
