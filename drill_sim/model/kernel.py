@@ -74,8 +74,8 @@ P_STRIBECK = 38         # u_c, m/s
 P_CONTACT_RADIUS = 39   # r_c, m (tool joint)
 P_TORQUE_CELL = 40      # r_c dx_T: friction torque of a torsional node per unit mu n, m^2
 P_FORCE_CELL = 41       # dx_A: friction force of an axial node per unit mu n, m
-P_T_TO_A = 42           # dx_T / dx_A: axial node index of a torsional node's depth, per node
-P_A_TO_T = 43           # dx_A / dx_T
+P_WALL_FIRST_T = 42     # the first torsional node resolved against the wall (above it, no node can touch it)
+P_WALL_FIRST_A = 43     # the same on the axial grid
 P_BHA_RADIUS = 44       # r_b, m
 P_BHA_LENGTH = 45       # L_b, m
 P_BHA_WEIGHT_TERM = 46  # the BHA's normal-force terms at its middle (w_b^2 sin^2, w_b g.dt/ds, kappa^2)
@@ -88,9 +88,7 @@ P_IMPEDANCE_GAIN = 52   # k of z_torque (0: the plain speed loop)
 P_PIPE_IMPEDANCE = 53   # zeta_p, N m s/rad
 P_HIGHPASS_DECAY = 54   # exp(-dt / T_high) of the band-pass's high-pass
 P_LOWPASS_DECAY = 55    # exp(-dt / T_low) of its low-pass
-P_WALL_FIRST_T = 56     # the first torsional node resolved against the wall (above it, no node can touch it)
-P_WALL_FIRST_A = 57     # the same on the axial grid
-P_SIZE = 58
+P_SIZE = 56
 
 # --- s: state of one member --------------------------------------------------------------
 S_STEP = 0              # steps done
@@ -384,10 +382,10 @@ def bha_wall(p, tension, v, omega):
 
 
 @njit(**STEP)
-def interpolated(row, position, last):
-    """``row`` (indexed by node 0..last) at a fractional node ``position`` (``row[last]`` past the end)."""
-    node = min(int(position), last - 1)
-    return row[node] + min(position - node, 1.0) * (row[node + 1] - row[node])
+def between(low, high, fraction):
+    """Linear interpolation ``fraction`` of the way from ``low`` to ``high`` (the other grid's nodes around a
+    node's depth; the rows BELOW_* and FRACTION_* say which and how far)."""
+    return low + fraction * (high - low)
 
 
 @njit(**JIT)
@@ -398,7 +396,7 @@ def interpolate_onto(flat, target, row, below, fraction, first, nodes, scale):
     target, row, below, fraction = np.uint64(target), np.uint64(row), np.uint64(below), np.uint64(fraction)
     for node in range(np.uint64(first), np.uint64(nodes)):  # unsigned: indices with no wraparound
         i = row + np.uint64(flat[below + node])
-        flat[target + node] = scale * (flat[i] + flat[fraction + node] * (flat[i + np.uint64(1)] - flat[i]))
+        flat[target + node] = scale * between(flat[i], flat[i + np.uint64(1)], flat[fraction + node])
 
 
 @njit(**JIT)
@@ -773,7 +771,8 @@ def fill_profile(p, s, pipe, profile):
         down, up = pipe[D_T, pipe_slot_down(node, step, mask)], pipe[U_T, pipe_slot_up(node, step, mask)]
         profile[0, k] = 0.5 * (down + up)
         profile[1, k] = (down - up) / (2.0 * p[P_Z_T])
-        tension = -interpolated(pipe[FORCE_A], node * p[P_T_TO_A], int(p[P_NODES_A]))
+        below = int(pipe[BELOW_T, node])
+        tension = -between(pipe[FORCE_A, below], pipe[FORCE_A, below + 1], pipe[FRACTION_T, node])
         profile[2, k] = normal_force(pipe[WEIGHT_T, node], pipe[BEND_T, node], pipe[CURVATURE_T, node], tension)
 
 

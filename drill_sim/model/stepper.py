@@ -197,9 +197,6 @@ class Stepper:
         p[k.P_STRIBECK] = float(params["wellbore.stribeck_speed"])
         p[k.P_CONTACT_RADIUS] = radius
         p[k.P_TORQUE_CELL], p[k.P_FORCE_CELL] = radius * grid.torsional_node_length, grid.axial_node_length
-        p[k.P_T_TO_A] = grid.torsional_node_length / grid.axial_node_length
-        p[k.P_A_TO_T] = grid.axial_node_length / grid.torsional_node_length
-        p[k.P_WALL_FIRST_T], p[k.P_WALL_FIRST_A] = self._first_wall_nodes()
         length = float(params["string.bha_length"])
         middle = np.array([grid.length + 0.5 * length])
         p[k.P_BHA_RADIUS], p[k.P_BHA_LENGTH] = 0.5 * float(params["string.bha_outer_diameter"]), length
@@ -208,26 +205,15 @@ class Stepper:
         friction = wall_friction_at(params, middle)
         p[k.P_BHA_STATIC], p[k.P_BHA_KINETIC] = float(friction.static[0]), float(friction.kinetic[0])
 
-    def _first_wall_nodes(self) -> tuple[int, int]:
-        """The first node of each mode that the kernel resolves against the wall: where the path first leaves
-        the vertical (any normal-force term non-zero at a node of either grid), less two nodes of the coarser
-        grid, so that what a touching node reads of the other mode (interpolated) is kept up to date."""
-        grid = self.pipe_grid
-        steps = (grid.torsional_node_length, grid.axial_node_length)
-        touching = []
-        for nodes, step in zip((grid.torsional_nodes, grid.axial_nodes), steps):
-            md = np.arange(nodes + 1) * step
-            terms = normal_force_terms(self.params, self.path.terms(md), grid.weight_per_length)
-            contact = np.flatnonzero(np.any(np.stack(terms) != 0.0, axis=0))
-            touching.append(md[contact[0]] if contact.size else md[-1])
-        depth = min(touching) - 2.0 * max(steps)
-        return tuple(max(1, math.floor(depth / step)) for step in steps)
-
     def _wall_rows(self) -> None:
-        """The well at every pipe node: normal-force terms, friction coefficients, the axial weight above."""
+        """The well at every pipe node: normal-force terms, friction coefficients, the axial weight above; and
+        the first node of each mode that the kernel resolves against the wall (into ``p``): where the path
+        first leaves the vertical (a normal-force term non-zero at a node of either grid), less two nodes of
+        the coarser grid, so that what a touching node reads of the other mode (interpolated) is up to date."""
         grid, pipe = self.pipe_grid, self.pipe
         modes = ((grid.torsional_nodes, grid.torsional_node_length, k.WEIGHT_T, k.STATIC_T, None),
                  (grid.axial_nodes, grid.axial_node_length, k.WEIGHT_A, k.STATIC_A, k.GRAVITY_A))
+        touching = []
         for nodes, step, first_term, first_friction, gravity_row in modes:
             md = np.arange(nodes + 1) * step
             terms = self.path.terms(md)
@@ -236,7 +222,16 @@ class Stepper:
             pipe[first_friction:first_friction + 2, : nodes + 1] = friction.static, friction.kinetic
             if gravity_row is not None:
                 pipe[gravity_row, : nodes + 1] = grid.weight_per_length * terms.tvd
-        # where each node's depth falls on the other grid, for the kernel's interpolation of the other mode
+            contact = np.flatnonzero(np.any(pipe[first_term:first_term + 3, : nodes + 1] != 0.0, axis=0))
+            touching.append(md[contact[0]] if contact.size else md[-1])
+        steps = (grid.torsional_node_length, grid.axial_node_length)
+        depth = min(touching) - 2.0 * max(steps)
+        self.p[k.P_WALL_FIRST_T], self.p[k.P_WALL_FIRST_A] = (max(1, math.floor(depth / step)) for step in steps)
+
+    def _grid_rows(self) -> None:
+        """Where each node's depth falls on the other grid, for the kernel's interpolation of the other mode
+        (the wall's tension and sliding speed, the normal-force profile)."""
+        grid, pipe = self.pipe_grid, self.pipe
         lengths = {k.BELOW_T: (grid.torsional_node_length, grid.axial_node_length, grid.torsional_nodes, grid.axial_nodes),
                    k.BELOW_A: (grid.axial_node_length, grid.torsional_node_length, grid.axial_nodes, grid.torsional_nodes)}
         for below_row, (step, other_step, nodes, other_nodes) in lengths.items():
@@ -311,6 +306,8 @@ class Stepper:
         self.surface = ring = np.zeros(int(self.p[k.P_RING_MASK]) + 1)
         grid = self.pipe_grid
         self.pipe = np.zeros((k.PIPE_ROWS, int(self.p[k.P_PIPE_MASK]) + 1 + PIPE_ROW_PADDING))
+        if grid is not None:
+            self._grid_rows()
         if self.on_wall:
             self._wall_rows()
         initial_state = self.params["sim.initial_state"]
