@@ -141,10 +141,14 @@ def test_the_rpm_step_through_the_topic_is_the_models_step(driven):
     given the same step at the same sample, and the bit turns faster. Whether the
     bit still sticks depends on the phase the step meets (test_an_rpm_step_may_leave_the_stick_slip_a_ramp_does_not):
     a fresh-clone run had the step applied at 31.2 s and the bit sticking 2 % of the time 20 s later."""
-    twist = [(stamp_ns(m.header.stamp) / 1e9, m.twist.angular.z) for _, m in driven["/bit/twist"]]
-    times, omega = map(np.array, zip(*twist))
+    # judged on the node's own bag, every sample: the client's copy may miss some (a fresh-clone run's client
+    # copy of /bit/twist had 7.9 % of its samples stuck over 10-30 s, where every sample has 18.6 %)
+    recorded = read_samples(driven["bag"]).rows
+    times, omega = recorded["time"], recorded["angular_velocity"]
+    heard = np.array([stamp_ns(m.header.stamp) / 1e9 for _, m in driven["/bit/twist"]])
     before = omega[(times > STEP_TIME - 20) & (times <= STEP_TIME)]
-    assert np.mean(before == 0.0) > 0.1  # stick-slip at 60 rpm, 80 kN
+    assert np.mean(before == 0.0) > 0.1, (np.mean(before == 0.0), len(before),
+                                          np.sum((heard > STEP_TIME - 20) & (heard <= STEP_TIME)))
     with BagReader(driven["bag"]) as reader:
         applied = next(t for info, t, _ in reader.messages() if info.topic == "/surface/rpm_setpoint") * 1e-9
     assert STEP_TIME <= applied < HOOK_TIME - 25
@@ -152,7 +156,6 @@ def test_the_rpm_step_through_the_topic_is_the_models_step(driven):
     offline = sim.run(round(applied * sim.publish_rate))
     sim.apply(RPM, 180.0)
     offline = np.concatenate([offline, sim.run(round((HOOK_TIME - applied) * sim.publish_rate))])
-    recorded = read_samples(driven["bag"]).rows  # the node's own bag: every sample (a client may miss some)
     live = recorded[np.round(recorded["time"], 6) <= HOOK_TIME]
     assert len(live) == len(offline)
     for name in ("angular_velocity", "torque", "surface_torque", "depth_of_cut"):
