@@ -263,8 +263,10 @@ def coulomb_junction(imbalance, inverse_2z, capacity, static, kinetic, radius, o
             speed = math.sqrt(other * other + radius * radius * slip * slip)
             friction = sliding_friction(static, kinetic, speed, stribeck_speed, True)
             slip = max(0.0, gap - friction * capacity) * inverse_2z
-    elif other * other + radius * radius * slip * slip >= stribeck_speed * stribeck_speed:
-        slip = max(0.0, gap - kinetic * capacity) * inverse_2z
+    else:  # both slips at once, then a select: a second pass after the first would lengthen the chain
+        kinetic_slip = max(0.0, gap - kinetic * capacity) * inverse_2z
+        fast = other * other + radius * radius * slip * slip >= stribeck_speed * stribeck_speed
+        slip = kinetic_slip if fast else slip
     return 0.0 if holds else math.copysign(slip, imbalance)
 
 
@@ -312,7 +314,7 @@ def wall_node(flat, rows, down, up, j, half, base_offset, offset, impedance, cel
     flat[rows[SPEEDS] + j], flat[rows[FORCES] + j] = v, force
 
 
-@njit(**JIT)
+@njit(**STEP)
 def wall_run(flat, rows, down, up, node, run, half, base_offset, offset, impedance, cell, radius, stribeck_speed,
              exponential):
     """``wall_node`` over a run of nodes from ``node`` whose ring slots are contiguous from ``down`` and ``up``,
@@ -328,7 +330,7 @@ def wall_run(flat, rows, down, up, node, run, half, base_offset, offset, impedan
                       stribeck_speed, False)
 
 
-@njit(**JIT)
+@njit(**STEP)
 def wall_junctions(flat, rows, half, base_offset, first, nodes, mask, step, impedance, cell, radius, offset,
                    stribeck_speed, exponential):
     """``wall_run`` at the interior nodes of one pipe mode (``rows``, see ``mode_rows``) from ``first`` on, in
@@ -388,15 +390,18 @@ def between(low, high, fraction):
     return low + fraction * (high - low)
 
 
-@njit(**JIT)
-def interpolate_onto(flat, target, row, below, fraction, first, nodes, scale):
-    """The flat pipe's row ``target`` at node j = scale * its row ``row`` at the depth of node j of another grid,
-    for j in first..nodes-1: between that grid's nodes below_j and below_j + 1, fraction_j of the way (rows of
-    constants, see Stepper; all rows given by their offsets)."""
-    target, row, below, fraction = np.uint64(target), np.uint64(row), np.uint64(below), np.uint64(fraction)
+@njit(**STEP)
+def interpolate_onto(flat, targets, rows, below, fraction, first, nodes, scale):
+    """The flat pipe's rows ``targets`` at node j = scale * its rows ``rows`` at the depth of node j of another
+    grid, for j in first..nodes-1: between that grid's nodes below_j and below_j + 1, fraction_j of the way (rows
+    of constants, see Stepper; all rows given by their offsets), in one pass that reads each index and fraction
+    once for all the rows."""
+    below, fraction = np.uint64(below), np.uint64(fraction)
     for node in range(np.uint64(first), np.uint64(nodes)):  # unsigned: indices with no wraparound
-        i = row + np.uint64(flat[below + node])
-        flat[target + node] = scale * between(flat[i], flat[i + np.uint64(1)], flat[fraction + node])
+        i, part = np.uint64(flat[below + node]), flat[fraction + node]
+        for target, row in zip(targets, rows):
+            low = np.uint64(row) + i
+            flat[np.uint64(target) + node] = scale * between(flat[low], flat[low + np.uint64(1)], part)
 
 
 @njit(**JIT)
@@ -410,19 +415,23 @@ def wall_friction(p, flat, torsion, axial, step):
     resolved. The stored axial invariants are shifted by the weight picked up (see ``advance``): the real
     D_a - U_a is stored D - U + G_N, and f = (D_a + U_a)/2 = (stored D + U)/2 + G_j - G_N/2.
     Above the first node that touches the wall (a vertical top) the pipe is lossless transport: junctions
-    there would pass the waves through unchanged, so they are not resolved, nor their rows kept."""
+    there would pass the waves through unchanged, so they are not resolved, nor their rows kept.
+    The parts are inlined here: each call that passed the flat pipe cost two atomic reference counts."""
     nodes_t, nodes_a, mask = int(p[P_NODES_T]), int(p[P_NODES_A]), int(p[P_PIPE_MASK])
     gravity, coupled, r_c = p[P_PIPE_GRAVITY], p[P_COUPLED] != 0.0, p[P_CONTACT_RADIUS]
     exponential, u_c = p[P_EXPONENTIAL] != 0.0, p[P_STRIBECK]
     first_t, first_a = int(p[P_WALL_FIRST_T]), int(p[P_WALL_FIRST_A])
-    interpolate_onto(flat, torsion[BASES], axial[FORCES], torsion[BELOW], torsion[FRACTION], first_t, nodes_t, 1.0)
     if coupled:
-        interpolate_onto(flat, torsion[OTHERS], axial[SPEEDS], torsion[BELOW], torsion[FRACTION], first_t, nodes_t,
-                         1.0)
+        interpolate_onto(flat, (torsion[BASES], torsion[OTHERS]), (axial[FORCES], axial[SPEEDS]), torsion[BELOW],
+                         torsion[FRACTION], first_t, nodes_t, 1.0)
+    else:
+        interpolate_onto(flat, (torsion[BASES],), (axial[FORCES],), torsion[BELOW], torsion[FRACTION], first_t,
+                         nodes_t, 1.0)
     wall_junctions(flat, torsion, 0.0, 0.0, first_t, nodes_t, mask, step, p[P_Z_T], p[P_TORQUE_CELL], r_c, 0.0, u_c,
                    exponential)
     if coupled:
-        interpolate_onto(flat, axial[OTHERS], torsion[SPEEDS], axial[BELOW], axial[FRACTION], first_a, nodes_a, r_c)
+        interpolate_onto(flat, (axial[OTHERS],), (torsion[SPEEDS],), axial[BELOW], axial[FRACTION], first_a, nodes_a,
+                         r_c)
     wall_junctions(flat, axial, 0.5, -0.5 * gravity, first_a, nodes_a, mask, step, p[P_Z_A], p[P_FORCE_CELL], 1.0,
                    gravity, u_c, exponential)
 
