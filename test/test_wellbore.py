@@ -276,23 +276,25 @@ def test_friction_only_takes_energy_and_the_string_comes_to_rest_held_by_it():
 
 
 # --- W7: axial drag ----------------------------------------------------------------------------------------------
-def terminal(name: str, rpm: float, *overrides: str) -> tuple[float, float]:
+def terminal(name: str, rpm: float, *overrides: str) -> tuple[float, float, float, float]:
     """(drag term, speed) of the string sliding down off bottom at 300 kN of its weight, turning at ``rpm``
-    (steadily: kinetic = static friction): W_s - H less the viscous k_a L_p v, at the mean speed of the last 5 s."""
+    (steadily: kinetic = static friction): W_s - H less the viscous k_a L_p v, at the mean speed of the last 5 s;
+    then the mean surface torque of the last 5 s held at the hook (before) and of the last 5 s sliding."""
     params = load_params(config(name), ["sim.bit_clearance=100", "string.pipe_axial_damping=200",
                                         f"surface.rpm={rpm:g}", *overrides])
     sim = Simulation(params)
-    sim.run(2000)
+    held = sim.run(2000)
     sim.apply("wob", 300e3)
     rows = sim.run(2500)
     speed = float(np.mean(rows["rate_of_penetration"][-500:]))
     assert np.ptp(rows["rate_of_penetration"][-500:]) < 0.05 * speed  # terminal
     assert rows["depth"][-1] < 0  # still off bottom
-    return 300e3 - 200 * sim.stepper.pipe_grid.length * speed, speed
+    torques = (float(np.mean(held["surface_torque"][-500:])), float(np.mean(rows["surface_torque"][-500:])))
+    return 300e3 - 200 * sim.stepper.pipe_grid.length * speed, speed, *torques
 
 
 def test_sliding_down_the_drag_balances_the_weight_at_the_terminal_speed():
-    drag, speed = terminal("well_b.yaml", 0)
+    drag, speed, _, _ = terminal("well_b.yaml", 0)
     # weight_only: n = w sin(theta); the pipe's horizontal reach: the arc R (1 - cos 60) + 670 m at 60 deg
     w, w_b = buoyant_weight(0.1465, 0.123, 0.0), buoyant_weight(0.1943, 0.0929, 0.0)
     reach = 1100 / (math.pi / 3) * 0.5 + 670 * math.sin(math.pi / 3)
@@ -306,12 +308,40 @@ EVEN = ("wellbore.open_hole_kinetic_friction=0.3", "wellbore.cased_kinetic_frict
 
 @pytest.mark.parametrize("coupling", ["coupled", "decoupled"])
 def test_turning_the_string_lowers_its_axial_drag_only_with_coupled_friction(coupling):
-    still_drag, still_speed = terminal("well_b.yaml", 0, f"wellbore.friction_coupling={coupling}", *EVEN)
-    turning_drag, turning_speed = terminal("well_b.yaml", 60, f"wellbore.friction_coupling={coupling}", *EVEN)
+    """And sliding lowers its rotating torque: coupled, the wall force opposes (v, r omega), and each component
+    takes its share of it. Well B's normal force is its weight alone, whatever the tension, so sliding scales the
+    pipe's part of the torque held by its share r_c omega / |(v, r_c omega)| at the terminal speed and the BHA's
+    by its own (r_b > r_c: nearer 1): the ratio of the two torques lies between; decoupled, it is 1."""
+    still_drag, still_speed, _, _ = terminal("well_b.yaml", 0, f"wellbore.friction_coupling={coupling}", *EVEN)
+    turning_drag, turning_speed, held_torque, sliding_torque = terminal(
+        "well_b.yaml", 60, f"wellbore.friction_coupling={coupling}", *EVEN)
     if coupling == "coupled":
         assert turning_drag < 0.8 * still_drag
+        pipe, bha = (radius * 2 * math.pi / math.hypot(radius * 2 * math.pi, turning_speed)  # omega: 60 rpm
+                     for radius in (0.1465 / 2, 0.1943 / 2))
+        assert pipe < sliding_torque / held_torque < bha, (pipe, bha, sliding_torque / held_torque)
     else:
         assert turning_speed == pytest.approx(still_speed, rel=1e-9)
+        assert sliding_torque == pytest.approx(held_torque, rel=1e-4)  # the last 5 s: steady to 2e-5
+
+
+@pytest.mark.parametrize("law", ["step", "exponential"])
+def test_torsion_reads_the_axial_speed_only_while_the_axial_mode_moves(law):
+    """Coupled friction: a torsional node slides along (v, r_c omega), v interpolated from the axial grid. Off
+    bottom with the hook held, the wall holds the whole axial mode, v is 0.0 at every node, and the kernel does
+    not read it: a row of NaN where torsion keeps it changes nothing, to the bit (that the share counts v once
+    it slides: test_turning_the_string_lowers_its_axial_drag_only_with_coupled_friction)."""
+    params = load_params(config("well_a.yaml"), ["top_drive.controller=stiff", f"wellbore.friction_law={law}"])
+    clean, poisoned = Stepper(params), Stepper(params)
+    steps = round(1.0 / clean.dt)
+    for stepper in (clean, poisoned):
+        stepper.advance(8 * steps)  # through the break-off
+    assert not np.any(clean.pipe[kernel.SPEED_A]) and np.ptp(clean.pipe[kernel.SPEED_T]) > 1.0
+    poisoned.pipe[kernel.OTHER_T] = np.nan
+    for stepper in (clean, poisoned):
+        stepper.advance(4 * steps)
+    assert np.array_equal(clean.pipe[kernel.SPEED_T], poisoned.pipe[kernel.SPEED_T])
+    assert clean.surface_torque == poisoned.surface_torque and clean.angular_velocity == poisoned.angular_velocity
 
 
 # --- W8: convergence in dt ---------------------------------------------------------------------------------------

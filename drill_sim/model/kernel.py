@@ -125,10 +125,9 @@ WEIGHT_A, BEND_A, CURVATURE_A = 10, 11, 12    # the same at the axial nodes
 STATIC_T, KINETIC_T, STATIC_A, KINETIC_A = 13, 14, 15, 16  # mu_s, mu_k of the wall at each node
 GRAVITY_A = 17                                # G_j: axial weight of the pipe above axial node j, N
 FORCE_AT_T, OTHER_T, OTHER_A = 18, 19, 20     # scratch of each step: f and the other mode's speed at each node
-FORCE_T = 21                                  # f as the torsional junctions used it (a row of its own: no alias)
-BELOW_T, FRACTION_T = 22, 23                  # the other grid's node above each node's depth and how far below it
-BELOW_A, FRACTION_A = 24, 25                  # (as a float), for the interpolation of the other mode's state
-PIPE_ROWS = 26
+BELOW_T, FRACTION_T = 21, 22                  # the other grid's node above each node's depth and how far below it
+BELOW_A, FRACTION_A = 23, 24                  # (as a float), for the interpolation of the other mode's state
+PIPE_ROWS = 25
 SAMPLE_FIELDS = ("time", "torque", "weight", "angular_velocity", "depth_of_cut", "rate_of_penetration", "depth",
                  "surface_torque", "surface_speed", "hook_load", "mode", "severity", "stick_fraction", "mse",
                  "motor_torque", "hook_velocity")
@@ -245,7 +244,8 @@ def sliding_friction(static, kinetic, speed, stribeck_speed, exponential):
 
 @njit(**STEP)
 def coulomb_junction(imbalance, inverse_2z, capacity, static, kinetic, radius, other, stribeck_speed, exponential):
-    """Speed of a massless pipe node between two wave segments under Coulomb friction (docs/wellbore.md numerics).
+    """The change 2 Z v that a massless pipe node between two wave segments makes in the invariants passing it,
+    under Coulomb friction (docs/wellbore.md numerics); v is its speed.
 
     With D_in from above and U_in from below, the free speed is (D_in - U_in)/(2 Z). The node holds (0
     exactly) while the imbalance |D_in - U_in| is within the static capacity mu_s n dx (times r_c for torsion);
@@ -256,18 +256,19 @@ def coulomb_junction(imbalance, inverse_2z, capacity, static, kinetic, radius, o
     ``capacity`` is n dx (r_c) times this mode's share of the wall force; ``other`` the other component of the
     sliding velocity (0 when decoupled). Written without early exits, so that the node loop vectorises."""
     gap = abs(imbalance)
-    holds = gap <= static * capacity
-    slip = max(0.0, gap - static * capacity) * inverse_2z
+    excess = gap - static * capacity  # over the static hold
+    passed = max(0.0, excess)
     if exponential:
         for _ in range(3):
-            speed = math.sqrt(other * other + radius * radius * slip * slip)
+            speed = math.sqrt(other * other + (radius * inverse_2z * passed) ** 2)
             friction = sliding_friction(static, kinetic, speed, stribeck_speed, True)
-            slip = max(0.0, gap - friction * capacity) * inverse_2z
-    else:  # both slips at once, then a select: a second pass after the first would lengthen the chain
-        kinetic_slip = max(0.0, gap - kinetic * capacity) * inverse_2z
-        fast = other * other + radius * radius * slip * slip >= stribeck_speed * stribeck_speed
-        slip = kinetic_slip if fast else slip
-    return 0.0 if holds else math.copysign(slip, imbalance)
+            passed = max(0.0, gap - friction * capacity)
+    else:
+        # u = sqrt(other^2 + (radius excess / 2 Z)^2) reaches u_c where excess^2 >= (u_c^2 - other^2) (2 Z /
+        # radius)^2: a test with no root; both passes at once, then a select
+        fast = excess * excess >= (stribeck_speed * stribeck_speed - other * other) * (1.0 / (radius * inverse_2z)) ** 2
+        passed = max(0.0, gap - kinetic * capacity) if fast else passed
+    return 0.0 if excess <= 0.0 else math.copysign(passed, imbalance)
 
 
 # Where the rows of one mode that its wall junctions use start in the flattened pipe (``advance`` flattens it once
@@ -288,59 +289,73 @@ def mode_rows(width, row_down, row_up, speed_row, force_row, other_row, terms, f
 
 
 @njit(**STEP)
-def wall_node(flat, rows, down, up, j, half, base_offset, offset, impedance, cell, radius, stribeck_speed,
-              exponential):
+def wall_node(flat, rows, down, up, j, half, shift, offset, impedance, cell, radius, stribeck_speed, exponential,
+              moving):
     """The Coulomb junction (``coulomb_junction``) at node j, in place on the invariants that meet there (ring
     slots ``down`` and ``up``): D_out = U_in + 2 Z v and U_out = D_in - 2 Z v, the stored rows shifted by
-    ``offset`` (the axial weight G_N; 0 for torsion). The axial force there is f = half (D_in + U_in) + base_j
-    + base_offset (the axial mode reads it off its own waves, half = 1/2; torsion, half = 0, gets it
-    interpolated in its base row); the tension -f sets the normal force, the other mode's speed the share of
-    the wall force."""
+    ``offset`` (the axial weight G_N; 0 for torsion). The axial force there is f = base_j - shift + half (D_in +
+    U_in) (the axial mode reads it off its own waves, half = 1/2; torsion, half = 0, gets it interpolated in its
+    base row, and keeps no row of it); the tension -f sets the normal force, the other mode's speed the share of
+    the wall force. Where the other mode is not ``moving`` at all, its row is not read and the share is 1.
+    Each mode's half, shift and offset are constants where it is inlined: the compiler drops the terms of a 0
+    (subtracted zeros are exact, added ones are not, since -0 + 0 = +0) and the branches on half."""
     inverse_2z = 0.5 / impedance
     down_in, up_in = flat[rows[DOWNS] + down], flat[rows[UPS] + up]
-    force = half * (down_in + up_in) + flat[rows[BASES] + j] + base_offset
-    imbalance = down_in - up_in + offset
-    slide = radius * imbalance * inverse_2z  # the free sliding speed of this mode at the contact
-    other = flat[rows[OTHERS] + j]
-    sliding2 = other * other + slide * slide
-    # n dx (r_c) times this mode's share |slide|/u of the wall force (all of it at rest): one square root
-    share2 = slide * slide / sliding2 if sliding2 > 0.0 else 1.0
+    force = flat[rows[BASES] + j] - shift
+    if half != 0.0:
+        force += half * (down_in + up_in)
+    rising = up_in - offset
+    imbalance = down_in - rising
+    slide = imbalance * (radius * inverse_2z)  # the free sliding speed of this mode at the contact
+    other, share2 = 0.0, 1.0
+    if moving:
+        other = flat[rows[OTHERS] + j]
+        sliding2 = other * other + slide * slide
+        # n dx (r_c) times this mode's share |slide|/u of the wall force (all of it at rest): one square root
+        share2 = slide * slide / sliding2 if sliding2 > 0.0 else 1.0
     squared = normal_force_squared(flat[rows[WEIGHTS] + j], flat[rows[BENDS] + j], flat[rows[CURVATURES] + j], -force)
     capacity = cell * math.sqrt(squared * share2)
-    v = coulomb_junction(imbalance, inverse_2z, capacity, flat[rows[STATICS] + j], flat[rows[KINETICS] + j], radius,
-                         other, stribeck_speed, exponential)
-    flat[rows[DOWNS] + down] = up_in - offset + 2.0 * impedance * v
-    flat[rows[UPS] + up] = down_in + offset - 2.0 * impedance * v
-    flat[rows[SPEEDS] + j], flat[rows[FORCES] + j] = v, force
+    change = coulomb_junction(imbalance, inverse_2z, capacity, flat[rows[STATICS] + j], flat[rows[KINETICS] + j],
+                              radius, other, stribeck_speed, exponential)
+    flat[rows[DOWNS] + down] = rising + change
+    flat[rows[UPS] + up] = down_in - (change - offset)
+    flat[rows[SPEEDS] + j] = change * inverse_2z
+    if half != 0.0:
+        flat[rows[FORCES] + j] = force
 
 
 @njit(**STEP)
-def wall_run(flat, rows, down, up, node, run, half, base_offset, offset, impedance, cell, radius, stribeck_speed,
-             exponential):
+def wall_run(flat, rows, down, up, node, run, half, shift, offset, impedance, cell, radius, stribeck_speed,
+             exponential, moving):
     """``wall_node`` over a run of nodes from ``node`` whose ring slots are contiguous from ``down`` and ``up``,
-    one loop per friction law, so that the step law's loop vectorises."""
+    one loop per friction law, so that the step law's loop vectorises, and for the step law one whether the
+    other mode moves or not (the shorter loop where it does not)."""
     down, up, node = np.uint64(down), np.uint64(up), np.uint64(node)  # unsigned: indices with no wraparound
     if exponential:
         for k in range(np.uint64(run)):
-            wall_node(flat, rows, down + k, up + k, node + k, half, base_offset, offset, impedance, cell, radius,
-                      stribeck_speed, True)
+            wall_node(flat, rows, down + k, up + k, node + k, half, shift, offset, impedance, cell, radius,
+                      stribeck_speed, True, moving)
+    elif moving:
+        for k in range(np.uint64(run)):
+            wall_node(flat, rows, down + k, up + k, node + k, half, shift, offset, impedance, cell, radius,
+                      stribeck_speed, False, True)
     else:
         for k in range(np.uint64(run)):
-            wall_node(flat, rows, down + k, up + k, node + k, half, base_offset, offset, impedance, cell, radius,
-                      stribeck_speed, False)
+            wall_node(flat, rows, down + k, up + k, node + k, half, shift, offset, impedance, cell, radius,
+                      stribeck_speed, False, False)
 
 
 @njit(**STEP)
-def wall_junctions(flat, rows, half, base_offset, first, nodes, mask, step, impedance, cell, radius, offset,
-                   stribeck_speed, exponential):
+def wall_junctions(flat, rows, half, shift, first, nodes, mask, step, impedance, cell, radius, offset,
+                   stribeck_speed, exponential, moving):
     """``wall_run`` at the interior nodes of one pipe mode (``rows``, see ``mode_rows``) from ``first`` on, in
     runs of nodes whose ring slots are contiguous (as ``pipe_losses``)."""
     node = first
     while node < nodes:
         down, up = pipe_slot_down(node, step, mask), pipe_slot_up(node, step, mask)
         run = min(nodes - node, mask + 1 - down, mask + 1 - up)
-        wall_run(flat, rows, down, up, node, run, half, base_offset, offset, impedance, cell, radius, stribeck_speed,
-                 exponential)
+        wall_run(flat, rows, down, up, node, run, half, shift, offset, impedance, cell, radius, stribeck_speed,
+                 exponential, moving)
         node += run
 
 
@@ -404,6 +419,16 @@ def interpolate_onto(flat, targets, rows, below, fraction, first, nodes, scale):
             flat[np.uint64(target) + node] = scale * between(flat[low], flat[low + np.uint64(1)], part)
 
 
+@njit(**STEP)
+def at_rest(flat, speeds, first, last):
+    """Whether the flat pipe's row ``speeds`` (an offset) is 0 at every node from first to last (a scan with no
+    early exit, which vectorises)."""
+    moving = False
+    for node in range(np.uint64(first), np.uint64(last) + np.uint64(1)):
+        moving |= flat[speeds + node] != 0.0
+    return not moving
+
+
 @njit(**JIT)
 def wall_friction(p, flat, torsion, axial, step):
     """Coulomb friction of the wall at the interior nodes of both pipe modes (``wall_junctions``; the flat pipe
@@ -415,26 +440,29 @@ def wall_friction(p, flat, torsion, axial, step):
     resolved. The stored axial invariants are shifted by the weight picked up (see ``advance``): the real
     D_a - U_a is stored D - U + G_N, and f = (D_a + U_a)/2 = (stored D + U)/2 + G_j - G_N/2.
     Above the first node that touches the wall (a vertical top) the pipe is lossless transport: junctions
-    there would pass the waves through unchanged, so they are not resolved, nor their rows kept.
-    The parts are inlined here: each call that passed the flat pipe cost two atomic reference counts."""
+    there would pass the waves through unchanged, so they are not resolved, nor their rows kept. While the
+    wall holds the whole axial mode (the hook held off bottom), torsion slides along its own direction alone:
+    the axial speed is not interpolated and the share is 1 without a division (the same numbers). The parts
+    are inlined here: each call that passed the flat pipe cost two atomic reference counts."""
     nodes_t, nodes_a, mask = int(p[P_NODES_T]), int(p[P_NODES_A]), int(p[P_PIPE_MASK])
     gravity, coupled, r_c = p[P_PIPE_GRAVITY], p[P_COUPLED] != 0.0, p[P_CONTACT_RADIUS]
     exponential, u_c = p[P_EXPONENTIAL] != 0.0, p[P_STRIBECK]
     first_t, first_a = int(p[P_WALL_FIRST_T]), int(p[P_WALL_FIRST_A])
-    if coupled:
+    read_from = int(flat[torsion[BELOW] + np.uint64(first_t)])  # the first axial node that torsion reads
+    axial_moves = coupled and not at_rest(flat, axial[SPEEDS], read_from, nodes_a)
+    if axial_moves:
         interpolate_onto(flat, (torsion[BASES], torsion[OTHERS]), (axial[FORCES], axial[SPEEDS]), torsion[BELOW],
                          torsion[FRACTION], first_t, nodes_t, 1.0)
     else:
         interpolate_onto(flat, (torsion[BASES],), (axial[FORCES],), torsion[BELOW], torsion[FRACTION], first_t,
                          nodes_t, 1.0)
     wall_junctions(flat, torsion, 0.0, 0.0, first_t, nodes_t, mask, step, p[P_Z_T], p[P_TORQUE_CELL], r_c, 0.0, u_c,
-                   exponential)
+                   exponential, axial_moves)
     if coupled:
         interpolate_onto(flat, (axial[OTHERS],), (torsion[SPEEDS],), axial[BELOW], axial[FRACTION], first_a, nodes_a,
                          r_c)
-    wall_junctions(flat, axial, 0.5, -0.5 * gravity, first_a, nodes_a, mask, step, p[P_Z_A], p[P_FORCE_CELL], 1.0,
-                   gravity, u_c, exponential)
-
+    wall_junctions(flat, axial, 0.5, 0.5 * gravity, first_a, nodes_a, mask, step, p[P_Z_A], p[P_FORCE_CELL], 1.0,
+                   gravity, u_c, exponential, coupled)
 
 @njit(**STEP)
 def bit_rock(cut_w, cut_t, flat_w, flat_t, d):
@@ -621,7 +649,8 @@ def advance(p, s, ring, pipe, steps):
         gravity = p[P_PIPE_GRAVITY]
         bha_weight, submerged_weight, dt_td = p[P_BHA_WEIGHT], p[P_SUBMERGED_WEIGHT], p[P_DT_TD]
         width, flat = pipe.shape[1], pipe.reshape(pipe.size)
-        torsion = mode_rows(width, D_T, U_T, SPEED_T, FORCE_T, OTHER_T, WEIGHT_T, STATIC_T, FORCE_AT_T, BELOW_T)
+        # torsion's force row is its base row: its junctions read f there, interpolated, and write no row of it
+        torsion = mode_rows(width, D_T, U_T, SPEED_T, FORCE_AT_T, OTHER_T, WEIGHT_T, STATIC_T, FORCE_AT_T, BELOW_T)
         axial = mode_rows(width, D_A, U_A, SPEED_A, FORCE_A, OTHER_A, WEIGHT_A, STATIC_A, GRAVITY_A, BELOW_A)
         for _ in range(steps):
             if loss_t > 0.0:
