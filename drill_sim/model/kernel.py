@@ -254,7 +254,8 @@ def coulomb_junction(imbalance, inverse_2z, capacity, static, kinetic, radius, o
     while that keeps u below u_c, else at mu_k; the exponential law takes the slowest speed consistent with
     mu(u) (fixed-point iterations from the static one, which rise monotonically towards it).
     ``capacity`` is n dx (r_c) times this mode's share of the wall force; ``other`` the other component of the
-    sliding velocity (0 when decoupled). Written without early exits, so that the node loop vectorises."""
+    sliding velocity (0 when decoupled, or when the other mode is still). Written without early exits, so that
+    the node loop vectorises."""
     gap = abs(imbalance)
     excess = gap - static * capacity  # over the static hold
     passed = max(0.0, excess)
@@ -463,6 +464,7 @@ def wall_friction(p, flat, torsion, axial, step):
                          r_c)
     wall_junctions(flat, axial, 0.5, 0.5 * gravity, first_a, nodes_a, mask, step, p[P_Z_A], p[P_FORCE_CELL], 1.0,
                    gravity, u_c, exponential, coupled)
+
 
 @njit(**STEP)
 def bit_rock(cut_w, cut_t, flat_w, flat_t, d):
