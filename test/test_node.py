@@ -341,7 +341,7 @@ def test_hook_load_setpoint_shows_in_the_very_next_sample(driven):
 def test_a_short_soak_keeps_pace_memory_and_every_sample_and_the_overrun_warning_waits(tmp_path):
     """A short soak: the node at factor 50 recording a bag for 7 minutes of simulated time keeps up (no
     warning, not even while starting), its memory stays flat after the first minute (within 3 MB; a leak of
-    200 bytes a sample, a fifth of its 18 messages, would add 6 MB; measured 1.1-1.9 MB, the warm-up of the
+    200 bytes a sample, a fifth of its 18 messages, would add 6 MB; measured 1.1-1.3 MB, the warm-up of the
     first minutes: bench/soak.py sees it flat over 10 wall minutes) and the bag holds every sample it published.
     Factor 10000 is beyond reach: a warning after a sustained shortfall, saying what was achieved."""
     client = Client("soak")
@@ -349,9 +349,11 @@ def test_a_short_soak_keeps_pace_memory_and_every_sample_and_the_overrun_warning
     bag = tmp_path / "soak"
     try:
         easy = NodeProcess(tmp_path, "sim.real_time_factor:=50.0", f"record.path:={bag}")
-        # RSS moves by +-2 MB from moment to moment (allocator, DDS buffers): the median of the minute
-        # 360-420 s of simulated time against that of 60-120 s, read every 0.05 s of wall time (a minute is
-        # 1.2 s of wall time: if this process was held up across one, its five readings nearest to it)
+        # RSS swings by 1.5 MB from moment to moment as the bag's chunk buffers come and go (the median of a
+        # minute landed on either side of it: 3.0 MB of "growth" in one run): the least of the minute 360-420 s
+        # of simulated time against the least of 60-120 s, the memory under those buffers, read every 0.05 s
+        # of wall time (a minute is 1.2 s of wall time: if this process was held up across one, its five
+        # readings nearest to it)
         client.wait_for_sim_time(clock, 60.0, 120.0)
         readings = []
         while sim_time(clock) < 420.0:  # 7 minutes in all: more than the 5 s of wall time the warning waits
@@ -359,7 +361,7 @@ def test_a_short_soak_keeps_pace_memory_and_every_sample_and_the_overrun_warning
             time.sleep(0.05)
         first = [rss for at, rss in readings if at < 120.0] or [rss for _, rss in readings[:5]]
         last = [rss for at, rss in readings if at >= 360.0] or [rss for _, rss in readings[-5:]]
-        grown = float(np.median(last) - np.median(first))
+        grown = float(min(last) - min(first))
         assert easy.stop() == 0
         assert "cannot keep up" not in easy.output
         hard = NodeProcess(tmp_path, "sim.real_time_factor:=10000.0")
