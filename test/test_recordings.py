@@ -106,7 +106,7 @@ def test_summary_and_plot_data_agree(both, tmp_path):
 
 
 def test_a_bag_with_some_topics_leaves_the_others_out_and_one_without_any_exits_2(both, tmp_path):
-    bags, _, record = both
+    bags, node, record = both
     partial = tmp_path / "partial"
     nothing = tool("drill_sim_record", "-o", str(tmp_path / "empty"), "--topics", "/nothing", "--duration", "1")
     assert nothing.returncode == 2 and "no publisher of /nothing appeared; not in the bag" in nothing.stderr
@@ -127,10 +127,17 @@ def test_a_bag_with_some_topics_leaves_the_others_out_and_one_without_any_exits_
     rows = read_samples(partial).rows  # on /clock alone: the samples from the recorder's first /clock on
     assert np.isin(np.round(rows["time"], 6), np.round(record.rows["time"], 6)).all()
     assert rows["time"][0] <= record.rows["time"][0] + 1.0  # /clock found within the recorder's start-up
-    # bit/torque is unstamped here and /clock alone gives the samples: lined up by its gaps (where the
-    # recorder also lost /clock messages a stretch can land a sample off: see the README)
+    # bit/torque is unstamped here and /clock alone gives the samples: lined up by its gaps, and what cannot
+    # be told is left out, never placed wrong: every torque placed is the node's at that sample, to the bit.
+    # How much is placed depends on the recorder's lag: at factor 2 the node publishes two samples a tick, its
+    # pauses repeat every second sample, and 0.89 of the samples were placed in most runs, 0.22 in about one
+    # run in three (windows whose neighbours disagree are left out)
     later = np.count_nonzero(record.rows["time"] >= rows["time"][0] - 1e-9)
-    assert len(rows) >= later - 5 and np.isfinite(rows["torque"][1:-1]).mean() > 0.25
+    assert len(rows) >= later - 5
+    placed = np.isfinite(rows["torque"])
+    torque_at = dict(zip(np.round(node.rows["time"], 6), node.rows["torque"]))
+    assert [torque_at[t] for t in np.round(rows["time"][placed], 6)] == list(rows["torque"][placed])
+    assert placed[1:-1].mean() > 0.1
 
 
 def test_a_lost_message_never_shifts_the_messages_around_it():
