@@ -8,7 +8,7 @@ import argparse
 import math
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import replace
 from datetime import timedelta
@@ -37,9 +37,11 @@ from drill_sim.model.lumped import (
     dimensionless_groups,
     steady_state,
 )
+from drill_sim.model.parameters import Value
+from drill_sim.model.rig import M3_S_PER_L_MIN, drill_off_time
 from drill_sim.model.simulation import Simulation
 from drill_sim.report import phase_summaries, summary_line
-from drill_sim.topics import FLOAT64, SAMPLE_TOPICS
+from drill_sim.topics import FLOAT64, sample_topics
 from msg_adapters.cdr import float64_value, sample_payloads
 from msg_adapters.definitions import UnknownMessageType
 
@@ -104,7 +106,7 @@ def cmd_info(args: argparse.Namespace) -> None:
     ]
     if stepper.pipe_grid is not None:
         lines += distributed_info(stepper) + wellbore_info(stepper)
-    lines += drive_info(stepper)
+    lines += drive_info(stepper) + rig_info(stepper)
     print("\n".join(line for line in lines if line))
 
 
@@ -129,6 +131,43 @@ def drive_info(stepper) -> list[str]:
         lines.append(f"  {controller:<13} {tuned.kp:13.6g} {tuned.ki:13.6g} {tuned.impedance_gain:5.3g} "
                      f"{tuned.reflection(frequency):9.4f}   "
                      + " ".join(f"{tuned.reflection(f):.3f}" for f in REFLECTION_TABLE))
+    return lines
+
+
+def rig_info(stepper) -> list[str]:
+    """The drawworks and its autodriller's gains; the mud's path and its pressure losses at surface.flow_rate."""
+    params, hoist, hydraulics = stepper.params, stepper.hoist, stepper.hydraulics
+    lines = []
+    if hoist is not None:
+        lines += [f"drawworks: block within {hoist.max_speed:g} m/s and {hoist.max_acceleration:g} m/s^2; the pipe's "
+                  f"axial stiffness K_a = {hoist.axial_stiffness:.6g} N/m (drill-off time "
+                  f"{drill_off_time(params, hoist.axial_stiffness):.4g} s at {float(params['surface.rpm']) or 60:g} rpm)",
+                  f"  autodriller {params['hoist.controller']}: wob kp = {hoist.wob_kp:.4g} m/s per N, ki = "
+                  f"{hoist.wob_ki:.4g} m/s^2 per N, ROP limit {params['hoist.max_rop']:g} m/h; rop mode stops over "
+                  f"{params['hoist.max_wob']:g} N"]
+    if hydraulics is not None:
+        flow_l_min = float(params["surface.flow_rate"])
+        flow = flow_l_min * M3_S_PER_L_MIN
+        density, n, consistency = (float(params[name]) for name in ("string.mud_density", "mud.flow_index",
+                                                                     "mud.consistency"))
+        pressure, annulus = kernel.hydraulic_losses(stepper.p, flow)
+        low, high = kernel.critical_reynolds(n)
+        lines.append(f"circulation at {flow_l_min:g} L/min (power-law mud n = {n:g}, K = {consistency:g} Pa s^n, "
+                     f"{density:g} kg/m^3): standpipe pressure {pressure / 1e6:.4g} MPa")
+        for section in hydraulics.sections:
+            if section.length <= 0.0:
+                continue
+            loss = kernel.friction_loss(flow, density, n, consistency, section.length, section.diameter, section.area,
+                                        section.annulus)
+            reynolds = kernel.generalized_reynolds(flow, density, n, consistency, section.diameter, section.area,
+                                                   section.annulus) if flow > 0 else 0.0
+            regime = "laminar" if reynolds <= low else "turbulent" if reynolds >= high else "transitional"
+            lines.append(f"  {section.name:<32} {section.length:7.1f} m  Re = {reynolds:9.4g} {regime:<12} "
+                         f"{loss / 1e6:8.4g} MPa")
+        lines.append(f"  {'bit nozzles':<32} {'':9}  {'':29} {hydraulics.nozzle * flow * flow / 1e6:8.4g} MPa")
+        lines.append(f"  ECD at the bit {density + annulus / (kernel.GRAVITY * hydraulics.bit_tvd):.5g} kg/m^3 "
+                     f"(TVD {hydraulics.bit_tvd:.6g} m); pressure time constant V c dp/dQ with V c = "
+                     f"{hydraulics.capacitance:.4g} m^3/Pa")
     return lines
 
 
@@ -309,7 +348,7 @@ def cmd_resimulate(args: argparse.Namespace) -> None:
     with SimulationBagWriter(args.output, params, namespace=run.namespace) as bag:
         bag.write(rows, sim.applied)
         bag.write_profiles(sim.take_profiles())
-    report = compare_outputs(args.bag, rows, run.namespace)
+    report = compare_outputs(args.bag, rows, run.namespace, params)
     identical = all(same == total for _, same, total, _ in report)
     changed = {name: value for name, value in params.items() if run.params.get(name) != value}
     if changed:
@@ -329,15 +368,18 @@ def cmd_resimulate(args: argparse.Namespace) -> None:
         raise Mismatch("the re-run does not reproduce the recorded outputs")
 
 
-def compare_outputs(path: str, rows: np.ndarray, namespace: str) -> list[tuple[str, int, int, float | None]]:
-    """Per sample topic: (topic, samples equal byte for byte, samples, largest Float64 difference)."""
-    recorded: dict[str, list[bytes]] = {t.in_namespace(namespace): [] for t in SAMPLE_TOPICS}
+def compare_outputs(path: str, rows: np.ndarray, namespace: str,
+                    params: Mapping[str, Value]) -> list[tuple[str, int, int, float | None]]:
+    """Per sample topic of the run (``sample_topics``): (topic, samples equal byte for byte, samples, largest Float64
+    difference)."""
+    topics = sample_topics(params)
+    recorded: dict[str, list[bytes]] = {t.in_namespace(namespace): [] for t in topics}
     with BagReader(path) as reader:
         for info, _, data in reader.messages():
             if info.topic in recorded:
                 recorded[info.topic].append(data)
     report = []
-    for topic, payload in zip(SAMPLE_TOPICS, sample_payloads(rows)):
+    for topic, payload in zip(topics, sample_payloads(rows, topics)):
         name = topic.in_namespace(namespace)
         ours = [item.tobytes() for item in payload]
         theirs = recorded[name]

@@ -16,14 +16,18 @@ import yaml
 
 from drill_sim.model.parameters import ParameterError, Value, printable, resolve, validate_value
 from drill_sim.model.survey import survey_problem
-from drill_sim.model.drive import CONTROLLERS
 from drill_sim.model.scenario import (
-    CONTROLLER_PARAMETER,
+    CHOICE_PARAMETERS,
+    MACHINE_SETPOINTS,
+    SLIPS,
     STEPPED,
     SETPOINT_KINDS,
+    ZERO_WOB,
     ScenarioEntry,
     SetpointError,
+    check_machine_setpoint,
     check_setpoint,
+    choice_index,
     setpoint_limit,
 )
 
@@ -193,10 +197,10 @@ def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weigh
         where = f"{path}: entry {number}"
         if not isinstance(item, dict):
             raise ConfigError(f"{where}: expected a mapping like {{t: 40, rpm: 180, ramp: 5}}")
-        unknown = set(item) - {"t", "ramp", *SETPOINT_KINDS, *STEPPED}
+        unknown = set(item) - {"t", "ramp", *SETPOINT_KINDS, *MACHINE_SETPOINTS, *STEPPED}
         if unknown:
             raise ConfigError(f"{where}: unknown key {sorted(map(repr, unknown))[0]}; allowed: t, ramp, "
-                              + ", ".join((*SETPOINT_KINDS, *STEPPED)))
+                              + ", ".join((*SETPOINT_KINDS, *MACHINE_SETPOINTS, *STEPPED)))
         time = _number(item.get("t"), f"{where}: t", 0.0)
         if time < previous:
             raise ConfigError(f"{where}: t = {time:g} is earlier than the entry before ({previous:g})")
@@ -219,9 +223,29 @@ def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weigh
                     value = validate_value(name, item[name])
                 except ParameterError as error:
                     raise ConfigError(f"{where}: {error}") from None
-                steps[name] = float(CONTROLLERS.index(value)) if name == CONTROLLER_PARAMETER else float(value)
+                steps[name] = choice_index(name, value) if name in CHOICE_PARAMETERS else float(value)
+        for kind in MACHINE_SETPOINTS:  # after the parameters: an entry may switch the autodriller, then command
+            if kind in item:
+                steps[kind] = _machine_setpoint(kind, item[kind], where, params)
         entries.append(ScenarioEntry(time, targets, ramp, steps))
     return entries
+
+
+def _machine_setpoint(kind: str, value: Any, where: str, params: Mapping[str, Value]) -> float:
+    """A machine's setpoint of a scenario entry: slips true or false, zero_wob true, the rest numbers in range."""
+    if kind == SLIPS:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: slips: expected true (set) or false (released), got {value!r:.40}")
+        return 1.0 if value else 0.0
+    if kind == ZERO_WOB:
+        if value is not True:
+            raise ConfigError(f"{where}: zero_wob: expected true (tare the surface WOB), got {value!r:.40}")
+        return 1.0
+    number = _number(value, f"{where}: {kind}", None)
+    try:
+        return check_machine_setpoint(kind, number, params)
+    except SetpointError as error:
+        raise ConfigError(f"{where}: {kind}: {error}") from None
 
 
 def _number(value: Any, where: str, minimum: float | None) -> float:

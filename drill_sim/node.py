@@ -32,7 +32,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
-from std_msgs.msg import Float64
+from std_msgs.msg import Bool, Empty, Float64
 from std_srvs.srv import SetBool, Trigger
 
 from drill_sim.arguments import say_error
@@ -54,29 +54,43 @@ from drill_sim.model.parameters import (
     resolve,
     validate_value,
 )
-from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
+from drill_sim.model.drive import CONTROLLER_PARAMETER
 from drill_sim.model.scenario import (
+    AUTODRILLER_PARAMETER,
+    BLOCK_VELOCITY,
+    FLOW,
     HOOK_LOAD,
+    MACHINE_LIMITS,
+    ROCK_PROPERTIES,
+    ROP,
     RPM,
+    SLIPS,
     TORQUE,
     WOB,
+    ZERO_WOB,
     SetpointError,
+    check_machine_setpoint,
     check_setpoint,
+    choice_index,
     clip_torque_setpoint,
     setpoint_limit,
 )
-from drill_sim.model.scenario import ROCK_PROPERTIES
 from drill_sim.model.simulation import SAMPLE_DTYPE, Simulation, samples_from_rows
 from drill_sim.model.stepper import MODE_NAMES
 from drill_sim.pacing import Pacer
 from drill_sim.topics import (
+    BLOCK_VELOCITY_SETPOINT,
     DIAGNOSTICS,
+    FLOW_RATE_SETPOINT,
     HOOK_LOAD_SETPOINT,
     PROFILE_TOPICS,
+    ROP_SETPOINT,
     RPM_SETPOINT,
-    SAMPLE_TOPICS,
+    SLIPS as SLIPS_TOPIC,
     TORQUE_SETPOINT,
     WOB_SETPOINT,
+    ZERO_WOB as ZERO_WOB_TOPIC,
+    sample_topics,
 )
 from msg_adapters.cdr import SampleEncoder, multi_array_batch
 from msg_adapters.ros import QOS, diagnostics, message_class
@@ -89,7 +103,8 @@ WARN_PERIOD = 2.0   # s between repeats of a throttled warning
 NODE_SPIN_PERIOD = 2.0  # s: a backstop only, a stop request wakes the executor at once (StopRequest.wake)
 OVERRUN_WINDOW = 5  # s: the achieved factor must stay below 90 % of the target this long before a warning
 RECORD_BATCH = 0.1  # s (wall) the samples of several ticks wait to go into the bag together
-SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB}
+SETPOINT_PARAMETERS = {"surface.rpm": RPM, "surface.wob": WOB, "surface.flow_rate": FLOW}
+MACHINE_SETPOINTS = ((BLOCK_VELOCITY, BLOCK_VELOCITY_SETPOINT), (ROP, ROP_SETPOINT), (FLOW, FLOW_RATE_SETPOINT))
 
 
 def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
@@ -133,20 +148,27 @@ class DrillSimNode(Node):
         # No QoS-event handlers: each would add a waitable to every executor iteration, and at
         # 100 ticks a second those iterations are most of the node's CPU.
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
-        self.encoder = SampleEncoder(SAMPLE_DTYPE.names)
+        self.topics = sample_topics(self.params)  # the machines' topics where they are modelled
+        self.encoder = SampleEncoder(SAMPLE_DTYPE.names, self.topics)
         self.sample_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS, event_callbacks=quiet)
-                                  for t in SAMPLE_TOPICS]
+                                  for t in self.topics]
         self.profile_publishers = [self.create_publisher(message_class(t.msgtype), t.name, QOS, event_callbacks=quiet)
                                    for t in PROFILE_TOPICS] if self.sim.stepper.distributed else []
         self.diagnostics_publisher = self.create_publisher(message_class(DIAGNOSTICS.msgtype), DIAGNOSTICS.name, QOS,
                                                            event_callbacks=quiet)
-        self.rejected = {RPM: 0, HOOK_LOAD: 0, WOB: 0, TORQUE: 0}
+        self.rejected = {kind: 0 for kind in (RPM, HOOK_LOAD, WOB, TORQUE, BLOCK_VELOCITY, ROP, FLOW, SLIPS, ZERO_WOB)}
         self.clipped_torques = 0
+        quiet_in = SubscriptionEventCallbacks(use_default_callbacks=False)
         for kind, topic in ((RPM, RPM_SETPOINT), (HOOK_LOAD, HOOK_LOAD_SETPOINT), (WOB, WOB_SETPOINT),
-                            (TORQUE, TORQUE_SETPOINT)):
+                            (TORQUE, TORQUE_SETPOINT), *MACHINE_SETPOINTS):
             self.create_subscription(Float64, topic.name,
                                      self._locked(lambda msg, kind=kind: self._on_setpoint(kind, msg.data)), QOS,
-                                     event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+                                     event_callbacks=quiet_in)
+        self.create_subscription(Bool, SLIPS_TOPIC.name,
+                                 self._locked(lambda msg: self._apply(SLIPS, 1.0 if msg.data else 0.0)), QOS,
+                                 event_callbacks=quiet_in)
+        self.create_subscription(Empty, ZERO_WOB_TOPIC.name, self._locked(lambda msg: self._apply(ZERO_WOB, 1.0)),
+                                 QOS, event_callbacks=quiet_in)
         self.create_service(Trigger, "~/reset", self._locked(self._on_reset))
         self.create_service(SetBool, "~/pause", self._locked(self._on_pause))
         self.add_on_set_parameters_callback(self._locked(self._on_set_parameters))
@@ -203,14 +225,17 @@ class DrillSimNode(Node):
         except ParameterError as error:
             return SetParametersResult(successful=False, reason=str(error))
         changed = {name for name in updated if updated[name] != self.params[name]}
+        applied = [(name, float(updated[name])) for name in sorted(changed & {*ROCK_PROPERTIES, *MACHINE_LIMITS})]
+        applied += [(kind, float(updated[name])) for name, kind in SETPOINT_PARAMETERS.items() if name in changed]
+        applied += [(name, choice_index(name, str(updated[name])))
+                    for name in (CONTROLLER_PARAMETER, AUTODRILLER_PARAMETER) if name in changed]
+        for kind, value in applied:  # what the rig cannot take now refuses the whole change
+            problem = self.sim.refusal(kind, value)
+            if problem is not None:
+                return SetParametersResult(successful=False, reason=problem)
         self.params = updated
-        for name in sorted(changed & set(ROCK_PROPERTIES)):
-            self.sim.apply(name, float(updated[name]))
-        for name, kind in SETPOINT_PARAMETERS.items():
-            if name in changed:
-                self.sim.apply(kind, float(updated[name]))
-        if CONTROLLER_PARAMETER in changed:
-            self.sim.apply(CONTROLLER_PARAMETER, float(CONTROLLERS.index(str(updated[CONTROLLER_PARAMETER]))))
+        for kind, value in applied:
+            self.sim.apply(kind, value)
         if "sim.real_time_factor" in changed:
             self.pacer.rebase(time.monotonic(), self.sim.time, float(updated["sim.real_time_factor"]))
             self._restart_rate_window()
@@ -221,14 +246,26 @@ class DrillSimNode(Node):
         if kind == TORQUE:
             self._on_torque_setpoint(value)
             return
-        limit = setpoint_limit(kind, self.params, self.sim.stepper.string.submerged_weight)
         try:
-            check_setpoint(kind, value, limit)
+            if kind in (BLOCK_VELOCITY, ROP, FLOW):
+                check_machine_setpoint(kind, value, self.params)
+            else:
+                check_setpoint(kind, value, setpoint_limit(kind, self.params, self.sim.stepper.string.submerged_weight))
         except SetpointError as error:
-            self.rejected[kind] += 1
-            self._warn(f"rejected_{kind}", f"{error}; keeping the previous value ({self.rejected[kind]} rejected)")
+            self._refuse(kind, error)
             return
-        self.sim.apply(kind, value)
+        self._apply(kind, value)
+
+    def _apply(self, kind: str, value: float) -> None:
+        """A checked input into the simulation, or refused and counted when the rig cannot take it now."""
+        try:
+            self.sim.apply(kind, value)
+        except SetpointError as error:
+            self._refuse(kind, error)
+
+    def _refuse(self, kind: str, error: SetpointError) -> None:
+        self.rejected[kind] += 1
+        self._warn(f"rejected_{kind}", f"{error}; keeping the previous value ({self.rejected[kind]} rejected)")
 
     def _on_torque_setpoint(self, value: float) -> None:
         """A motor-torque command: applied with top_drive.command torque, clipped to the motor limits (and
@@ -357,6 +394,7 @@ class DrillSimNode(Node):
             "rejected_hook_load_setpoints": self.rejected[HOOK_LOAD],
             "rejected_wob_setpoints": self.rejected[WOB],
             "rejected_torque_setpoints": self.rejected[TORQUE],
+            **{f"rejected_{kind}_setpoints": self.rejected[kind] for kind in (BLOCK_VELOCITY, ROP, FLOW, SLIPS, ZERO_WOB)},
             "clipped_torque_setpoints": self.clipped_torques,
             "controller": str(self.params[CONTROLLER_PARAMETER]),
             "stick_slip_severity": self.sim.severity,
@@ -364,6 +402,9 @@ class DrillSimNode(Node):
             "metrics_window_s": METRICS_WINDOW,
             "surface_rpm": stepper.surface_speed * 60 / (2 * math.pi),
             "applied_weight_N": stepper.applied_weight,
+            "surface_wob_N": stepper.surface_wob,
+            "autodriller": str(self.params[AUTODRILLER_PARAMETER]),
+            "slips": bool(stepper.s[kernel.S_SLIPS]),
         }
         message = f"{mode} at t = {self.sim.time:.2f} s" + (", falling behind real time" if behind else "")
         stamp = round(self.sim.time * 1e9)
@@ -395,7 +436,7 @@ class DrillSimNode(Node):
             self.sim.applied = []
             self.recorder.close()
             self.get_logger().info(f"bag {self.recorder.path} closed: {self.published} samples on each of "
-                                   f"{len(SAMPLE_TOPICS)} output topics")
+                                   f"{len(self.topics)} output topics")
             self.recorder = None
             self.bags_written += 1
 
@@ -403,7 +444,7 @@ class DrillSimNode(Node):
         """Stop stepping, close the bag and say how many samples went out."""
         self._stopping.set()
         self._ticker.join(timeout=5.0)
-        self.get_logger().info(f"published {self.published} samples on each of {len(SAMPLE_TOPICS)} output topics, "
+        self.get_logger().info(f"published {self.published} samples on each of {len(self.topics)} output topics, "
                                f"simulated time {self.sim.time:.3f} s")
         self._close_bag()
 

@@ -5,9 +5,12 @@ offline tools use the root namespace.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 FLOAT64 = "std_msgs/msg/Float64"
+BOOL = "std_msgs/msg/Bool"
+EMPTY = "std_msgs/msg/Empty"
 STRING = "std_msgs/msg/String"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
@@ -36,7 +39,17 @@ HOOK_LOAD_SETPOINT = Topic("surface/hook_load_setpoint", FLOAT64, "hook load set
 WOB_SETPOINT = Topic("surface/wob_setpoint", FLOAT64, "applied weight W_o setpoint, N")
 TORQUE_SETPOINT = Topic("surface/torque_setpoint", FLOAT64, "top-drive motor torque command, N*m "
                         "(top_drive.command: torque; clipped to the motor limits)")
-INPUTS = (RPM_SETPOINT, HOOK_LOAD_SETPOINT, WOB_SETPOINT, TORQUE_SETPOINT)
+# The rig's machines (docs/rig.md)
+BLOCK_VELOCITY_SETPOINT = Topic("surface/block_velocity_setpoint", FLOAT64, "block velocity the drawworks follows, "
+                                "m/s, down positive (hoist.controller: none)")
+ROP_SETPOINT = Topic("surface/rop_setpoint", FLOAT64, "rate of penetration of the rop autodriller, m/h")
+FLOW_RATE_SETPOINT = Topic("surface/flow_rate_setpoint", FLOAT64, "pump rate setpoint, L/min")
+SLIPS = Topic("surface/slips", BOOL, "true sets the slips (refused while the block or the top moves), false "
+              "releases them")
+ZERO_WOB = Topic("surface/zero_wob", EMPTY, "tares the surface WOB at the present hook load")
+MACHINE_INPUTS = (BLOCK_VELOCITY_SETPOINT, ROP_SETPOINT, FLOW_RATE_SETPOINT, SLIPS, ZERO_WOB)
+STRING_INPUTS = (RPM_SETPOINT, HOOK_LOAD_SETPOINT, WOB_SETPOINT, TORQUE_SETPOINT)
+INPUTS = (*STRING_INPUTS, *MACHINE_INPUTS)
 
 BIT_TORQUE = Topic("bit/torque", FLOAT64, "torque on bit T, N*m")
 BIT_WEIGHT = Topic("bit/weight", FLOAT64, "weight on bit W, N")
@@ -59,6 +72,19 @@ STICK_SLIP_SEVERITY = Topic("bit/stick_slip_severity", FLOAT64,
                             "(max - min) / (2 mean) of bit speed over the last 20 s")
 STICK_FRACTION = Topic("metrics/stick_fraction", FLOAT64, "fraction of the last 20 s stuck")
 MSE = Topic("metrics/mse", FLOAT64, "mechanical specific energy at the bit over the last 20 s, Pa")
+BLOCK_POSITION = Topic("surface/block_position", FLOAT64, "block position, m below its position at t = 0")
+BLOCK_VELOCITY = Topic("surface/block_velocity", FLOAT64, "block velocity, m/s, down positive")
+SURFACE_WOB = Topic("surface/wob", FLOAT64, "the rig's weight on bit: the hook load tared off bottom "
+                    "(surface/zero_wob), N")
+ON_BOTTOM = Topic("bit/on_bottom", BOOL, "true while the bit touches the rock")
+HOLE_DEPTH = Topic("hole/depth", FLOAT64, "depth of the hole's bottom, the deepest the bit has been, m (same origin "
+                   "as bit/depth)")
+FLOW_RATE = Topic("surface/flow_rate", FLOAT64, "pump rate, L/min")
+STANDPIPE_PRESSURE = Topic("surface/standpipe_pressure", FLOAT64, "standpipe pressure, Pa")
+FLOW_OUT = Topic("surface/flow_out", FLOAT64, "flow out of the well, L/min")
+BIT_ECD = Topic("bit/ecd", FLOAT64, "equivalent circulating density at the bit, kg/m^3")
+DRAWWORKS_TOPICS = (BLOCK_POSITION, BLOCK_VELOCITY, SURFACE_WOB, ON_BOTTOM, HOLE_DEPTH)  # hoist.model: drawworks
+PUMP_TOPICS = (FLOW_RATE, STANDPIPE_PRESSURE, FLOW_OUT, BIT_ECD)                        # pumps.model: hydraulics
 CLOCK = Topic("/clock", CLOCK_TYPE, "simulated time, from 0")
 DIAGNOSTICS = Topic("/diagnostics", DIAGNOSTIC_ARRAY, "1 Hz node status")
 
@@ -75,12 +101,24 @@ RPM_REFERENCE = Topic("controller/rpm_reference", FLOAT64, "reference surface sp
 # Bag only: runtime rock-parameter and controller changes as "name=value", at the simulated time they took effect.
 PARAMETER_CHANGES = Topic("drill_sim/parameter_changes", STRING, "runtime parameter change, name=value")
 
-# Published once per output sample, in this order, in the node and in bags.
-SAMPLE_TOPICS = (
+# Published once per output sample, in this order, in the node and in bags (``sample_topics``: the machines add theirs
+# before /clock).
+STRING_TOPICS = (
     BIT_TORQUE, BIT_WEIGHT, BIT_ANGULAR_VELOCITY, BIT_RPM, BIT_DEPTH_OF_CUT, BIT_ROP, BIT_DEPTH,
     BIT_WRENCH, BIT_TWIST, SURFACE_TORQUE, SURFACE_RPM, SURFACE_HOOK_LOAD,
-    STICK_SLIP_SEVERITY, STICK_FRACTION, MSE, SURFACE_MOTOR_TORQUE, SURFACE_HOOK_VELOCITY, CLOCK,
+    STICK_SLIP_SEVERITY, STICK_FRACTION, MSE, SURFACE_MOTOR_TORQUE, SURFACE_HOOK_VELOCITY,
 )
+SAMPLE_TOPICS = (*STRING_TOPICS, CLOCK)  # the force hook and no pumps
+ALL_SAMPLE_TOPICS = (*STRING_TOPICS, *DRAWWORKS_TOPICS, *PUMP_TOPICS, CLOCK)
+
+
+def sample_topics(params: Mapping[str, object]) -> tuple[Topic, ...]:
+    """The topics a run with ``params`` publishes per sample: the machines' only where they are modelled."""
+    machines = DRAWWORKS_TOPICS if params.get("hoist.model") == "drawworks" else ()
+    machines += PUMP_TOPICS if params.get("pumps.model") == "hydraulics" else ()
+    return (*STRING_TOPICS, *machines, CLOCK)
 
 # Every topic drill_sim bags may hold, in the root namespace.
-BAG_TOPICS = INPUTS + (PARAMETER_CHANGES,) + SAMPLE_TOPICS  # distributed-string bags add PROFILE_TOPICS
+# (the machines' numeric setpoints go in on their topics where the machine is modelled, the slips and the tares as
+# parameter changes; distributed-string bags add PROFILE_TOPICS)
+BAG_TOPICS = STRING_INPUTS + (PARAMETER_CHANGES,) + SAMPLE_TOPICS

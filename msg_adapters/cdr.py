@@ -18,6 +18,7 @@ from drill_sim.topics import (
     BIT_ANGULAR_VELOCITY,
     BIT_DEPTH,
     BIT_DEPTH_OF_CUT,
+    BIT_ECD,
     BIT_FRAME,
     BIT_ROP,
     BIT_RPM,
@@ -25,9 +26,16 @@ from drill_sim.topics import (
     BIT_TWIST,
     BIT_WEIGHT,
     BIT_WRENCH,
+    BLOCK_POSITION,
+    BLOCK_VELOCITY,
     CLOCK,
+    FLOW_OUT,
+    FLOW_RATE,
+    HOLE_DEPTH,
     MSE,
+    ON_BOTTOM,
     SAMPLE_TOPICS,
+    STANDPIPE_PRESSURE,
     STICK_FRACTION,
     STICK_SLIP_SEVERITY,
     SURFACE_HOOK_LOAD,
@@ -35,10 +43,13 @@ from drill_sim.topics import (
     SURFACE_MOTOR_TORQUE,
     SURFACE_RPM,
     SURFACE_TORQUE,
+    SURFACE_WOB,
+    Topic,
 )
 
 ENCAPSULATION = 0x00000100  # bytes 00 01 00 00: CDR little-endian, no options
 FLOAT64 = np.dtype([("cdr", "<u4"), ("data", "<f8")])
+BOOL = np.dtype([("cdr", "<u4"), ("data", "?"), ("pad", "V3")])  # rclpy pads the message to 8 bytes
 CLOCK_DTYPE = np.dtype([("cdr", "<u4"), ("sec", "<i4"), ("nanosec", "<u4")])
 _FLOAT64_STRUCT = struct.Struct("<Id")
 
@@ -72,6 +83,18 @@ def stamped_vectors_dtype(frame_id: str) -> np.dtype:
               ("frame", f"S{length + padding}")]
     fields += [(name, "<f8") for name in ("ax", "ay", "az", "bx", "by", "bz")]
     return np.dtype(fields)
+
+
+def bool_batch(values: np.ndarray) -> np.ndarray:
+    """std_msgs/Bool of each value: true where it is not 0."""
+    out = np.zeros(len(values), dtype=BOOL)
+    out["cdr"] = ENCAPSULATION
+    out["data"] = values != 0.0
+    return out
+
+
+def bool_value(data: bytes) -> bool:
+    return len(data) > 4 and data[4] != 0
 
 
 def float64_batch(values: np.ndarray) -> np.ndarray:
@@ -127,7 +150,17 @@ FLOAT64_FIELDS = {
     MSE: ("mse", 1.0),
     SURFACE_MOTOR_TORQUE: ("motor_torque", 1.0),
     SURFACE_HOOK_VELOCITY: ("hook_velocity", 1.0),
+    BLOCK_POSITION: ("block_position", 1.0),
+    BLOCK_VELOCITY: ("block_velocity", 1.0),
+    SURFACE_WOB: ("surface_wob", 1.0),
+    HOLE_DEPTH: ("hole_depth", 1.0),
+    FLOW_RATE: ("flow_rate", 1.0 / 60000.0),   # m^3/s per L/min
+    STANDPIPE_PRESSURE: ("standpipe_pressure", 1.0),
+    FLOW_OUT: ("flow_out", 1.0 / 60000.0),
+    BIT_ECD: ("ecd", 1.0),
 }
+# Bool sample topics: the field each carries (true where it is not 0).
+BOOL_FIELDS = {ON_BOTTOM: "on_bottom"}
 
 
 # Stamped sample topics: the SAMPLE_DTYPE fields their two z components carry, (force, torque) or (linear, angular).
@@ -137,17 +170,26 @@ STAMPED_FIELDS = {
 }
 
 
-def sample_payloads(samples: np.ndarray) -> list[np.ndarray]:
-    """CDR payloads of every sample topic, in the order of ``SAMPLE_TOPICS``."""
+def sample_payloads(samples: np.ndarray, topics: tuple[Topic, ...] = SAMPLE_TOPICS) -> list[np.ndarray]:
+    """CDR payloads of each of ``topics`` (SAMPLE_TOPICS or ``sample_topics(params)``) for every sample, in order."""
     stamps = stamps_ns(samples["time"])
-    by_topic = {topic: float64_batch(samples[field] / divisor) for topic, (field, divisor) in FLOAT64_FIELDS.items()}
-    for topic, (first, second) in STAMPED_FIELDS.items():
-        by_topic[topic] = stamped_z_batch(stamps, samples[first], samples[second])
-    by_topic[CLOCK] = clock_batch(stamps)
-    return [by_topic[topic] for topic in SAMPLE_TOPICS]
+    payloads = []
+    for topic in topics:
+        if topic in FLOAT64_FIELDS:
+            field, divisor = FLOAT64_FIELDS[topic]
+            payloads.append(float64_batch(samples[field] / divisor))
+        elif topic in BOOL_FIELDS:
+            payloads.append(bool_batch(samples[BOOL_FIELDS[topic]]))
+        elif topic in STAMPED_FIELDS:
+            first, second = STAMPED_FIELDS[topic]
+            payloads.append(stamped_z_batch(stamps, samples[first], samples[second]))
+        else:
+            assert topic == CLOCK, topic
+            payloads.append(clock_batch(stamps))
+    return payloads
 
 
-_STRUCT_CODES = {("u", 4): "I", ("i", 4): "i", ("f", 8): "d"}
+_STRUCT_CODES = {("u", 4): "I", ("i", 4): "i", ("f", 8): "d", ("b", 1): "?"}
 
 
 class SampleEncoder:
@@ -158,10 +200,10 @@ class SampleEncoder:
     constant bytes are taken from ``sample_payloads`` itself, so the two cannot drift apart.
     """
 
-    def __init__(self, names: tuple[str, ...]) -> None:
-        """``names``: the fields of the sample rows, in order (SAMPLE_DTYPE's)."""
+    def __init__(self, names: tuple[str, ...], topics: tuple[Topic, ...] = SAMPLE_TOPICS) -> None:
+        """``names``: the fields of the sample rows, in order (SAMPLE_DTYPE's); ``topics``: what to encode."""
         position = {name: i for i, name in enumerate(names)}
-        templates = sample_payloads(np.zeros(1, dtype=[(name, "f8") for name in names]))
+        templates = sample_payloads(np.zeros(1, dtype=[(name, "f8") for name in names]), topics)
         self._time = position["time"]
         self._sources: list[tuple[int, float]] = []  # (row position, divisor) of each value computed per sample
         constants: list[object] = []
@@ -169,9 +211,11 @@ class SampleEncoder:
         formats = ["<"]
         self._bounds: list[tuple[int, int]] = []
         offset = 0
-        for topic, template in zip(SAMPLE_TOPICS, templates):
+        for topic, template in zip(topics, templates):
             layout = template.dtype
             variable = {"data": FLOAT64_FIELDS[topic]} if topic in FLOAT64_FIELDS else {}
+            if topic in BOOL_FIELDS:
+                variable = {"data": (BOOL_FIELDS[topic], 1.0)}
             if topic in STAMPED_FIELDS:
                 variable = {"az": (STAMPED_FIELDS[topic][0], 1.0), "bz": (STAMPED_FIELDS[topic][1], 1.0)}
             for name in layout.names:
@@ -200,7 +244,7 @@ class SampleEncoder:
         self._constants = constants
 
     def messages(self, samples: np.ndarray) -> Iterator[list[bytes]]:
-        """For each sample, the payloads of ``SAMPLE_TOPICS`` in order."""
+        """For each sample, the payloads of the encoder's topics in order."""
         pack, pick, sources, constants, bounds = self._struct.pack, self._pick, self._sources, self._constants, self._bounds
         for row in samples.tolist():
             second, nanosecond = divmod(round(row[self._time] * 1e9), 1_000_000_000)  # = stamps_ns: half to even

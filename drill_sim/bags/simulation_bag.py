@@ -19,8 +19,18 @@ import numpy as np
 from drill_sim.model import kernel
 from drill_sim.model.lumped import bit_rock_from
 from drill_sim.model.parameters import Value, defaults
-from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
-from drill_sim.model.scenario import HOOK_LOAD, ROCK_PROPERTIES, RPM, TORQUE, WOB
+from drill_sim.model.scenario import (
+    BLOCK_VELOCITY,
+    CHOICE_PARAMETERS,
+    FLOW,
+    HOOK_LOAD,
+    ROP,
+    RPM,
+    TORQUE,
+    WOB,
+    choice_index,
+    choice_name,
+)
 from drill_sim.model.simulation import (
     SAMPLE_DTYPE,
     AppliedSetpoint,
@@ -30,22 +40,29 @@ from drill_sim.topics import (
     BIT_FRAME,
     BIT_RPM,
     BIT_TORQUE,
+    BLOCK_VELOCITY_SETPOINT,
     CLOCK,
+    DRAWWORKS_TOPICS,
+    FLOW_RATE_SETPOINT,
     HOOK_LOAD_SETPOINT,
     PARAMETER_CHANGES,
     PROFILE_TOPICS,
+    PUMP_TOPICS,
+    ROP_SETPOINT,
     RPM_SETPOINT,
     NORMAL_FORCE_PROFILE,
-    SAMPLE_TOPICS,
     SPEED_PROFILE,
     TORQUE_PROFILE,
     TORQUE_SETPOINT,
     WOB_SETPOINT,
     Topic,
+    sample_topics,
 )
 from msg_adapters.cdr import (
+    BOOL_FIELDS,
     FLOAT64_FIELDS,
     STAMPED_FIELDS,
+    bool_value,
     float64_cdr,
     float64_value,
     multi_array_batch,
@@ -62,17 +79,32 @@ from .reader import BagReader
 from .writer import BagWriter
 
 PARAMETERS_METADATA = "drill_sim.parameters"
+# Setpoints the bag keeps on their own topics; every other applied kind (rock, controllers, the machines' limits, the
+# slips, a tare) goes on the parameter-change topic as "name=value". The machines' are there only where they are
+# modelled.
 SETPOINT_TOPICS = {RPM: RPM_SETPOINT, WOB: WOB_SETPOINT, HOOK_LOAD: HOOK_LOAD_SETPOINT, TORQUE: TORQUE_SETPOINT}
+MACHINE_SETPOINT_TOPICS = {BLOCK_VELOCITY: BLOCK_VELOCITY_SETPOINT, ROP: ROP_SETPOINT, FLOW: FLOW_RATE_SETPOINT}
+ALL_SETPOINT_TOPICS = {**SETPOINT_TOPICS, **MACHINE_SETPOINT_TOPICS}
+
+
+def setpoint_topics(params: Mapping[str, Value]) -> dict[str, Topic]:
+    """The setpoint kinds a run with ``params`` keeps on topics of their own."""
+    topics = dict(SETPOINT_TOPICS)
+    if params.get("hoist.model") == "drawworks":
+        topics[BLOCK_VELOCITY], topics[ROP] = BLOCK_VELOCITY_SETPOINT, ROP_SETPOINT
+    if params.get("pumps.model") == "hydraulics":
+        topics[FLOW] = FLOW_RATE_SETPOINT
+    return topics
 
 
 def parameter_change_text(kind: str, value: float) -> str:
     """A runtime parameter change as the bag's string message: "name=value", a controller by its name."""
-    return f"{kind}={CONTROLLERS[int(value)]}" if kind == CONTROLLER_PARAMETER else f"{kind}={value!r}"
+    return f"{kind}={choice_name(kind, value)}" if kind in CHOICE_PARAMETERS else f"{kind}={value!r}"
 
 
 def parameter_change_value(name: str, text: str) -> float:
     """The value ``Simulation.apply`` takes for a "name=value" message of the bag."""
-    return float(CONTROLLERS.index(text)) if name == CONTROLLER_PARAMETER else float(text)
+    return choice_index(name, text) if name in CHOICE_PARAMETERS else float(text)
 
 
 def encode_parameters(params: Mapping[str, Value]) -> dict[str, str]:
@@ -127,9 +159,10 @@ class SimulationBagWriter:
                  batch_period: float = 0.0) -> None:
         self.bag = BagWriter(path, max_bag_size=int(params.get("record.max_bag_size", 0)),
                              max_bag_duration=float(params.get("record.max_bag_duration", 0.0)))
-        self.sample_channels = [self.bag.add_topic(t.in_namespace(namespace), t.msgtype) for t in SAMPLE_TOPICS]
+        self.topics = sample_topics(params)
+        self.sample_channels = [self.bag.add_topic(t.in_namespace(namespace), t.msgtype) for t in self.topics]
         self.setpoint_channels = {kind: self.bag.add_topic(t.in_namespace(namespace), t.msgtype)
-                                  for kind, t in SETPOINT_TOPICS.items()}
+                                  for kind, t in setpoint_topics(params).items()}
         self.parameter_channel = self.bag.add_topic(PARAMETER_CHANGES.in_namespace(namespace), PARAMETER_CHANGES.msgtype)
         self.bag.add_metadata(PARAMETERS_METADATA, encode_parameters(params))
         self.extra_channels: dict[str, int] = {}
@@ -188,11 +221,11 @@ class SimulationBagWriter:
             self._write_samples(samples[done:upto])
             done = max(done, upto)
             log_time = int(stamps_ns(setpoint.time))
-            if setpoint.kind in ROCK_PROPERTIES or setpoint.kind == CONTROLLER_PARAMETER:
+            if setpoint.kind in self.setpoint_channels:
+                self.bag.write(self.setpoint_channels[setpoint.kind], log_time, float64_cdr(setpoint.value))
+            else:
                 self.bag.write(self.parameter_channel, log_time, string_cdr(parameter_change_text(setpoint.kind,
                                                                                                   setpoint.value)))
-            else:
-                self.bag.write(self.setpoint_channels[setpoint.kind], log_time, float64_cdr(setpoint.value))
         self._write_samples(samples[done:])
 
     def _write_profile_rows(self, profiles: Sequence[tuple[float, np.ndarray]]) -> None:
@@ -212,7 +245,7 @@ class SimulationBagWriter:
 
     def _write_samples(self, samples: np.ndarray) -> None:
         if len(samples):
-            self.bag.write_fixed(stamps_ns(samples["time"]), self.sample_channels, sample_payloads(samples))
+            self.bag.write_fixed(stamps_ns(samples["time"]), self.sample_channels, sample_payloads(samples, self.topics))
 
     def close(self) -> None:
         self.write_waiting()
@@ -246,7 +279,7 @@ def _torque_topic(reader: BagReader) -> tuple[str, str]:
 def read_run(path: str | Path) -> RecordedRun:
     """Parameters, applied setpoints (with their steps) and the sample count of a whole simulator bag."""
     with BagReader(path) as reader:
-        suffixes = {"/" + t.name: kind for kind, t in SETPOINT_TOPICS.items()}
+        suffixes = {"/" + t.name: kind for kind, t in ALL_SETPOINT_TOPICS.items()}
         counts: dict[str, int] = {}
         logged = []  # (topic, log time, kind, value); the namespace is known once the topics are
         for info, log_time, data in reader.messages():
@@ -269,7 +302,7 @@ def read_run(path: str | Path) -> RecordedRun:
             raise BagError(reader.path, "not a drill_sim simulator bag: no stored parameters")
         params = stored_parameters(reader)
         torque_topic, namespace = _torque_topic(reader)
-    wanted = {t.in_namespace(namespace) for t in (*SETPOINT_TOPICS.values(), PARAMETER_CHANGES)}
+    wanted = {t.in_namespace(namespace) for t in (*ALL_SETPOINT_TOPICS.values(), PARAMETER_CHANGES)}
     logged = [(log_time, kind, value) for topic, log_time, kind, value in logged if topic in wanted]
     samples = counts.get(torque_topic, 0)
     dt = Simulation(params).stepper.dt
@@ -424,7 +457,9 @@ def read_samples(path: str | Path) -> RecordedSamples:
         stamped = {topic.in_namespace(namespace): pair for topic, pair in STAMPED_FIELDS.items()}
         clock_topic = CLOCK.in_namespace(namespace)
         profile_topics = {topic.in_namespace(namespace): name for topic, name in PROFILE_QUANTITIES.items()}
-        positions = {topic.in_namespace(namespace): position for position, topic in enumerate(SAMPLE_TOPICS)}
+        published_topics = sample_topics(_machines_of(params, {info.topic for info in reader.topics.values()}, namespace))
+        positions = {topic.in_namespace(namespace): position for position, topic in enumerate(published_topics)}
+        flags = {topic.in_namespace(namespace): name for topic, name in BOOL_FIELDS.items()}
         vectors = stamped_vectors_dtype(BIT_FRAME)
         logged: dict[str, list[tuple[int, float, int]]] = {}  # field -> (log time, value, publish time)
         stamps: dict[int, int] = {}  # sample stamp -> earliest log time of its stamped messages
@@ -437,6 +472,9 @@ def read_samples(path: str | Path) -> RecordedSamples:
             spec = fields.get(info.topic)
             if spec is not None:
                 logged.setdefault(spec[0], []).append((log_time, float64_value(data) * spec[1], publish_time))
+                continue
+            if info.topic in flags:
+                logged.setdefault(flags[info.topic], []).append((log_time, float(bool_value(data)), publish_time))
                 continue
             if info.topic in profile_topics:
                 profiles.setdefault(profile_topics[info.topic], []).append((log_time, data))
@@ -464,11 +502,13 @@ def read_samples(path: str | Path) -> RecordedSamples:
         row_of = {round(stamp * 1e-9 * rate): row for row, stamp in enumerate(order)}  # sample number -> row
         stamped = np.sort(np.array([(publish, round(stamp * 1e-9 * rate), position) for publish, stamp, position
                                     in published], dtype=PUBLISHED), order=["publish", "position"])
-        field_positions = {spec[0]: positions[name] for name, spec in fields.items()}
+        field_positions = {spec[0]: positions[name] for name, spec in fields.items() if name in positions}
+        field_positions.update({name: positions[topic] for topic, name in flags.items() if topic in positions})
     sample_log = np.array([stamps[stamp] for stamp in order], dtype=np.int64)
     rows = np.zeros(len(order), dtype=SAMPLE_DTYPE)
     rows["time"] = np.array(order, dtype=np.int64) * 1e-9
     missing = []
+    expected = {field for topic in published_topics for field in _fields_of(topic)}
     for name in SAMPLE_DTYPE.names:
         if name in ("time", "mode"):
             continue
@@ -486,7 +526,7 @@ def read_samples(path: str | Path) -> RecordedSamples:
                 index = align_topic(sample_log, np.array([log for log, _, _ in entries], dtype=np.int64))
             keep = (index >= 0) & (index < len(rows))
             column[index[keep]] = np.array([value for _, value, _ in entries])[keep]
-        else:
+        elif name in expected:
             missing.append(name)
         rows[name] = column
     rows["mode"] = infer_modes(rows, params)
@@ -535,6 +575,25 @@ def _simulator_namespace(reader: BagReader) -> str:
             if info.topic.endswith("/" + suffix):
                 return info.topic[: -len(suffix) - 1] or "/"
     raise BagError(reader.path, "no drill_sim output topics (bit/torque, bit/weight, ...) in this bag")
+
+
+def _machines_of(params: Mapping[str, Value], topics: set[str], namespace: str) -> dict[str, Value]:
+    """``params`` with the machines that the bag's topics show (a recorder's bag stores no parameters)."""
+    machines = dict(params)
+    if any(t.in_namespace(namespace) in topics for t in DRAWWORKS_TOPICS):
+        machines["hoist.model"] = "drawworks"
+    if any(t.in_namespace(namespace) in topics for t in PUMP_TOPICS):
+        machines["pumps.model"] = "hydraulics"
+    return machines
+
+
+def _fields_of(topic: Topic) -> tuple[str, ...]:
+    """The SAMPLE_DTYPE fields a sample topic carries."""
+    if topic in FLOAT64_FIELDS:
+        return (FLOAT64_FIELDS[topic][0],)
+    if topic in BOOL_FIELDS:
+        return (BOOL_FIELDS[topic],)
+    return STAMPED_FIELDS.get(topic, ())
 
 
 def infer_modes(rows: np.ndarray, params: Mapping[str, Value]) -> np.ndarray:

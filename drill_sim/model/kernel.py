@@ -88,7 +88,28 @@ P_IMPEDANCE_GAIN = 52   # k of z_torque (0: the plain speed loop)
 P_PIPE_IMPEDANCE = 53   # zeta_p, N m s/rad
 P_HIGHPASS_DECAY = 54   # exp(-dt / T_high) of the band-pass's high-pass
 P_LOWPASS_DECAY = 55    # exp(-dt / T_low) of its low-pass
-P_SIZE = 56
+# The rig's machines (docs/rig.md)
+P_DRAWWORKS = 56        # 1: the block moves the string's top (hoist.model: drawworks), 0: the hook holds a force
+P_BLOCK_MAX_SPEED = 57  # hoist.max_speed, m/s
+P_BLOCK_MAX_CHANGE = 58  # hoist.max_acceleration dt: the block's largest speed change in one step, m/s
+P_AXIAL_STIFFNESS = 59  # K_a = E A_p / L_p, the lumped string's axial spring between block and BHA, N/m
+P_WOB_KP = 60           # the wob autodriller's PI gains, m/s/N and m/s^2/N
+P_WOB_KI = 61
+P_MAX_ROP = 62          # hoist.max_rop, m/s
+P_MAX_WOB = 63          # hoist.max_wob, N
+P_TOP_MAX_CHANGE = 64   # top_drive.max_acceleration dt: the speed reference's largest change in one step (0: none), rad/s
+P_PUMPS = 65            # 1: circulation (pumps.model: hydraulics)
+P_PUMP_MAX_CHANGE = 66  # pumps.max_acceleration, m^3/s^2
+P_MUD_DENSITY = 67      # rho_m, kg/m^3
+P_FLOW_INDEX = 68       # n of the power-law mud
+P_CONSISTENCY = 69      # K, Pa s^n
+P_NOZZLE = 70           # rho_m / (2 C_d^2 A_n^2): the bit's pressure drop per Q^2, Pa s^2/m^6
+P_CAPACITANCE = 71      # V c: the string's mud volume times its compressibility, m^3/Pa
+P_BIT_TVD = 72          # true vertical depth of the bit, m (ECD)
+P_SECTIONS = 73         # HYDRAULIC_SECTIONS flow sections of SECTION_SIZE values each (length, diameter, area, annulus)
+HYDRAULIC_SECTIONS = 6  # surface lines, pipe bore, BHA bore, annulus at the BHA, at the pipe in open hole, in casing
+SECTION_SIZE = 4
+P_SIZE = P_SECTIONS + HYDRAULIC_SECTIONS * SECTION_SIZE
 
 # --- s: state of one member --------------------------------------------------------------
 S_STEP = 0              # steps done
@@ -113,7 +134,26 @@ S_TORQUE_SETPOINT = 18  # commanded motor torque, N m (top_drive.command: torque
 S_TOP_PREVIOUS = 19     # surface speed one step before, rad/s (z_torque's estimate of dOmega_top/dt)
 S_HIGHPASS = 20         # z_torque: the slow part of the torque estimate, which the high-pass removes, N m
 S_BANDPASS = 21         # z_torque: the band-passed torque estimate, N m
-S_SIZE = 22
+S_OMEGA_REF = 22        # the surface speed reference, the setpoint rate-limited by top_drive.max_acceleration, rad/s
+S_BLOCK_POSITION = 23   # m below its position at t = 0
+S_BLOCK_VELOCITY = 24   # v_b, m/s, down positive
+S_BLOCK_SETPOINT = 25   # the commanded block velocity (hoist.controller: none), m/s
+S_AUTODRILLER = 26      # hoist.controller: AUTODRILLER_NONE, _WOB or _ROP
+S_ROP_SETPOINT = 27     # rop mode's block velocity, m/s
+S_WOB_INTEGRAL = 28     # the wob autodriller's integral of the weight error, N s
+S_SLIPS = 29            # 1 while the slips hold the string's top
+S_STRETCH = 30          # lumped string under the drawworks: the axial spring's stretch, H = K_a stretch, m
+S_HOOK_LOAD = 31        # the hook load H the block carries (0 in slips), N
+S_HOOK_ZERO = 32        # the hook load at which the surface WOB reads 0 (surface/zero_wob), N
+S_HOLE_DEPTH = 33       # the deepest U reached: the hole's bottom, m
+S_FLOW_SETPOINT = 34    # Q_set, m^3/s
+S_FLOW = 35             # the pump rate Q, m^3/s
+S_FLOW_BIT = 36         # the flow leaving the string at the bit Q_bit (= flow out), m^3/s
+S_PRESSURE = 37         # standpipe pressure p = the losses at Q_bit, Pa
+S_ANNULUS_LOSS = 38     # the annulus' share of them, Pa
+S_SIZE = 39
+AUTODRILLER_NONE, AUTODRILLER_WOB, AUTODRILLER_ROP = 0, 1, 2
+GRAVITY = 9.81          # m/s^2 (ECD)
 
 # --- pipe rows and sample columns --------------------------------------------------------
 # Rows 0-3 are ring buffers indexed by slot; the rest are indexed by node (0 at the top). The speed and
@@ -130,7 +170,8 @@ BELOW_A, FRACTION_A = 23, 24                  # (as a float), for the interpolat
 PIPE_ROWS = 25
 SAMPLE_FIELDS = ("time", "torque", "weight", "angular_velocity", "depth_of_cut", "rate_of_penetration", "depth",
                  "surface_torque", "surface_speed", "hook_load", "mode", "severity", "stick_fraction", "mse",
-                 "motor_torque", "hook_velocity")
+                 "motor_torque", "hook_velocity", "block_position", "block_velocity", "surface_wob", "on_bottom",
+                 "hole_depth", "flow_rate", "standpipe_pressure", "flow_out", "ecd")
 PROFILE_POINTS = 64
 PROFILE_ROWS = 3  # torque, speed and wall normal force along the pipe
 
@@ -619,6 +660,121 @@ def pipe_losses(pipe, row_down, row_up, nodes, mask, step, loss, impedance, offs
         node += run
 
 
+# --- the rig's machines (docs/rig.md) ------------------------------------------------------
+@njit(**STEP)
+def rate_limited(target, current, max_change):
+    """``current`` moved towards ``target`` by at most ``max_change``: a machine's acceleration limit over a step."""
+    return min(current + max_change, max(current - max_change, target))
+
+
+@njit(**STEP)
+def block_step(velocity, target, max_change, max_speed):
+    """The drawworks: the block's speed follows its target within the acceleration limit (``max_change`` a step)
+    and the speed limit, either way."""
+    return min(max_speed, max(-max_speed, rate_limited(target, velocity, max_change)))
+
+
+@njit(**STEP)
+def autodriller(mode, kp, ki, max_rop, max_wob, surface_wob, wob_setpoint, block_setpoint, rop_setpoint, integral,
+                interval, holding):
+    """The block velocity the autodriller asks of the drawworks, and its new integral, over ``interval`` s.
+
+    none: the commanded block velocity. wob: v = kp e + ki integral(e), e = W_set - surface WOB, within
+    [0, max_rop], integrating only while unsaturated or coming back (no wind-up), and not at all while the slips
+    hold the string (``holding``). rop: the ROP setpoint while the surface WOB is at most max_wob, else 0."""
+    if mode == AUTODRILLER_WOB:
+        error = wob_setpoint - surface_wob
+        velocity = kp * error + ki * integral
+        if not holding and ((0.0 <= velocity <= max_rop) or (velocity > max_rop and error < 0.0)
+                            or (velocity < 0.0 and error > 0.0)):
+            integral += error * interval
+        return min(max_rop, max(0.0, velocity)), integral
+    if mode == AUTODRILLER_ROP:
+        return (rop_setpoint if surface_wob <= max_wob else 0.0), integral
+    return block_setpoint, integral
+
+
+@njit(**STEP)
+def flow_shape(flow_index, annulus):
+    """(G, S, f Re in laminar flow) of API RP 13D: the pipe G = 8, S = (3n+1)/(4n), f_laminar = 16/Re; the annulus
+    as a slot of hydraulic diameter D_hole - D_pipe G = 12, S = (2n+1)/(3n), f_laminar = 24/Re."""
+    n = flow_index
+    if annulus:
+        return 12.0, (2.0 * n + 1.0) / (3.0 * n), 24.0
+    return 8.0, (3.0 * n + 1.0) / (4.0 * n), 16.0
+
+
+@njit(**JIT)
+def generalized_reynolds(flow, density, flow_index, consistency, diameter, area, annulus):
+    """Re = rho V^(2-n) D^n / (K G^(n-1) S^n), V = Q / A (API RP 13D)."""
+    n = flow_index
+    geometry, shape, _ = flow_shape(n, annulus)
+    velocity = flow / area
+    return density * velocity ** (2.0 - n) * diameter ** n / (consistency * geometry ** (n - 1.0) * shape ** n)
+
+
+@njit(**JIT)
+def critical_reynolds(flow_index):
+    """Laminar below 3470 - 1370 n, turbulent above 4270 - 1370 n (API RP 13D)."""
+    return 3470.0 - 1370.0 * flow_index, 4270.0 - 1370.0 * flow_index
+
+
+@njit(**STEP)
+def friction_loss(flow, density, flow_index, consistency, length, diameter, area, annulus):
+    """Frictional pressure loss of a power-law mud over one flow section (API RP 13D): Delta p = 2 f rho V^2 L / D
+    with the Fanning factor f of the generalized Reynolds number: laminar (``flow_shape``), turbulent
+    f = a / Re^b, a = (log10 n + 3.93)/50, b = (1.75 - log10 n)/7, linear in Re between the critical numbers."""
+    if flow <= 0.0 or length <= 0.0:
+        return 0.0
+    n = flow_index
+    velocity = flow / area
+    _, _, laminar = flow_shape(n, annulus)
+    reynolds = generalized_reynolds(flow, density, n, consistency, diameter, area, annulus)
+    a, b = (math.log10(n) + 3.93) / 50.0, (1.75 - math.log10(n)) / 7.0
+    low, high = critical_reynolds(n)
+    if reynolds <= low:
+        fanning = laminar / reynolds
+    elif reynolds >= high:
+        fanning = a / reynolds ** b
+    else:  # transitional: from the laminar factor at the lower bound to the turbulent one at the upper
+        fanning = laminar / low + (reynolds - low) / (high - low) * (a / high ** b - laminar / low)
+    return 2.0 * fanning * density * velocity * velocity * length / diameter
+
+
+@njit(**JIT)
+def hydraulic_losses(p, flow):
+    """(standpipe pressure, the annulus' share) at flow Q through every section and the bit's nozzles:
+    p = sum of the sections' friction losses + rho Q^2 / (2 C_d^2 A_n^2)."""
+    total, annulus_loss = p[P_NOZZLE] * flow * flow, 0.0
+    for section in range(HYDRAULIC_SECTIONS):
+        at = P_SECTIONS + section * SECTION_SIZE
+        loss = friction_loss(flow, p[P_MUD_DENSITY], p[P_FLOW_INDEX], p[P_CONSISTENCY], p[at], p[at + 1], p[at + 2],
+                             p[at + 3] != 0.0)
+        total += loss
+        if p[at + 3] != 0.0:
+            annulus_loss += loss
+    return total, annulus_loss
+
+
+@njit(**JIT)
+def circulation_step(p, flow_setpoint, flow, flow_bit, interval):
+    """The pumps and the mud over ``interval`` s: Q follows its setpoint within pumps.max_acceleration; the mud in
+    the string is compressible, V c dp/dt = Q - Q_bit, with p = losses(Q_bit) (the flow leaves at the bit as the
+    pressure drives it). Q_bit moves towards Q as a first-order lag whose time constant V c dp/dQ takes the secant
+    of the losses between Q_bit and Q (exact for a small step, finite from rest). Returns (Q, Q_bit, p, annulus)."""
+    flow = rate_limited(flow_setpoint, flow, p[P_PUMP_MAX_CHANGE] * interval)
+    if flow != flow_bit:
+        pressure_in, _ = hydraulic_losses(p, flow)
+        pressure_bit, _ = hydraulic_losses(p, flow_bit)
+        slope = (pressure_in - pressure_bit) / (flow - flow_bit)
+        if slope > 0.0:
+            flow_bit += (flow - flow_bit) * (1.0 - math.exp(-interval / (p[P_CAPACITANCE] * slope)))
+        else:
+            flow_bit = flow
+    pressure, annulus_loss = hydraulic_losses(p, flow_bit)
+    return flow, flow_bit, pressure, annulus_loss
+
+
 @njit(**JIT)
 def advance(p, s, ring, pipe, steps):
     """``steps`` fixed steps of one member at its current setpoints, the state held in locals."""
@@ -640,6 +796,16 @@ def advance(p, s, ring, pipe, steps):
     highpass_decay, lowpass_decay = p[P_HIGHPASS_DECAY], p[P_LOWPASS_DECAY]
     torque_setpoint, previous, slow, band = s[S_TORQUE_SETPOINT], s[S_TOP_PREVIOUS], s[S_HIGHPASS], s[S_BANDPASS]
     step = int(s[S_STEP])
+    # The rig's machines: the speed reference within top_drive.max_acceleration; the block, its target set once
+    # a call by the autodriller from the surface WOB the last sample read; the slips holding the string's top.
+    omega_ref, top_max_change = s[S_OMEGA_REF], p[P_TOP_MAX_CHANGE]
+    drawworks, slips = p[P_DRAWWORKS] != 0.0, s[S_SLIPS] != 0.0
+    block_x, block_v, stretch, hook_load = s[S_BLOCK_POSITION], s[S_BLOCK_VELOCITY], s[S_STRETCH], s[S_HOOK_LOAD]
+    block_max_change, block_max_speed, axial_stiffness = p[P_BLOCK_MAX_CHANGE], p[P_BLOCK_MAX_SPEED], p[P_AXIAL_STIFFNESS]
+    block_target, wob_integral = autodriller(
+        int(s[S_AUTODRILLER]), p[P_WOB_KP], p[P_WOB_KI], p[P_MAX_ROP], p[P_MAX_WOB], s[S_HOOK_ZERO] - hook_load, w_o,
+        s[S_BLOCK_SETPOINT], s[S_ROP_SETPOINT], s[S_WOB_INTEGRAL], steps * dt, slips)
+    v_top = 0.0
     if p[P_STRING_MODEL] == DISTRIBUTED:
         # A wave-carrying pipe between the top drive and the rigid BHA (docs/distributed.md). D = tau + Z_T omega
         # travels down and U = tau - Z_T omega up, one node per step. Axially D_a = f + Z_A v gains the
@@ -654,7 +820,13 @@ def advance(p, s, ring, pipe, steps):
         # torsion's force row is its base row: its junctions read f there, interpolated, and write no row of it
         torsion = mode_rows(width, D_T, U_T, SPEED_T, FORCE_AT_T, OTHER_T, WEIGHT_T, STATIC_T, FORCE_AT_T, BELOW_T)
         axial = mode_rows(width, D_A, U_A, SPEED_A, FORCE_A, OTHER_A, WEIGHT_A, STATIC_A, GRAVITY_A, BELOW_A)
+        top_force = -hook_load
         for _ in range(steps):
+            omega_ref = rate_limited(omega_o, omega_ref, top_max_change) if top_max_change > 0.0 else omega_o
+            if drawworks:
+                block_v = block_step(block_v, block_target, block_max_change, block_max_speed)
+                block_x += block_v * dt
+                v_top = 0.0 if slips else block_v
             if loss_t > 0.0:
                 pipe_losses(pipe, D_T, U_T, nodes_t, mask, step, loss_t, z_t, 0.0)
             if loss_a > 0.0:
@@ -671,59 +843,94 @@ def advance(p, s, ring, pipe, steps):
             force_down, force_up = pipe[D_A, arrive_a] + gravity, pipe[U_A, rise_a] - gravity
             # Top, torsion: the drive imposes omega(0) = Omega_top, so D(0) = U(0) + 2 Z_T Omega_top and
             # tau(0) = U(0) + Z_T Omega_top; the PI drive turns I_TD dOmega_top/dt = tau_m - tau(0).
-            if pi_drive:
-                tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_o, omega_top, (
+            if slips:
+                # The rotary table holds the top, omega(0) = 0, so D(0) = U(0) and the twist stays trapped; the top
+                # drive, broken out of the string, stands with its brake on.
+                omega_top = top_mean = tau_m = 0.0
+            elif pi_drive:
+                tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_ref, omega_top, (
                     command, feedback_gain, inertia_per_step, highpass_decay, lowpass_decay, tau_m, integral,
                     previous, slow, band, torque_setpoint))
                 new_top = (omega_top + dt_td * (tau_m - torque_up - z_t * 0.5 * omega_top)) / (1.0 + dt_td * z_t * 0.5)
                 top_mean = 0.5 * (omega_top + new_top)
                 omega_top = new_top
             else:
-                omega_top = top_mean = omega_o
+                omega_top = top_mean = omega_ref
             pipe[D_T, top_t] = torque_up + 2.0 * z_t * top_mean
             surface_torque = torque_up + z_t * top_mean
-            # Top, axial: the hook holds the hook load H = W_s - W_o, f(0) = -H, so D_a(0) = -2H - U_a(0).
-            hook_load = submerged_weight - w_o
-            pipe[D_A, top_a] = -2.0 * hook_load - force_up
-            hook_velocity = (-hook_load - force_up) / z_a
+            if drawworks:
+                # Top, axial, the drawworks: the top moves with the block (at rest in slips), v(0) = v_top, so
+                # D_a(0) = U_a(0) + 2 Z_A v_top and f(0) = U_a(0) + Z_A v_top; the hook carries H = -f(0).
+                top_force = force_up + z_a * v_top
+                pipe[D_A, top_a] = top_force + z_a * v_top
+                hook_velocity = v_top
+            else:
+                # Top, axial: the hook holds the hook load H = W_s - W_o, f(0) = -H, so D_a(0) = -2H - U_a(0).
+                top_force = -(submerged_weight - w_o)
+                pipe[D_A, top_a] = 2.0 * top_force - force_up
+                hook_velocity = (top_force - force_up) / z_a
             # Bottom: the BHA and bit under tau(L) = D(L) - Z_T Omega and f(L) + W_b = D_a(L) - Z_A V + W_b;
             # the reflected waves are U(L) = D(L) - 2 Z_T Omega_mean and U_a(L) = D_a(L) - 2 Z_A V_mean.
             wall = no_wall
             if on_wall:  # the tension at the BHA's middle: the pipe's pull less half the BHA's weight
                 wall = bha_wall(p, z_a * v - force_down - 0.5 * bha_weight, v, omega)
             u, v, phi, omega, stuck, t, w, d, g, omega_mean, v_mean = bit_step(
-                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, torque_down, z_t, force_down + bha_weight, z_a,
+                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_ref, torque_down, z_t, force_down + bha_weight, z_a,
                 wall)
             pipe[U_T, bottom_t] = torque_down - 2.0 * z_t * omega_mean
             pipe[U_A, bottom_a] = force_down - 2.0 * z_a * v_mean
             if on_wall:  # the ends' state, for the friction of the nodes next to them
                 pipe[SPEED_T, 0], pipe[SPEED_T, nodes_t] = top_mean, omega_mean
                 pipe[SPEED_A, 0], pipe[SPEED_A, nodes_a] = hook_velocity, v_mean
-                pipe[FORCE_A, 0], pipe[FORCE_A, nodes_a] = -hook_load, force_down - z_a * v_mean
+                pipe[FORCE_A, 0], pipe[FORCE_A, nodes_a] = top_force, force_down - z_a * v_mean
             step += 1
+        if drawworks:
+            hook_load = 0.0 if slips else -top_force
     else:
         # The paper's string: a massless torsional spring C from the surface to a rigid BHA.
+        string_force, string_weight = w_o, p[P_SUBMERGED_WEIGHT]
         for _ in range(steps):
-            if pi_drive:
+            omega_ref = rate_limited(omega_o, omega_ref, top_max_change) if top_max_change > 0.0 else omega_o
+            if drawworks:
+                block_v = block_step(block_v, block_target, block_max_change, block_max_speed)
+                block_x += block_v * dt
+                v_top = 0.0 if slips else block_v
+                # the pipe as an axial spring K_a between the string's top and the BHA: M dV/dt = W_s - K_a e - W
+                string_force = string_weight - axial_stiffness * stretch
+            if slips:  # the rotary table holds the top; the drive stands broken out, its brake on
+                omega_top = tau_m = 0.0
+            elif pi_drive:
                 # I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)
-                tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_o, omega_top, (
+                tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_ref, omega_top, (
                     command, feedback_gain, inertia_per_step, highpass_decay, lowpass_decay, tau_m, integral,
                     previous, slow, band, torque_setpoint))
                 omega_top += drive[4] * (tau_m - stiffness * twist)
             else:
-                omega_top = omega_o
+                omega_top = omega_ref
             u, v, phi, omega, stuck, t, w, d, g, _, _ = bit_step(
-                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, stiffness * twist, 0.0, w_o, 0.0, no_wall)
+                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_ref, stiffness * twist, 0.0, string_force, 0.0,
+                no_wall)
             # d(Phi_top - Phi)/dt = Omega_top - Omega
             twist += (omega_top - omega) * dt
+            if drawworks:  # de/dt = V - v_top: the spring stretches as the bit goes down faster than the top
+                stretch += (v - v_top) * dt
             step += 1
         surface_torque = stiffness * twist
-        hook_velocity = v  # the lumped string is axially rigid
+        hook_velocity = v_top if drawworks else v  # the lumped string is otherwise axially rigid
+        if drawworks:
+            hook_load = 0.0 if slips else axial_stiffness * stretch
     s[S_U], s[S_V], s[S_PHI], s[S_OMEGA], s[S_STUCK] = u, v, phi, omega, 1.0 if stuck else 0.0
     s[S_TWIST], s[S_OMEGA_TOP], s[S_INTEGRAL], s[S_TAU_M] = twist, omega_top, integral, tau_m
     s[S_TORQUE], s[S_WEIGHT], s[S_DEPTH_OF_CUT], s[S_CONTACT] = t, w, d, g
     s[S_SURFACE_TORQUE], s[S_HOOK_VELOCITY] = surface_torque, hook_velocity
     s[S_TOP_PREVIOUS], s[S_HIGHPASS], s[S_BANDPASS] = previous, slow, band
+    s[S_OMEGA_REF], s[S_BLOCK_POSITION], s[S_BLOCK_VELOCITY], s[S_STRETCH] = omega_ref, block_x, block_v, stretch
+    s[S_WOB_INTEGRAL] = wob_integral
+    s[S_HOOK_LOAD] = hook_load if drawworks else p[P_SUBMERGED_WEIGHT] - w_o
+    s[S_HOLE_DEPTH] = max(s[S_HOLE_DEPTH], u)
+    if p[P_PUMPS] != 0.0:
+        s[S_FLOW], s[S_FLOW_BIT], s[S_PRESSURE], s[S_ANNULUS_LOSS] = circulation_step(
+            p, s[S_FLOW_SETPOINT], s[S_FLOW], s[S_FLOW_BIT], steps * dt)
     s[S_STEP] = float(step)
 
 
@@ -835,9 +1042,14 @@ def run_samples(p, s, ring, pipe, m, window, queues, surface_speed, applied_weig
         row[0] = s[S_STEP] * p[P_DT]
         row[1], row[2], row[3], row[4] = torque, weight, omega, s[S_DEPTH_OF_CUT]
         row[5], row[6], row[7], row[8] = rate, s[S_U], s[S_SURFACE_TORQUE], s[S_OMEGA_TOP]
-        row[9], row[10], row[11], row[12], row[13] = p[P_SUBMERGED_WEIGHT] - s[S_W_O], mode, severity, stick, mse
+        row[9], row[10], row[11], row[12], row[13] = s[S_HOOK_LOAD], mode, severity, stick, mse
         row[14] = s[S_TAU_M] if p[P_PI_DRIVE] != 0.0 else s[S_SURFACE_TORQUE]
         row[15] = s[S_HOOK_VELOCITY]
+        # the rig: the block, the surface WOB (the hook load tared), on bottom, the hole, the circulation
+        row[16], row[17], row[18] = s[S_BLOCK_POSITION], s[S_BLOCK_VELOCITY], s[S_HOOK_ZERO] - s[S_HOOK_LOAD]
+        row[19], row[20] = 1.0 if s[S_DEPTH_OF_CUT] >= 0.0 else 0.0, s[S_HOLE_DEPTH]
+        row[21], row[22], row[23] = s[S_FLOW], s[S_PRESSURE], s[S_FLOW_BIT]
+        row[24] = p[P_MUD_DENSITY] + s[S_ANNULUS_LOSS] / (GRAVITY * p[P_BIT_TVD]) if p[P_BIT_TVD] > 0.0 else p[P_MUD_DENSITY]
         if profile_every > 0 and int(m[M_COUNT]) % profile_every == 0 and filled < profiles.shape[0]:
             fill_profile(p, s, pipe, profiles[filled])
             filled += 1

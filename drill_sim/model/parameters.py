@@ -172,7 +172,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("top_drive.inertia", 2900.0, "kg*m^2", "top-drive rotating inertia I_TD", 1.0, 1e6),
     _p("top_drive.kp", 0.0, "N*m*s/rad", "proportional gain of the pi controller; 0 = 50 * zeta_p", 0.0, 1e9),
     _p("top_drive.ki", 0.0, "N*m/rad", "integral gain of the pi controller; 0 = 5 * I_TD", 0.0, 1e10),
-    _p("top_drive.max_torque", 60e3, "N*m", "motor torque upper limit", 0.0, 1e7),
+    _p("top_drive.max_torque", 60e3, "N*m", "motor torque upper limit", 0.0, 1e7, runtime=True),
     _p("top_drive.min_torque", -60e3, "N*m", "motor torque lower limit", -1e7, 0.0),
     _p("top_drive.controller", "pi", "", "the drive's speed loop: pi (top_drive.kp, top_drive.ki), stiff "
        "(100 zeta_p, 5 I_TD), soft_torque (4 zeta_p, (2 pi f_c)^2 I_TD: a damper at the first torsional mode) or "
@@ -207,6 +207,44 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("wellbore.cased_kinetic_friction", 0.20, "", "kinetic wall friction coefficient in casing", 0.0, 2.0),
     _p("wellbore.open_hole_static_friction", 0.35, "", "static wall friction coefficient in open hole", 0.0, 2.0),
     _p("wellbore.open_hole_kinetic_friction", 0.25, "", "kinetic wall friction coefficient in open hole", 0.0, 2.0),
+    _p("wellbore.hole_diameter", 0.0, "m", "open-hole diameter (the annulus of the hydraulics); 0 = the bit's, "
+       "2 bit.radius", 0.0, 2.0),
+    _p("wellbore.casing_inner_diameter", 0.0, "m", "casing inner diameter above wellbore.casing_shoe_depth (the "
+       "annulus of the hydraulics); 0 = the hole's", 0.0, 2.0),
+    # The rig's machines (docs/rig.md): hoisting, rotation limits, circulation.
+    _p("hoist.model", "force", "", "force: the hook holds the hook load (W_o = W_s - H, the paper's model); "
+       "drawworks: the block follows a velocity within hoist.max_speed and hoist.max_acceleration and the string's "
+       "top moves with it", choices=("force", "drawworks")),
+    _p("hoist.max_speed", 1.0, "m/s", "block speed limit of the drawworks (either way)", 1e-3, 10.0),
+    _p("hoist.max_acceleration", 0.2, "m/s^2", "block acceleration limit of the drawworks", 1e-5, 10.0,
+       runtime=True),
+    _p("hoist.controller", "none", "", "the autodriller (hoist.model: drawworks): none (the block follows "
+       "surface/block_velocity_setpoint), wob (a PI holds surface/wob_setpoint, the block within "
+       "[0, hoist.max_rop]) or rop (the block goes down at surface/rop_setpoint while the surface WOB is under "
+       "hoist.max_wob); switchable while running", runtime=True, choices=("none", "wob", "rop")),
+    _p("hoist.wob_kp", 0.0, "m/s/N", "proportional gain of the wob autodriller; 0 = 1/(K_a * 3 s), K_a the "
+       "string's axial stiffness E A_p / L_p", 0.0, 1.0),
+    _p("hoist.wob_ki", 0.0, "m/s^2/N", "integral gain of the wob autodriller; 0 = its proportional gain over the "
+       "drill-off time 2 pi a zeta eps / (K_a Omega_o)", 0.0, 1.0),
+    _p("hoist.max_rop", 60.0, "m/h", "the autodriller's block speed limit down (wob mode) and the ROP setpoints' "
+       "limit", 0.1, 1000.0, runtime=True),
+    _p("hoist.max_wob", 150e3, "N", "rop mode: the block stops while the surface WOB is over this", 0.0, 1e7,
+       runtime=True),
+    _p("top_drive.max_acceleration", 0.0, "rad/s^2", "rate limit of the surface speed setpoint; 0 = instant", 0.0,
+       1e4, runtime=True),
+    _p("pumps.model", "none", "", "none: no circulation; hydraulics: the pump rate follows "
+       "surface/flow_rate_setpoint and the standpipe pressure comes from a power-law mud (docs/rig.md)",
+       choices=("none", "hydraulics")),
+    _p("pumps.max_acceleration", 200.0, "L/min/s", "rate limit of the pump rate", 0.1, 1e5, runtime=True),
+    _p("pumps.max_flow_rate", 4000.0, "L/min", "flow-rate setpoints above this are rejected", 1.0, 1e5),
+    _p("pumps.surface_equivalent_length", 100.0, "m", "standpipe, hose, swivel and top drive as this length of "
+       "the drill pipe's bore", 0.0, 1e4),
+    _p("surface.flow_rate", 0.0, "L/min", "initial pump rate setpoint (pumps.model: hydraulics)", 0.0, 1e5,
+       runtime=True),
+    _p("mud.flow_index", 0.6, "", "power-law flow behaviour index n of the mud", 0.05, 1.0),
+    _p("mud.consistency", 0.4, "Pa*s^n", "power-law consistency index K of the mud", 1e-4, 100.0),
+    _p("mud.compressibility", 4.5e-10, "1/Pa", "compressibility c of the mud in the string", 1e-12, 1e-7),
+    _p("bit.nozzle_area", 3.2e-4, "m^2", "total flow area of the bit's nozzles A_n", 1e-6, 0.01),
 )
 
 SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
@@ -262,5 +300,18 @@ def check_consistency(params: Mapping[str, Value]) -> None:
     if params["string.model"] == "lumped" and any(inclination != 0.0 for inclination in survey[1]):
         raise ParameterError("wellbore.survey_inclination", "a deviated well needs string.model: distributed (the "
                                                             "lumped spring has no pipe to lie on the wall)")
+    if params["hoist.controller"] != "none" and params["hoist.model"] != "drawworks":
+        raise ParameterError("hoist.controller", f"{params['hoist.controller']} needs the drawworks (hoist.model: "
+                                                 "drawworks); the force hook holds the hook load")
+    if params["surface.flow_rate"] > params["pumps.max_flow_rate"]:
+        raise ParameterError("surface.flow_rate", f"must not exceed pumps.max_flow_rate "
+                                                  f"({params['pumps.max_flow_rate']:g})")
+    if params["pumps.model"] == "hydraulics":  # the annulus needs room around the BHA and the pipe
+        hole = params["wellbore.hole_diameter"] or 2.0 * params["bit.radius"]
+        casing = params["wellbore.casing_inner_diameter"] or hole
+        for name, diameter in (("wellbore.hole_diameter", hole), ("wellbore.casing_inner_diameter", casing)):
+            if diameter <= params["string.bha_outer_diameter"]:
+                raise ParameterError(name, f"{diameter:g} m must be larger than string.bha_outer_diameter "
+                                           f"({params['string.bha_outer_diameter']:g} m): the annulus needs room")
     if params["surface.rpm"] > params["limits.max_rpm"]:
         raise ParameterError("surface.rpm", f"must not exceed limits.max_rpm ({params['limits.max_rpm']:g})")

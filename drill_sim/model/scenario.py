@@ -7,10 +7,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .parameters import Value
+from .parameters import SPECS, Value
 
 RPM, WOB, HOOK_LOAD, TORQUE = "rpm", "wob", "hook_load", "torque"
 SETPOINT_KINDS = (RPM, WOB, HOOK_LOAD)  # what scenario files set; a motor torque comes from a controller's topic
+# The rig's machines (docs/rig.md): the block's velocity (m/s, down), the pumps' rate (L/min), rop mode's ROP (m/h),
+# the slips (1 set, 0 released) and a tare of the surface WOB. A scenario steps them (the machines' acceleration
+# limits shape what follows), after the runtime parameters of the same entry.
+BLOCK_VELOCITY, FLOW, ROP, SLIPS, ZERO_WOB = "block_velocity", "flow", "rop", "slips", "zero_wob"
+MACHINE_SETPOINTS = (BLOCK_VELOCITY, FLOW, ROP, SLIPS, ZERO_WOB)
 # Runtime-changeable rock parameters and the BitRock field each sets: changed while running (a new formation,
 # a scenario's step), they are logged and replayed like setpoints.
 ROCK_PROPERTIES = {
@@ -19,7 +24,23 @@ ROCK_PROPERTIES = {
     "rock.friction_coefficient": "friction_coefficient",
 }
 CONTROLLER_PARAMETER = "top_drive.controller"
-STEPPED = (*ROCK_PROPERTIES, CONTROLLER_PARAMETER)  # the runtime parameters a scenario may step
+AUTODRILLER_PARAMETER = "hoist.controller"
+# Runtime parameters whose values are names: scenarios, the simulation and bags carry them as their index among the
+# parameter table's choices.
+CHOICE_PARAMETERS = (CONTROLLER_PARAMETER, AUTODRILLER_PARAMETER)
+# The machines' runtime limits (the ADCS sends one with each command), logged and replayed like setpoints.
+MACHINE_LIMITS = ("hoist.max_acceleration", "hoist.max_rop", "hoist.max_wob", "top_drive.max_acceleration",
+                  "top_drive.max_torque", "pumps.max_acceleration")
+STEPPED = (*ROCK_PROPERTIES, *CHOICE_PARAMETERS, *MACHINE_LIMITS)  # the runtime parameters a scenario may step
+
+
+def choice_index(name: str, value: str) -> float:
+    """A named value of a CHOICE_PARAMETERS parameter as the number the simulation applies."""
+    return float(SPECS[name].choices.index(value))
+
+
+def choice_name(name: str, index: float) -> str:
+    return SPECS[name].choices[int(index)]
 
 
 class SetpointError(ValueError):
@@ -43,14 +64,34 @@ def clip_torque_setpoint(value: float, low: float, high: float) -> tuple[float, 
     return clipped, clipped != value
 
 
-def check_setpoint(kind: str, value: float, limit: float) -> float:
+def check_setpoint(kind: str, value: float, limit: float, low: float = 0.0) -> float:
     if not math.isfinite(value):
         raise SetpointError(f"{kind} setpoint {value!r} is not a finite number")
-    if value < 0.0:
-        raise SetpointError(f"{kind} setpoint {value:g} is negative")
+    if value < low:
+        raise SetpointError(f"{kind} setpoint {value:g} is negative" if low == 0.0
+                            else f"{kind} setpoint {value:g} is under its limit {low:g}")
     if value > limit:
         raise SetpointError(f"{kind} setpoint {value:g} is over its limit {limit:g}")
     return value
+
+
+def machine_setpoint_range(kind: str, params: Mapping[str, Value]) -> tuple[float, float]:
+    """(low, high) of a machine's numeric setpoint: the block either way within hoist.max_speed (m/s, down
+    positive: a pick-up is negative), the pumps within pumps.max_flow_rate (L/min), an ROP within hoist.max_rop
+    (m/h)."""
+    if kind == BLOCK_VELOCITY:
+        speed = float(params["hoist.max_speed"])
+        return -speed, speed
+    if kind == FLOW:
+        return 0.0, float(params["pumps.max_flow_rate"])
+    if kind == ROP:
+        return 0.0, float(params["hoist.max_rop"])
+    raise ValueError(f"{kind} has no numeric range")
+
+
+def check_machine_setpoint(kind: str, value: float, params: Mapping[str, Value]) -> float:
+    low, high = machine_setpoint_range(kind, params)
+    return check_setpoint(kind, value, high, low)
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,23 @@ from .lumped import RPM_TO_RAD_S
 from .metrics import METRICS_WINDOW
 from .parameters import Value
 from .drive import CONTROLLER_PARAMETER, CONTROLLERS
-from .scenario import HOOK_LOAD, ROCK_PROPERTIES, RPM, TORQUE, WOB, Scenario
+from .scenario import (
+    AUTODRILLER_PARAMETER,
+    BLOCK_VELOCITY,
+    FLOW,
+    HOOK_LOAD,
+    MACHINE_LIMITS,
+    ROCK_PROPERTIES,
+    ROP,
+    RPM,
+    SLIPS,
+    TORQUE,
+    WOB,
+    ZERO_WOB,
+    Scenario,
+    SetpointError,
+    choice_name,
+)
 from .stepper import Stepper
 
 SAMPLE_DTYPE = np.dtype([
@@ -24,6 +40,8 @@ SAMPLE_DTYPE = np.dtype([
     ("rate_of_penetration", "f8"), ("depth", "f8"), ("surface_torque", "f8"), ("surface_speed", "f8"),
     ("hook_load", "f8"), ("mode", "i1"), ("severity", "f8"), ("stick_fraction", "f8"), ("mse", "f8"),
     ("motor_torque", "f8"), ("hook_velocity", "f8"),
+    ("block_position", "f8"), ("block_velocity", "f8"), ("surface_wob", "f8"), ("on_bottom", "f8"),
+    ("hole_depth", "f8"), ("flow_rate", "f8"), ("standpipe_pressure", "f8"), ("flow_out", "f8"), ("ecd", "f8"),
 ])
 assert SAMPLE_DTYPE.names == kernel.SAMPLE_FIELDS
 KERNEL_ROW = np.dtype([(name, "f8") for name in SAMPLE_DTYPE.names])  # a row of the kernel's output array
@@ -93,6 +111,7 @@ class Simulation:
         self.applied: list[AppliedSetpoint] = []
         self.profiles: list[tuple[float, np.ndarray]] = []  # (time, PROFILE_ROWS x PROFILE_POINTS) not yet taken
         self.samples_done = 0
+        self.refused: dict[str, int] = {}  # setpoints a scenario gave that the rig refused (slips while moving, ...)
         self._scratch = Scratch(1, self.profile_every)
 
     @property
@@ -112,13 +131,31 @@ class Simulation:
     def stick_fraction(self) -> float:
         return self.window_metrics()[1]
 
-    def apply(self, kind: str, value: float) -> None:
-        """Apply a checked setpoint (rpm, wob, hook_load, torque), rock parameter or controller (its index in
-        CONTROLLERS) from the next step on, and log it."""
+    def refusal(self, kind: str, value: float) -> str | None:
+        """Why the rig cannot take a (range-checked) setpoint now, or None: a machine that is not modelled, a
+        hook load for the drawworks, slips set while the block or the top moves."""
         stepper = self.stepper
+        if kind in (BLOCK_VELOCITY, ROP, SLIPS, ZERO_WOB, AUTODRILLER_PARAMETER) and stepper.hoist is None:
+            return f"{kind} needs the drawworks (hoist.model: drawworks)"
+        if kind == HOOK_LOAD and stepper.hoist is not None:
+            return "hook_load is the force hook's setpoint; the drawworks follows surface/block_velocity_setpoint"
+        if kind == FLOW and stepper.hydraulics is None:
+            return f"{kind} needs the pumps (pumps.model: hydraulics)"
+        if kind == SLIPS:
+            return stepper.slips_refusal(value != 0.0)
+        return None
+
+    def apply(self, kind: str, value: float) -> None:
+        """Apply a checked setpoint (rpm, wob, hook_load, torque, the machines'), rock parameter, controller (its
+        index among the parameter's choices) or machine limit from the next step on, and log it. SetpointError
+        when the rig cannot take it now (``refusal``); nothing is applied then."""
+        stepper = self.stepper
+        problem = self.refusal(kind, value)
+        if problem is not None:
+            raise SetpointError(problem)
         if kind == RPM:
             stepper.set_surface_rpm(value)
-        elif kind == WOB:
+        elif kind == WOB:  # W_o, or under the drawworks the autodriller's target
             stepper.set_applied_weight(value)
         elif kind == HOOK_LOAD:
             stepper.set_hook_load(value)
@@ -128,9 +165,30 @@ class Simulation:
             stepper.set_rock(**{ROCK_PROPERTIES[kind]: value})
         elif kind == CONTROLLER_PARAMETER:
             stepper.set_controller(CONTROLLERS[int(value)])
+        elif kind == AUTODRILLER_PARAMETER:
+            stepper.set_autodriller(choice_name(kind, value))
+        elif kind in MACHINE_LIMITS:
+            stepper.set_limit(kind, value)
+        elif kind == BLOCK_VELOCITY:
+            stepper.set_block_velocity(value)
+        elif kind == ROP:
+            stepper.set_rop(value)
+        elif kind == FLOW:
+            stepper.set_flow_rate(value)
+        elif kind == SLIPS:
+            stepper.set_slips(value != 0.0)
+        elif kind == ZERO_WOB:
+            stepper.zero_wob()
         else:
             raise ValueError(f"unknown setpoint kind {kind!r}")
         self.applied.append(AppliedSetpoint(stepper.step_index, stepper.time, kind, value))
+
+    def _apply_scenario(self, kind: str, value: float) -> None:
+        """A scenario's setpoint: what the rig refuses now is counted (``refused``), as the node counts it."""
+        try:
+            self.apply(kind, value)
+        except SetpointError:
+            self.refused[kind] = self.refused.get(kind, 0) + 1
 
     def _block(self, speeds: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """One sample per entry of the setpoint arrays, through the kernel."""
@@ -192,10 +250,13 @@ class Simulation:
                 start = i
             if speed_changes:
                 self.apply(RPM, float(rpms[i]))
-            if weight_changes:
-                self.apply(HOOK_LOAD, submerged - float(weights[i]))
+            if weight_changes:  # a hook load for the force hook, the autodriller's target for the drawworks
+                if stepper.hoist is None:
+                    self.apply(HOOK_LOAD, submerged - float(weights[i]))
+                else:
+                    self.apply(WOB, float(weights[i]))
             for name, value in stepped.get(i, ()):
-                self.apply(name, value)
+                self._apply_scenario(name, value)
         applied_speeds[start:], applied_weights[start:] = stepper.surface_speed, stepper.applied_weight
         rows.append(self._block(applied_speeds[start:], applied_weights[start:]))
         return samples_from_rows(np.concatenate(rows))

@@ -33,6 +33,18 @@ from .lumped import (
     steady_state,
 )
 from .parameters import Value
+from .rig import (
+    AUTODRILLER_MODES,
+    M3_S_PER_L_MIN,
+    M_PER_H,
+    SLIPS_BLOCK_SPEED,
+    SLIPS_TOP_SPEED,
+    MACHINE_LIMIT_SLOTS,
+    Hoist,
+    Hydraulics,
+    hoist_from,
+    hydraulics_from,
+)
 from .scenario import Scenario, ScenarioEntry
 from .wellbore import (
     StringSection,
@@ -136,6 +148,9 @@ class Stepper:
         self.delta = 2.0 * math.pi / (self.bit.blades * self.cells)
         self.first_mode = first_torsional_frequency(self.string, self.pipe_grid)  # f_c, Hz
         self.top_drive = top_drive_from(params, self.string, self.first_mode)
+        self.hoist: Hoist | None = hoist_from(params) if params["hoist.model"] == "drawworks" else None
+        self.hydraulics: Hydraulics | None = (hydraulics_from(params, self.path) if params["pumps.model"] == "hydraulics"
+                                              else None)
         self.p = self._constants()
         self.reset()
 
@@ -167,7 +182,34 @@ class Stepper:
             if self.on_wall:
                 self._wall_constants(p)
         self._write_bit_constants(p)
+        self._machine_constants(p)
         return p
+
+    def _machine_constants(self, p: np.ndarray) -> None:
+        """The drawworks, the top drive's rate limit and the circulation into ``p`` (docs/rig.md)."""
+        hoist, hydraulics = self.hoist, self.hydraulics
+        if hoist is not None:
+            p[k.P_DRAWWORKS], p[k.P_BLOCK_MAX_SPEED] = 1.0, hoist.max_speed
+            p[k.P_AXIAL_STIFFNESS], p[k.P_WOB_KP], p[k.P_WOB_KI] = hoist.axial_stiffness, hoist.wob_kp, hoist.wob_ki
+        if hydraulics is not None:
+            p[k.P_PUMPS], p[k.P_NOZZLE], p[k.P_CAPACITANCE] = 1.0, hydraulics.nozzle, hydraulics.capacitance
+            p[k.P_BIT_TVD] = hydraulics.bit_tvd
+            p[k.P_MUD_DENSITY] = float(self.params["string.mud_density"])
+            p[k.P_FLOW_INDEX], p[k.P_CONSISTENCY] = float(self.params["mud.flow_index"]), float(self.params["mud.consistency"])
+            for number, section in enumerate(hydraulics.sections):
+                at = k.P_SECTIONS + number * k.SECTION_SIZE
+                p[at:at + k.SECTION_SIZE] = section.length, section.diameter, section.area, float(section.annulus)
+        for name in MACHINE_LIMIT_SLOTS:
+            self._write_limit(p, name, float(self.params[name]))
+
+    def _write_limit(self, p: np.ndarray, name: str, value: float) -> None:
+        slot, unit, per_step = MACHINE_LIMIT_SLOTS[name]
+        p[slot] = value * unit * (self.dt if per_step else 1.0)
+
+    def set_limit(self, name: str, value: float) -> None:
+        """One of the machines' runtime limits (rig.MACHINE_LIMITS) from the next step on."""
+        self.params[name] = value
+        self._write_limit(self.p, name, value)
 
     @property
     def pipe_gravity(self) -> float:
@@ -292,6 +334,48 @@ class Stepper:
     def set_hook_load(self, hook_load: float) -> None:
         self.s[k.S_W_O] = self.string.submerged_weight - hook_load
 
+    # --- the rig's machines (docs/rig.md) ---------------------------------------------------
+    def set_block_velocity(self, velocity: float) -> None:
+        """What the drawworks follows under hoist.controller none, m/s down."""
+        self.s[k.S_BLOCK_SETPOINT] = velocity
+
+    def set_rop(self, rop: float) -> None:
+        """rop mode's ROP setpoint, m/h."""
+        self.s[k.S_ROP_SETPOINT] = rop * M_PER_H
+
+    def set_flow_rate(self, flow: float) -> None:
+        """The pumps' setpoint, L/min."""
+        self.s[k.S_FLOW_SETPOINT] = flow * M3_S_PER_L_MIN
+
+    def slips_refusal(self, setting: bool) -> str | None:
+        """Why the slips cannot be set now (the block or the string's top moving), or None."""
+        if not setting:
+            return None
+        if abs(self.s[k.S_BLOCK_VELOCITY]) > SLIPS_BLOCK_SPEED:
+            return f"the block moves at {self.s[k.S_BLOCK_VELOCITY]:.3g} m/s (over {SLIPS_BLOCK_SPEED:g})"
+        if abs(self.s[k.S_OMEGA_TOP]) > SLIPS_TOP_SPEED:
+            return f"the top turns at {self.s[k.S_OMEGA_TOP]:.3g} rad/s (over {SLIPS_TOP_SPEED:g})"
+        return None
+
+    def set_slips(self, setting: bool) -> None:
+        """The slips set (the rotary table holds the string's top) or released (the block carries it again)."""
+        self.s[k.S_SLIPS] = 1.0 if setting else 0.0
+
+    def zero_wob(self) -> None:
+        """The surface WOB tared at the present hook load, as a driller zeroes the weight indicator."""
+        self.s[k.S_HOOK_ZERO] = self.s[k.S_HOOK_LOAD]
+
+    def set_autodriller(self, mode: str) -> None:
+        """Another hoist.controller from the next sample on, bumplessly: wob starts its integral where the block
+        already goes, so that the first command is the block's present speed."""
+        s, hoist = self.s, self.hoist
+        s[k.S_AUTODRILLER] = float(AUTODRILLER_MODES.index(mode))
+        if mode == "wob":
+            error = s[k.S_W_O] - (s[k.S_HOOK_ZERO] - s[k.S_HOOK_LOAD])
+            s[k.S_WOB_INTEGRAL] = (s[k.S_BLOCK_VELOCITY] - hoist.wob_kp * error) / hoist.wob_ki
+        elif mode == "none":  # the driller takes the block as it goes
+            s[k.S_BLOCK_SETPOINT] = s[k.S_BLOCK_VELOCITY]
+
     def set_rock(self, **properties: float) -> None:
         """A new formation from the next step on, e.g. ``set_rock(intrinsic_specific_energy=120e6)``."""
         self.bit = replace(self.bit, **properties)
@@ -337,10 +421,28 @@ class Stepper:
             steady_torque, pipe_speed = steady.torque, speed
         s[k.S_SURFACE_TORQUE] = self.string.torsional_stiffness * s[k.S_TWIST]
         s[k.S_HOOK_VELOCITY] = s[k.S_V]
+        self._machines_at_rest_or_steady(steady_rate)
         # the drive starts where it is: z_torque's filters settled on the motor torque, a command holding it
         s[k.S_TOP_PREVIOUS], s[k.S_HIGHPASS], s[k.S_TORQUE_SETPOINT] = s[k.S_OMEGA_TOP], s[k.S_TAU_M], s[k.S_TAU_M]
         if grid is not None:
             self._steady_pipe(steady_torque, pipe_speed, steady_rate)
+
+    def _machines_at_rest_or_steady(self, rate: float) -> None:
+        """The machines at the initial state: the speed reference where the top turns, the hook load tared (the
+        surface WOB reads W_o), the block moving with the string at ``rate`` (and the autodriller asking for it,
+        bumplessly), the spring stretched by the hook load, the mud circulating steadily at surface.flow_rate."""
+        s, params = self.s, self.params
+        s[k.S_OMEGA_REF] = s[k.S_OMEGA_TOP]
+        s[k.S_HOOK_ZERO] = self.string.submerged_weight
+        s[k.S_HOOK_LOAD] = self.hook_load
+        if self.hoist is not None:
+            s[k.S_STRETCH] = self.hook_load / self.hoist.axial_stiffness
+            s[k.S_BLOCK_VELOCITY] = s[k.S_BLOCK_SETPOINT] = rate
+            self.set_autodriller(str(params["hoist.controller"]))
+        if self.hydraulics is not None:
+            flow = float(params["surface.flow_rate"]) * M3_S_PER_L_MIN
+            s[k.S_FLOW_SETPOINT] = s[k.S_FLOW] = s[k.S_FLOW_BIT] = flow
+            s[k.S_PRESSURE], s[k.S_ANNULUS_LOSS] = k.hydraulic_losses(self.p, flow)
 
     def _steady_pipe(self, torque: float, speed: float, rate: float) -> None:
         """Pipe invariants of uniform rotation at ``speed`` carrying ``torque`` to the bit, moving down at
@@ -360,6 +462,11 @@ class Stepper:
         pipe[k.SPEED_T, : nodes_t + 1], pipe[k.SPEED_A, : nodes_a + 1] = speed, rate
         pipe[k.FORCE_A, : nodes_a + 1] = -hook_load + pipe[k.GRAVITY_A, : nodes_a + 1]  # read in a deviated well only
         s[k.S_SURFACE_TORQUE] = torque + nodes_t * loss
+
+    @property
+    def surface_wob(self) -> float:
+        """The hook load tared off: what the rig's weight indicator reads, N."""
+        return float(self.s[k.S_HOOK_ZERO] - self.s[k.S_HOOK_LOAD])
 
     @property
     def surface_speed(self) -> float:
