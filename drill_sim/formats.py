@@ -50,6 +50,16 @@ CHANNELS = (
     Channel("severity", "severity", "SSS", "", 1.0, "stick-slip severity over the last 20 s"),
     Channel("stick_fraction", "stick_fraction", "STKF", "", 1.0, "share of the last 20 s stuck"),
     Channel("mse", "mse", "MSE", "Pa", 1.0, "mechanical specific energy over the last 20 s"),
+    # the rig's machines (hoist.model: drawworks, pumps.model: hydraulics)
+    Channel("block_position", "block_position", "BPOS", "m", 1.0, "block position below its start"),
+    Channel("block_velocity", "block_velocity", "BVEL", "m/s", 1.0, "block velocity, down"),
+    Channel("surface_wob", "surface_wob", "SWOB", "N", 1.0, "weight on bit from the hook load, tared off bottom"),
+    Channel("on_bottom", "on_bottom", "ONBT", "", 1.0, "1 while the bit touches the rock"),
+    Channel("hole_depth", "hole_depth", "HDEP", "m", 1.0, "depth of the hole's bottom from the start of the run"),
+    Channel("flow_rate", "flow_in", "TFLO", "L/min", 60000.0, "pump rate"),
+    Channel("standpipe_pressure", "standpipe_pressure", "SPPA", "Pa", 1.0, "standpipe pressure"),
+    Channel("flow_out", "flow_out", "MFOA", "L/min", 60000.0, "flow out"),
+    Channel("ecd", "ecd", "ECD", "kg/m3", 1.0, "equivalent circulating density at the bit"),
 )
 BY_FIELD = {channel.field: channel for channel in CHANNELS}
 NULL = -999.25  # LAS's null value
@@ -66,6 +76,8 @@ UNITS = {
     "Pa": {"pa": 1.0, "mpa": 1e6, "psi": 6894.757293168},
     "": {"": 1.0},
     "s": {"s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0},
+    "L/min": {"l/min": 1.0, "lpm": 1.0, "m3/min": 1000.0, "gpm": 3.785411784, "gal/min": 3.785411784},
+    "kg/m3": {"kg/m3": 1.0, "g/cm3": 1000.0, "sg": 1000.0, "ppg": 119.8264273},
 }
 
 

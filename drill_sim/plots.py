@@ -18,7 +18,8 @@ from drill_sim.model.lumped import RPM_TO_RAD_S, bit_rock_from
 from drill_sim.model.parameters import Value
 from drill_sim.model.stepper import MODE_NAMES
 
-PANELS = ("speed", "torque", "wob", "depth_of_cut", "mode", "string", "string_speed", "string_normal_force", "es")
+PANELS = ("speed", "torque", "wob", "depth_of_cut", "mode", "pressure", "string", "string_speed", "string_normal_force",
+          "es")
 # the space-time pictures along a distributed pipe: panel -> (StringProfiles field, scale, colour-bar label)
 STRING_PANELS = {"string": ("torque", 1e-3, "torque, kN m"), "string_speed": ("speed", 1 / RPM_TO_RAD_S, "speed, rpm"),
                  "string_normal_force": ("normal_force", 1.0, "normal force, N/m")}
@@ -27,7 +28,7 @@ DPI = 100
 
 
 PANEL_COLUMNS = {"speed": ("angular_velocity",), "torque": ("torque",), "wob": ("weight",),
-                 "depth_of_cut": ("depth_of_cut",), "mode": ("angular_velocity",),
+                 "depth_of_cut": ("depth_of_cut",), "mode": ("angular_velocity",), "pressure": ("standpipe_pressure",),
                  "string": (), "string_speed": (), "string_normal_force": (), "es": ("weight", "torque", "depth_of_cut")}
 
 
@@ -58,6 +59,10 @@ def run_picture_data(rows: np.ndarray, params: Mapping[str, Value], panels: Sequ
                 data[panel]["surface"] = rows["surface_torque"] / 1e3
         elif panel == "wob":
             data[panel] = {"time": t, "WOB": rows["weight"] / 1e3}
+            if have["surface_wob"]:  # the drawworks' weight indicator beside the truth
+                data[panel]["surface"] = rows["surface_wob"] / 1e3
+        elif panel == "pressure":
+            data[panel] = {"time": t, "standpipe": rows["standpipe_pressure"] / 1e6}
         elif panel == "depth_of_cut":
             data[panel] = {"time": t, "d": rows["depth_of_cut"] * 1e3}
         elif panel == "mode":
@@ -82,7 +87,8 @@ def plot_run(rows: np.ndarray, params: Mapping[str, Value], path: Path, size: tu
     grid = figure.add_gridspec(max(1, len(time_panels)), 2 if with_es else 1,
                                width_ratios=[2.2, 1] if with_es else [1], hspace=0.12, wspace=0.25)
     axes = []
-    labels = {"speed": "rpm", "torque": "torque, kN m", "wob": "WOB, kN", "depth_of_cut": "d, mm/rev"}
+    labels = {"speed": "rpm", "torque": "torque, kN m", "wob": "WOB, kN", "depth_of_cut": "d, mm/rev",
+              "pressure": "SPP, MPa"}
     for index, panel in enumerate(time_panels):
         axis = figure.add_subplot(grid[index, 0], sharex=axes[0] if axes else None)
         axes.append(axis)

@@ -1,9 +1,10 @@
 """``drill_sim_scenario``: drive a live simulator through a scenario file, over its topics only.
 
 It follows the simulator's /clock, publishes each scenario setpoint when simulated
-time reaches it (the weight as a hook load W_s - W_o, as ``simulate`` does), listens
-to the bit, and prints the same per-phase summary as ``drill_sim simulate`` when
-simulated time reaches ``--until``.
+time reaches it (the weight as a hook load W_s - W_o, as ``simulate`` does, or under the
+drawworks as the autodriller's surface/wob_setpoint; the machines' on their topics once the
+runtime parameters of the same entry have been set), listens to the bit, and prints the same
+per-phase summary as ``drill_sim simulate`` when simulated time reaches ``--until``.
 """
 from __future__ import annotations
 
@@ -18,49 +19,79 @@ from rclpy.node import Node
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
+from std_msgs.msg import Bool, Empty, Float64
 
 from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.config import ConfigError, load_params, load_scenario
 from drill_sim.formats import drive_from_log
 from drill_sim.lifecycle import StopRequest, split_ros_args
-from drill_sim.model.drive import CONTROLLERS
-from drill_sim.model.scenario import CONTROLLER_PARAMETER, Scenario
+from drill_sim.model.scenario import (
+    BLOCK_VELOCITY,
+    CHOICE_PARAMETERS,
+    FLOW,
+    MACHINE_SETPOINTS,
+    ROP,
+    SLIPS,
+    ZERO_WOB,
+    Scenario,
+    choice_name,
+)
 from drill_sim.model.simulation import SAMPLE_DTYPE
 from drill_sim.model.stepper import CUTTING, STICK, Stepper
 from drill_sim.report import phase_summaries, summary_line
 from drill_sim.topics import (
     BIT_TWIST,
     BIT_WRENCH,
+    BLOCK_VELOCITY_SETPOINT,
     CLOCK,
+    FLOW_RATE_SETPOINT,
     HOOK_LOAD_SETPOINT,
+    ROP_SETPOINT,
     RPM_SETPOINT,
+    SLIPS as SLIPS_TOPIC,
+    WOB_SETPOINT,
+    ZERO_WOB as ZERO_WOB_TOPIC,
 )
 from msg_adapters.ros import QOS
+
+# The machines' setpoints as the node takes them: topic, message type, the message of a scenario's value.
+MACHINE_MESSAGES = {
+    BLOCK_VELOCITY: (BLOCK_VELOCITY_SETPOINT, Float64, lambda value: Float64(data=value)),
+    ROP: (ROP_SETPOINT, Float64, lambda value: Float64(data=value)),
+    FLOW: (FLOW_RATE_SETPOINT, Float64, lambda value: Float64(data=value)),
+    SLIPS: (SLIPS_TOPIC, Bool, lambda value: Bool(data=value != 0.0)),
+    ZERO_WOB: (ZERO_WOB_TOPIC, Empty, lambda value: Empty()),
+}
 
 
 class ScenarioDriver(Node):
     """Publishes a scenario's setpoints against the simulator's clock and keeps what the bit did."""
 
     def __init__(self, scenario: Scenario, submerged_weight: float, until: float, rpm_topic: str = RPM_SETPOINT.name,
-                 rpm_every_sample: bool = False) -> None:
+                 rpm_every_sample: bool = False, drawworks: bool = False) -> None:
         """``rpm_topic``: where the surface speed goes (a controller's reference instead of the simulator's
-        setpoint), on change or with ``rpm_every_sample`` at every /clock."""
+        setpoint), on change or with ``rpm_every_sample`` at every /clock; ``drawworks``: the weight is the
+        autodriller's target (surface/wob_setpoint), not a hook load."""
         super().__init__("drill_sim_scenario")
         self.scenario = scenario
         self.submerged_weight = submerged_weight
         self.until = until
         self.rpm_every_sample = rpm_every_sample
         self.rpm_publisher = self.create_publisher(Float64, rpm_topic, QOS)
+        self.drawworks = drawworks
         self.hook_load_publisher = self.create_publisher(Float64, HOOK_LOAD_SETPOINT.name, QOS)
+        self.wob_publisher = self.create_publisher(Float64, WOB_SETPOINT.name, QOS)
+        self.machine_publishers = {kind: self.create_publisher(kind_type, topic.name, QOS)
+                                   for kind, (topic, kind_type, _) in MACHINE_MESSAGES.items()}
         self.sent_rpm = scenario.rpm.initial
         self.sent_weight = scenario.applied_weight.initial
         self.twist: dict[int, tuple[float, float]] = {}
         self.wrench: dict[int, tuple[float, float]] = {}
         self.done = False
         self.clock_seen = False
-        # runtime parameters the scenario steps (the rock's, the drive's controller), through the parameter service
-        self.steps = sorted(scenario.parameter_steps)
+        # runtime parameters the scenario steps (the rock's, the controllers, the machines' limits) go through the
+        # parameter service, the machines' setpoints on their topics
+        self.steps = sorted(scenario.parameter_steps, key=lambda step: step[0])
         self.parameters = self.create_client(SetParameters, "drill_sim/set_parameters") if self.steps else None
         self.create_subscription(Clock, CLOCK.name, self._on_clock, QOS)
         self.create_subscription(TwistStamped, BIT_TWIST.name, self._on_twist, QOS)
@@ -69,20 +100,41 @@ class ScenarioDriver(Node):
     def _on_clock(self, msg: Clock) -> None:
         now = msg.clock.sec + msg.clock.nanosec * 1e-9
         self.clock_seen = True
-        while self.steps and self.steps[0][0] <= now:
-            _, name, value = self.steps.pop(0)
-            named = CONTROLLERS[int(value)] if name == CONTROLLER_PARAMETER else value
-            request = SetParameters.Request(parameters=[Parameter(name, value=named).to_parameter_msg()])
-            self.parameters.call_async(request)
+        due = []
+        ready = self.parameters is None or self.parameters.service_is_ready()  # else a request could be lost
+        while ready and self.steps and self.steps[0][0] <= now:
+            due.append(self.steps.pop(0)[1:])
+        if due:
+            self._send(due)
         rpm = self.scenario.rpm(now)
         if rpm != self.sent_rpm or self.rpm_every_sample:
             self.rpm_publisher.publish(Float64(data=rpm))
             self.sent_rpm = rpm
         weight = self.scenario.applied_weight(now)
         if weight != self.sent_weight:
-            self.hook_load_publisher.publish(Float64(data=self.submerged_weight - weight))
+            if self.drawworks:
+                self.wob_publisher.publish(Float64(data=weight))
+            else:
+                self.hook_load_publisher.publish(Float64(data=self.submerged_weight - weight))
             self.sent_weight = weight
         self.done = now >= self.until
+
+    def _send(self, steps: list[tuple[str, float]]) -> None:
+        """The runtime parameters of these steps in one request, then, once the node has answered, the machines'
+        setpoints (an entry that switches the autodriller and commands the block: the switch first)."""
+        machines = [(name, value) for name, value in steps if name in MACHINE_SETPOINTS]
+        parameters = [Parameter(name, value=choice_name(name, value) if name in CHOICE_PARAMETERS else value)
+                      for name, value in steps if name not in MACHINE_SETPOINTS]
+
+        def publish_machines(*_: object) -> None:
+            for name, value in machines:
+                self.machine_publishers[name].publish(MACHINE_MESSAGES[name][2](value))
+
+        if not parameters:
+            publish_machines()
+            return
+        request = SetParameters.Request(parameters=[parameter.to_parameter_msg() for parameter in parameters])
+        self.parameters.call_async(request).add_done_callback(publish_machines)
 
     def _on_twist(self, msg: TwistStamped) -> None:
         self.twist[msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec] = (msg.twist.angular.z,
@@ -134,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     until = args.until if args.until is not None else scenario.end_time + 20.0
     stop = StopRequest(["drill_sim_scenario", *ros])
-    driver = ScenarioDriver(scenario, submerged_weight, until)
+    driver = ScenarioDriver(scenario, submerged_weight, until, drawworks=params["hoist.model"] == "drawworks")
     status = 0
     try:
         executor = SingleThreadedExecutor()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -286,3 +287,114 @@ def test_a_pump_step_raises_the_pressure_with_the_strings_mud_compressibility():
         crossing = int(np.argmax(out >= 1.0 - math.exp(-1.0)))
         assert (crossing + 1) / 100.0 == pytest.approx(expected, rel=0.05)
         assert 1.0 < expected < 8.0  # seconds, as on a rig
+
+
+# --- a connection ---------------------------------------------------------------------------------------------
+def test_after_a_connection_well_b_breaks_free_at_the_static_torque_of_torque_and_drag():
+    """config/scenarios/connection.yaml on well_b (at its 40 rpm): picked up, rotation stopped, 120 s in slips
+    (the wall keeps the twist: the torque trapped), released, the rotation restarted over 60 s: the bit turns
+    only once the surface torque has reached the soft string's static break-off torque of drill_sim info, within
+    5 %. well_b has no pumps (the flow keys are refused, three of them, and counted)."""
+    params = load_params(config("well_b.yaml"), (*DRAWWORKS, "hoist.controller=wob", "sim.initial_state=steady",
+                                                 "surface.wob=80000"))
+    sim = Simulation(params)
+    entries = [replace(entry, targets={key: 40.0 if key == "rpm" and value == 60.0 else value
+                                       for key, value in entry.targets.items()})
+               for entry in load_scenario(config("scenarios") / "connection.yaml", params,
+                                          sim.stepper.string.submerged_weight)]
+    rows = sim.run(300 * 100, sim.stepper.scenario(entries))
+    assert sim.refused == {"flow": 3}
+    slips = rows[(rows["time"] > 81) & (rows["time"] < 199)]
+    assert np.all(slips["hook_load"] == 0.0) and np.all(slips["surface_speed"] == 0.0)
+    # the trapped torque held, but for a residual wave between the wall's junctions (4e-4 of it)
+    assert np.ptp(slips["surface_torque"]) < 1e-3 * abs(slips["surface_torque"][0])
+    restart = rows[rows["time"] >= 235.0]
+    first = int(np.flatnonzero(restart["angular_velocity"] > 1e-9)[0])
+    assert np.all(restart["angular_velocity"][:first] == 0.0)
+    reached = rows[(rows["time"] >= 200.0) & (rows["time"] <= restart["time"][first])]["surface_torque"].max()
+    assert reached == pytest.approx(sim.stepper.torque_and_drag().break_off_torque, rel=0.05)
+
+
+def test_the_connection_runs_on_the_default_string_with_pumps():
+    """connection.yaml as written, on the default string with the drawworks and the pumps: nothing refused; the
+    slips hold (hook 0), the pumps stop (no flow, no pressure) and restart, and the bit is back on bottom
+    drilling at the autodriller's 80 kN (10-s mean within 5 %) once the block has been lowered at 30 m/h."""
+    sim, rows = run("default.yaml", (*DRAWWORKS, *PUMPS, "hoist.controller=wob", "surface.flow_rate=2000"), 540.0,
+                    "connection.yaml")
+    assert sim.refused == {}
+    at = {t: rows[round(t * 100)] for t in (40.0, 150.0, 300.0)}
+    assert at[40.0]["on_bottom"] == 0.0 and at[150.0]["hook_load"] == 0.0
+    # 85 s after the pumps stopped the string has bled down (a power-law mud's lag lengthens as Q -> 0)
+    assert at[150.0]["flow_rate"] == 0.0 and at[150.0]["flow_out"] < 1.0 / 60000.0
+    assert at[150.0]["standpipe_pressure"] < 0.1e6
+    assert at[300.0]["flow_out"] == pytest.approx(2000.0 / 60000.0, rel=1e-6)
+    late = rows[rows["time"] > 530.0]
+    assert np.all(late["on_bottom"] == 1.0) and late["surface_wob"].mean() == pytest.approx(80000.0, rel=0.05)
+    assert late["hole_depth"][-1] > rows[round(30 * 100)]["hole_depth"] + 0.2  # new hole after the connection
+
+
+# --- rotation limits -------------------------------------------------------------------------------------------
+def test_the_top_drive_follows_a_speed_step_within_its_acceleration_limit():
+    """top_drive.max_acceleration = 1 rad/s^2 on the ideal drive: 60 -> 120 rpm (2 pi rad/s more) is a ramp of
+    2 pi s, the surface speed at each sample 2 pi + t rad/s until then; 0 is the instant step of before."""
+    params = load_params(config("default.yaml"), ("top_drive.max_acceleration=1.0",))
+    sim = Simulation(params)
+    sim.apply("rpm", 120.0)
+    rows = sim.run(800)
+    ramp = rows["time"] < 2 * math.pi
+    assert rows["surface_speed"][ramp] == pytest.approx(2 * math.pi + rows["time"][ramp], abs=1e-9)
+    assert np.all(rows["surface_speed"][rows["time"] > 2 * math.pi + 0.01] == pytest.approx(4 * math.pi, abs=1e-12))
+    instant = Simulation(load_params(config("default.yaml"), ()))
+    instant.apply("rpm", 120.0)
+    assert instant.run(1)["surface_speed"][0] == 4 * math.pi
+
+
+def test_the_motor_torque_limit_changes_while_running():
+    """top_drive.max_torque lowered to 3 kN m while drilling at 4.5 kN m: the motor holds at 3 kN m, the string
+    winds down and the bit stalls (a stuck bit); logged, so the run replays."""
+    params = load_params(config("default.yaml"), ("top_drive.model=pi", "surface.rpm=150"))
+    sim = Simulation(params)
+    sim.run(200)
+    sim.apply("top_drive.max_torque", 3000.0)
+    rows = sim.run(3000)
+    assert rows["motor_torque"].max() <= 3000.0 and rows["motor_torque"][-1] == 3000.0
+    replayed = Simulation(params).replay(3200, sim.applied)
+    assert np.array_equal(replayed["motor_torque"][200:], rows["motor_torque"])
+
+
+# --- bad input -------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("text,words", [
+    ("- {t: 0, block_velocity: 5}", "block_velocity setpoint 5 is over its limit 1"),
+    ("- {t: 0, block_velocity: .nan}", "expected a finite number"),
+    ("- {t: 0, flow: -10}", "flow setpoint -10 is negative"),
+    ("- {t: 0, rop: 1e9}", "rop setpoint 1e+09 is over its limit 60"),
+    ("- {t: 0, slips: 1}", "slips: expected true (set) or false (released)"),
+    ("- {t: 0, hoist.controller: autopilot}", "hoist.controller: expected one of none, wob, rop"),
+])
+def test_a_bad_machine_setpoint_in_a_scenario_is_one_line_and_exit_2(tmp_path, text, words):
+    scenario = tmp_path / "bad.yaml"
+    scenario.write_text(text + "\n")
+    result = tool("drill_sim", "simulate", "--params", str(config("default.yaml")), "--set", "hoist.model=drawworks",
+                  "--set", "pumps.model=hydraulics", "--scenario", str(scenario), "--duration", "1",
+                  "-o", str(tmp_path / "bag"))
+    assert result.returncode == 2 and words in result.stderr, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("command", [["drill_sim", "simulate", "--duration", "1", "-o", "{bag}"], ["drill_sim_node", "--ros-args"]])
+@pytest.mark.parametrize("setting,words", [
+    ("hoist.max_acceleration=-1", "hoist.max_acceleration: -1.0 is out of range: expected a number in [1e-05, 10]"),
+    ("hoist.controller=wob", "hoist.controller: wob needs the drawworks (hoist.model: drawworks)"),
+    ("wellbore.hole_diameter=0.15", "wellbore.hole_diameter: 0.15 m must be larger than string.bha_outer_diameter"),
+])
+def test_a_bad_machine_parameter_is_one_line_and_exit_2_offline_and_in_the_node(tmp_path, command, setting, words):
+    args = [part.replace("{bag}", str(tmp_path / "bag")) for part in command]
+    extra = ["pumps.model=hydraulics"] if "hole" in setting else []
+    if args[0] == "drill_sim":
+        args += ["--params", str(config("default.yaml"))] + [item for s in (*extra, setting) for item in ("--set", s)]
+    else:
+        args += ["--params-file", str(config("default.yaml"))] + [item for s in (*extra, setting)
+                                                                  for item in ("-p", s.replace("=", ":="))]
+    result = tool(*args, timeout=60)
+    assert result.returncode == 2 and words in result.stderr, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
