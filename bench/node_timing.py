@@ -40,11 +40,13 @@ from harness import use_test_helpers  # noqa: E402  (a DDS domain no concurrent 
 use_test_helpers()
 
 
-def start_node(factor: float, params: str = "default.yaml", record: str = "", **env: str) -> subprocess.Popen:
+def start_node(factor: float, params: str = "default.yaml", record: str = "", overrides: tuple[str, ...] = (),
+               **env: str) -> subprocess.Popen:
     executable = Path(sys.executable).parent / "drill_sim_node"
     recording = ["-p", f"record.path:={record}"] if record else []
+    settings = [item for override in overrides for item in ("-p", override)]
     return subprocess.Popen([str(executable), "--ros-args", "--params-file", str(ROOT / "config" / params),
-                             "-p", f"sim.real_time_factor:={factor}", *recording],
+                             "-p", f"sim.real_time_factor:={factor}", *recording, *settings],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, **env})
 
 
@@ -178,11 +180,13 @@ def against_the_floor(probe: Probe | None, window: float = 20.0) -> None:
           "goal <= 1.5x)")
 
 
-def sustained(probe: Probe, params: str = "default.yaml") -> None:
+def sustained(probe: Probe, params: str = "default.yaml", overrides: tuple[str, ...] = (), topics: int = 0) -> None:
+    """The highest factor of the ladder the node keeps within 5 %; ``topics``: its sample topics, if not the
+    force hook's."""
     best = 0.0
     for factor in (10, 25, 50, 100, 150, 200, 300, 400, 600):
         probe.clock.clear()
-        node = start_node(float(factor), params)
+        node = start_node(float(factor), params, overrides=overrides)
         try:
             probe.wait(lambda: len(probe.clock) > 10, 20.0)
             time.sleep(1.0)
@@ -204,8 +208,9 @@ def sustained(probe: Probe, params: str = "default.yaml") -> None:
             best = float(factor)
         else:
             break
-    print(f"highest sustained real_time_factor, {params} ({len(SAMPLE_TOPICS)} topics at 100 Hz of simulated time, "
-          f"string profiles at 10 Hz where distributed): {best:g}")
+    settings = f" with {' '.join(overrides)}" if overrides else ""
+    print(f"highest sustained real_time_factor, {params}{settings} ({topics or len(SAMPLE_TOPICS)} topics at 100 Hz "
+          f"of simulated time, string profiles at 10 Hz where distributed): {best:g}")
 
 
 def main() -> None:

@@ -55,3 +55,24 @@
       ki: 0.0
       max_torque: 60000.0
       min_torque: -60000.0
+    # The rig's machines (docs/rig.md), off here as in the paper's model: hoist.model: drawworks and
+    # pumps.model: hydraulics switch on a land rig's drawworks (1 m/s, 0.2 m/s^2; 1-1.5 m/s is a land rig's
+    # hoisting speed), its autodriller (ROP limit 60 m/h) and the pumps at 2000 L/min of a water-based mud
+    # (power law n = 0.6, K = 0.4 Pa s^n: a PV 15 cP / YP 15 lbf/100 ft^2 mud, in API RP 13D's range; water's
+    # compressibility) through an 8 1/2" bit with 0.5 in^2 of nozzles.
+    hoist:
+      model: force
+      max_speed: 1.0
+      max_acceleration: 0.2
+      controller: none
+      max_rop: 60.0
+      max_wob: 150000.0
+    pumps:
+      model: none
+      max_acceleration: 200.0
+      max_flow_rate: 4000.0
+      surface_equivalent_length: 100.0
+    mud:
+      flow_index: 0.6
+      consistency: 0.4
+      compressibility: 4.5e-10

@@ -453,7 +453,9 @@ USAGE = """usage: drill_sim_node [--help] --ros-args [--params-file FILE] [-p NA
 
 The drilling simulator as a ROS 2 node (docs/node.md): it steps the model in real time (sim.real_time_factor),
 takes setpoints on surface/rpm_setpoint, surface/hook_load_setpoint, surface/wob_setpoint and
-surface/torque_setpoint and publishes the bit's and the surface's outputs. Every parameter of the params file
+surface/torque_setpoint (and, for the rig's machines of docs/rig.md, surface/block_velocity_setpoint,
+surface/rop_setpoint, surface/flow_rate_setpoint, surface/slips, surface/zero_wob) and publishes the bit's and
+the surface's outputs. Every parameter of the params file
 and of -p is checked before the node starts (one line naming the key and the allowed range, exit 2).
 
 ROS parameters (name [unit] default: range; * = changeable while running):"""

@@ -149,7 +149,7 @@ def test_a_drillers_tag_meets_the_rock_at_the_blocks_speed(name, overrides):
     sim, rows = run(name, (*DRAWWORKS, "sim.initial_state=off_bottom", *overrides), 130.0, "tag_bottom.yaml")
     assert sim.refused == {}
     tag = int(np.argmax(rows["on_bottom"] > 0))
-    assert 70.0 < rows["time"][tag] < 95.0  # 0.5 m at 30 m/h after the lowering starts
+    assert 85.0 < rows["time"][tag] < 100.0  # 0.5 m at 30 m/h after the lowering starts at 30 s
     assert rows["rate_of_penetration"][tag - 1:tag + 1].max() <= 1.1 * BLOCK_30_M_H
     after = rows[tag:tag + 3000]
     assert after["depth_of_cut"].max() < 2.0 * DEFAULT_STEADY_DEPTH_OF_CUT

@@ -757,20 +757,23 @@ def hydraulic_losses(p, flow):
 
 
 @njit(**JIT)
-def circulation_step(p, flow_setpoint, flow, flow_bit, interval):
+def circulation_step(p, flow_setpoint, flow, flow_bit, pressure, annulus_loss, interval):
     """The pumps and the mud over ``interval`` s: Q follows its setpoint within pumps.max_acceleration; the mud in
     the string is compressible, V c dp/dt = Q - Q_bit, with p = losses(Q_bit) (the flow leaves at the bit as the
     pressure drives it). Q_bit moves towards Q as a first-order lag whose time constant V c dp/dQ takes the secant
-    of the losses between Q_bit and Q (exact for a small step, finite from rest). Returns (Q, Q_bit, p, annulus)."""
-    flow = rate_limited(flow_setpoint, flow, p[P_PUMP_MAX_CHANGE] * interval)
-    if flow != flow_bit:
-        pressure_in, _ = hydraulic_losses(p, flow)
-        pressure_bit, _ = hydraulic_losses(p, flow_bit)
-        slope = (pressure_in - pressure_bit) / (flow - flow_bit)
-        if slope > 0.0:
-            flow_bit += (flow - flow_bit) * (1.0 - math.exp(-interval / (p[P_CAPACITANCE] * slope)))
-        else:
-            flow_bit = flow
+    of the losses between Q_bit and Q (exact for a small step, finite from rest), and takes Q once within rounding
+    of it. Steady pumping changes nothing and costs nothing. Returns (Q, Q_bit, p, the annulus' share of p)."""
+    flow_new = rate_limited(flow_setpoint, flow, p[P_PUMP_MAX_CHANGE] * interval)
+    if flow_new == flow and flow == flow_bit:
+        return flow, flow_bit, pressure, annulus_loss
+    flow = flow_new
+    pressure_in, _ = hydraulic_losses(p, flow)
+    pressure_bit, _ = hydraulic_losses(p, flow_bit)
+    slope = (pressure_in - pressure_bit) / (flow - flow_bit) if flow != flow_bit else 0.0
+    if slope > 0.0:
+        flow_bit += (flow - flow_bit) * (1.0 - math.exp(-interval / (p[P_CAPACITANCE] * slope)))
+    if slope <= 0.0 or abs(flow - flow_bit) <= 1e-12 * abs(flow):
+        flow_bit = flow
     pressure, annulus_loss = hydraulic_losses(p, flow_bit)
     return flow, flow_bit, pressure, annulus_loss
 
@@ -930,7 +933,7 @@ def advance(p, s, ring, pipe, steps):
     s[S_HOLE_DEPTH] = max(s[S_HOLE_DEPTH], u)
     if p[P_PUMPS] != 0.0:
         s[S_FLOW], s[S_FLOW_BIT], s[S_PRESSURE], s[S_ANNULUS_LOSS] = circulation_step(
-            p, s[S_FLOW_SETPOINT], s[S_FLOW], s[S_FLOW_BIT], steps * dt)
+            p, s[S_FLOW_SETPOINT], s[S_FLOW], s[S_FLOW_BIT], s[S_PRESSURE], s[S_ANNULUS_LOSS], steps * dt)
     s[S_STEP] = float(step)
 
 

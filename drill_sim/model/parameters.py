@@ -306,6 +306,9 @@ def check_consistency(params: Mapping[str, Value]) -> None:
     if params["surface.flow_rate"] > params["pumps.max_flow_rate"]:
         raise ParameterError("surface.flow_rate", f"must not exceed pumps.max_flow_rate "
                                                   f"({params['pumps.max_flow_rate']:g})")
+    if params["pumps.model"] == "hydraulics" and params["string.mud_density"] <= 0.0:
+        raise ParameterError("string.mud_density", "must be above 0 with the pumps (pumps.model: hydraulics): the "
+                                                   "mud's density sets its pressure losses")
     if params["pumps.model"] == "hydraulics":  # the annulus needs room around the BHA and the pipe
         hole = params["wellbore.hole_diameter"] or 2.0 * params["bit.radius"]
         casing = params["wellbore.casing_inner_diameter"] or hole
