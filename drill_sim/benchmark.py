@@ -7,8 +7,8 @@ same way. Built-in scenarios, each ``DURATION`` s from the params' own setpoints
 
 - ``startup_off_bottom``: hanging off bottom, the surface ramped from rest to rpm_o over 10 s, the
   controller on from the start;
-- ``tag_bottom``: rotating off bottom at rpm_o, the controller on at 10 s, then slacked off to W_o over
-  20 s from 30 s;
+- ``tag_bottom``: rotating off bottom at rpm_o, the controller on at 10 s; the drawworks' autodriller
+  (docs/rig.md) lowers the block at 30 m/h from 20 s, eased in, towards W_o, tags at about 94 s and holds W_o;
 - ``rpm_step``: drilling at rpm_o and W_o, the controller on at 30 s, the rpm doubled over 5 s at 60 s;
 - ``wob_step``: the same with the weight raised by half over 2 s at 60 s;
 - ``formation``: the same with a hard stringer (intrinsic specific energy and contact stress doubled) 60-70 s.
@@ -30,10 +30,10 @@ import numpy as np
 
 from drill_sim.config import ConfigError, load_scenario
 from drill_sim.model.lumped import RPM_TO_RAD_S
-from drill_sim.model.metrics import mechanical_specific_energy, rolling_severity, stick_fraction
+from drill_sim.model.metrics import drilling_scores, rolling_severity, stick_fraction
 from drill_sim.model.parameters import Value, resolve
 from drill_sim.model.drive import CONTROLLER_PARAMETER, CONTROLLERS
-from drill_sim.model.scenario import RPM, WOB, ScenarioEntry
+from drill_sim.model.scenario import AUTODRILLER_PARAMETER, RPM, WOB, ZERO_WOB, ScenarioEntry, choice_index
 from drill_sim.model.simulation import Simulation
 from drill_sim.model.stepper import STICK, Stepper
 
@@ -46,8 +46,8 @@ MITIGATED = 0.5  # severity below which stick-slip counts as mitigated
 # (column, unit, heading of scorecard.md); the CSV names a column "name [unit]"
 SCORES = (("stick_fraction", "", "stick fraction"), ("severity", "", "severity, last 20 s"),
           ("time_to_mitigate", "s", "time to mitigate, s"), ("peak_surface_torque", "kN m", "peak surface torque, kN m"),
-          ("peak_bit_rpm", "rpm", "peak bit rpm"), ("mean_rop", "m/h", "mean ROP, m/h"),
-          ("mse", "MPa", "MSE, MPa"), ("top_drive_energy", "MJ", "top-drive energy, MJ"))
+          ("peak_bit_rpm", "rpm", "peak bit rpm"), ("mean_rop", "m/h", "ROP on bottom, m/h"),
+          ("mse", "MPa", "MSE on bottom, MPa"), ("top_drive_energy", "MJ", "top-drive energy, MJ"))
 
 
 @dataclass(frozen=True)
@@ -68,8 +68,14 @@ def built_in_scenarios(params: Mapping[str, Value]) -> dict[str, BenchmarkScenar
     scenarios = [
         BenchmarkScenario("startup_off_bottom", [ScenarioEntry(0.0, {RPM: 0.0}), ScenarioEntry(1.0, {RPM: rpm}, 10.0)],
                           hanging),
-        BenchmarkScenario("tag_bottom", [ScenarioEntry(0.0, {RPM: rpm}), ScenarioEntry(30.0, {WOB: weight}, 20.0)],
-                          hanging, 10.0),
+        # as config/scenarios/tag_bottom.yaml: the autodriller eases the block in and lowers it at 30 m/h
+        BenchmarkScenario("tag_bottom", [
+            ScenarioEntry(0.0, {RPM: rpm, WOB: 0.0}),
+            ScenarioEntry(20.0, {}, 0.0, {"hoist.max_rop": 30.0, "hoist.max_acceleration": 0.001,
+                                          AUTODRILLER_PARAMETER: choice_index(AUTODRILLER_PARAMETER, "wob"), ZERO_WOB: 1.0}),
+            ScenarioEntry(30.0, {WOB: weight}, 20.0),
+            ScenarioEntry(110.0, {}, 0.0, {"hoist.max_rop": 60.0, "hoist.max_acceleration": 0.2})],
+            {**hanging, "hoist.model": "drawworks"}, 10.0),
         BenchmarkScenario("rpm_step", [drilling, ScenarioEntry(60.0, {RPM: 2.0 * rpm}, 5.0)], {}, 30.0),
         BenchmarkScenario("wob_step", [drilling, ScenarioEntry(60.0, {WOB: 1.5 * weight}, 2.0)], {}, 30.0),
         BenchmarkScenario("formation", [drilling, ScenarioEntry(60.0, {}, 0.0, rock), ScenarioEntry(
@@ -110,9 +116,13 @@ def run_case(params: Mapping[str, Value], controller: str, scenario: BenchmarkSc
 def score(rows: np.ndarray, bit_radius: float, switch_on: float = 0.0) -> dict[str, float]:
     """The scorecard's numbers of one run, from its samples after ``switch_on``: stick fraction; severity
     (max - min)/(2 mean) of the bit speed over the last 20 s; the time from switch-on after which the 20-s
-    severity stays below 0.5 (inf if it does not at the end); peaks of surface torque and bit rpm; mean ROP;
-    MSE at the bit; the energy the top drive delivered, the integral of motor torque x surface speed."""
-    run = rows[rows["time"] >= switch_on]
+    severity stays below 0.5 (inf if it does not at the end); peaks of surface torque and bit rpm; ROP, new
+    hole over time on bottom, and MSE, the bit's energy on bottom over the new hole's volume
+    (``metrics.drilling_scores``); the energy the top drive delivered, the integral of motor torque x surface
+    speed."""
+    start = int(np.searchsorted(rows["time"], switch_on))
+    rop, mse, _ = drilling_scores(rows, bit_radius, start)
+    run = rows[start:]
     time, speed = run["time"], run["angular_velocity"]
     severity = rolling_severity(time, speed)
     above = np.flatnonzero(severity >= MITIGATED)
@@ -130,9 +140,8 @@ def score(rows: np.ndarray, bit_radius: float, switch_on: float = 0.0) -> dict[s
         "time_to_mitigate": mitigated,
         "peak_surface_torque": float(np.max(run["surface_torque"])) / 1e3,
         "peak_bit_rpm": float(np.max(speed)) / RPM_TO_RAD_S,
-        "mean_rop": float(np.mean(run["rate_of_penetration"])) * 3600.0,
-        "mse": mechanical_specific_energy(run["weight"], run["torque"], speed, run["rate_of_penetration"],
-                                          bit_radius) / 1e6,
+        "mean_rop": rop * 3600.0,
+        "mse": mse / 1e6,
         "top_drive_energy": float(np.sum(power)) * interval / 1e6,
     }
 

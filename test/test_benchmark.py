@@ -64,9 +64,33 @@ def test_the_top_drive_energy_and_the_peaks_are_integrals_and_maxima_worked_by_h
     scores = score(rows, 0.1)
     assert scores["top_drive_energy"] == pytest.approx(5000 * 2 * math.pi * 10 / 1e6, rel=1e-9)
     assert scores["peak_surface_torque"] == pytest.approx(7.0)
-    assert scores["mean_rop"] == pytest.approx(36.0)
-    # MSE = (W V + T Omega) / (pi a^2 V) = (1e5 * 0.01 + 2e3 * 2 pi) / (pi 0.01 0.01) Pa
-    assert scores["mse"] == pytest.approx((1e3 + 2e3 * 2 * math.pi) / (math.pi * 1e-4) / 1e6, rel=1e-9)
+
+
+def test_rop_and_mse_count_new_hole_on_bottom_only():
+    """A drill by hand, 40 s at 100 Hz: 10 s falling off bottom from -0.5 m (d < 0); 20 s drilling 0.1 m at 60 rpm
+    under 100 kN and 2 kN m; 4 s lifted 2 mm and back, off bottom; 6 s stuck on bottom (3 kN m held, not turning).
+    ROP = new hole / time on bottom = 0.1 m / 26 s = 13.846 m/h (the fall and the bounce make no hole; the mean bit
+    velocity would give 58 m/h); MSE = energy on bottom / (pi a^2 x new hole) = (1e5 0.005 + 2e3 2 pi) 20 J /
+    (pi 0.01 0.1 m^3) = 83.18 MPa. Scored from 15 s: 0.075 m in 21 s on bottom, 12.857 m/h."""
+    rows = trace(40.0, lambda t: 0.0 * t)
+    fall, drill, lift, stuck = slice(0, 1000), slice(1000, 3000), slice(3000, 3400), slice(3400, 4000)
+    rows["depth"][fall] = -0.5 + 0.05 * rows["time"][fall]
+    rows["rate_of_penetration"][fall], rows["depth_of_cut"][fall] = 0.05, -1.0
+    rows["depth"][drill] = (np.arange(1, 2001)) * 0.1 / 2000
+    rows["rate_of_penetration"][drill], rows["depth_of_cut"][drill] = 0.005, 0.005
+    rows["weight"][drill], rows["torque"][drill], rows["angular_velocity"][drill] = 1e5, 2e3, 2 * math.pi
+    rows["depth"][lift] = 0.1 - 0.002 * np.sin(np.linspace(0.0, math.pi, 400))
+    rows["rate_of_penetration"][lift], rows["depth_of_cut"][lift] = 0.001, -0.001
+    rows["depth"][stuck], rows["depth_of_cut"][stuck] = 0.1, 0.005
+    rows["weight"][stuck], rows["torque"][stuck] = 1e5, 3e3
+    scores = score(rows, 0.1)
+    assert scores["mean_rop"] == pytest.approx(0.1 / 26.0 * 3600.0, rel=1e-9)
+    assert scores["mse"] == pytest.approx((1e5 * 0.005 + 2e3 * 2 * math.pi) * 20.0 / (math.pi * 0.01 * 0.1) / 1e6,
+                                          rel=1e-9)
+    later = score(rows, 0.1, switch_on=15.005)
+    assert later["mean_rop"] == pytest.approx(0.075 / 21.0 * 3600.0, rel=1e-9)
+    hanging = score(rows[:1000], 0.1)
+    assert hanging["mean_rop"] == 0.0 and math.isinf(hanging["mse"])  # no time on bottom, no hole
 
 
 def test_the_benchmark_writes_the_scorecard_of_its_runs(tmp_path):
@@ -153,3 +177,19 @@ def test_an_external_benchmark_without_a_controller_gives_up_in_one_line(tmp_pat
     lines = [line for line in result.stderr.splitlines() if "scenario rpm_step (1 of 1)" not in line]
     assert result.returncode == 2 and len(lines) == 1, result.stderr
     assert "rpm_step: no command on surface/rpm_setpoint or surface/torque_setpoint within 2 s" in lines[0]
+
+
+@pytest.mark.parametrize("name", ["default.yaml", "well_a.yaml"])
+@pytest.mark.parametrize("machines", [(), ("hoist.model=drawworks", "hoist.controller=wob")])
+def test_no_scorecard_row_drills_for_less_than_the_rocks_intrinsic_specific_energy(name, machines):
+    """The model's MSE cannot be below eps = 60 MPa (E = eps + g gamma mu W_f / (a d)): every row of the built-in
+    scorecard that made hole scores MSE >= eps within 1 %, with the force hook and with the drawworks' autodriller
+    (the force hook's fall onto the rock once scored 0.3 MPa, counted over the whole run, and 10.7 on bottom)."""
+    from drill_sim.benchmark import REFERENCES, run_benchmark, scenarios_from
+
+    params = load_params(config(name), machines)
+    runs = run_benchmark(params, REFERENCES, scenarios_from(BUILT_IN, params))
+    drilled = [run for run in runs if run.scores["mean_rop"] > 0.0]
+    assert len(drilled) >= 9  # rpm_step, wob_step, formation at least, for each controller
+    for run in drilled:
+        assert run.scores["mse"] * 1e6 >= 0.99 * 60e6, (run.scenario, run.controller, run.scores["mse"])

@@ -160,5 +160,5 @@ def test_plot_crops_and_limits_panels(bags, tmp_path):
     assert result.returncode == 0, result.stderr
     assert "501 samples" in result.stdout  # 5.00 to 10.00 s, both ends included
     assert imread(png).shape[:2] == (400, 800)
-    bad = tool("drill_sim", "plot", str(bags / "simulate"), "-o", str(png), "--topics", "pressure")
-    assert bad.returncode == 2 and "--topics pressure" in bad.stderr
+    bad = tool("drill_sim", "plot", str(bags / "simulate"), "-o", str(png), "--topics", "temperature")
+    assert bad.returncode == 2 and "--topics temperature" in bad.stderr

@@ -59,6 +59,38 @@ def dominant_period(signal: np.ndarray, sample_interval: float) -> float:
     return 1.0 / frequency
 
 
+def hole_depth(depth: np.ndarray) -> np.ndarray:
+    """The hole's bottom at each sample: the deepest the bit has been, from the rock surface at 0 (as the kernel's
+    hole/depth), m."""
+    return np.maximum.accumulate(np.maximum(np.asarray(depth, dtype=float), 0.0)) if len(depth) else np.zeros(0)
+
+
+def on_bottom(depth_of_cut: np.ndarray) -> np.ndarray:
+    """Where the bit touches the rock (d >= 0, as bit/on_bottom)."""
+    return np.asarray(depth_of_cut) >= 0.0
+
+
+def drilling_scores(rows: np.ndarray, bit_radius: float, start: int = 0) -> tuple[float, float, float]:
+    """(ROP m/s, MSE Pa, time on bottom s) of rows[start:], as a driller reckons them: the new hole over the time
+    on bottom, and the energy the bit spent on bottom, (W V + T Omega) dt, over the volume of new hole pi a^2 dh.
+    The hole is the deepest the bit has been since the first row, so a fall off bottom or a bounce adds none;
+    the cutters' work 1/2 a^2 eps over the angle turned removes exactly eps per volume, so MSE >= eps. No time
+    on bottom gives ROP 0; no new hole, MSE inf."""
+    time = rows["time"]
+    interval = float(np.median(np.diff(time))) if len(time) > 1 else 0.0
+    hole = hole_depth(rows["depth"])
+    before = hole[start - 1] if start > 0 else 0.0
+    new_hole = float(hole[-1] - before) if len(hole) else 0.0
+    run = rows[start:]
+    touching = on_bottom(run["depth_of_cut"])
+    seconds = float(np.count_nonzero(touching)) * interval
+    power = run["weight"] * run["rate_of_penetration"] + run["torque"] * run["angular_velocity"]
+    energy = float(np.sum(power[touching])) * interval
+    rop = new_hole / seconds if seconds > 0.0 else 0.0
+    mse = energy / (math.pi * bit_radius ** 2 * new_hole) if new_hole > 0.0 else math.inf
+    return rop, mse, seconds
+
+
 def mechanical_specific_energy(weight: np.ndarray, torque: np.ndarray, angular_velocity: np.ndarray,
                                rate_of_penetration: np.ndarray, bit_radius: float) -> float:
     """Energy per volume of rock, Pa: mean power (W V + T Omega) over (pi a^2 mean V); inf if not drilling."""
