@@ -12,7 +12,7 @@ from helpers import cli_env, config
 from drill_sim.config import ConfigError, load_params
 from drill_sim.model import kernel
 from drill_sim.model.drive import CONTROLLERS, tuning
-from drill_sim.model.scenario import TORQUE
+from drill_sim.model.scenario import TORQUE, ScenarioEntry
 from drill_sim.model.simulation import Simulation
 from drill_sim.model.stepper import STICK, Stepper
 
@@ -167,8 +167,8 @@ def test_a_controller_switched_through_the_parameter_service_is_in_the_bag_and_r
     settled = rows[(rows["time"] > 100.0) & (rows["time"] <= 120.0)]
     assert np.ptp(before["angular_velocity"]) * 60 / (2 * math.pi) > 100 and np.any(before["mode"] == STICK)
     # switched on in the middle of a cycle z_torque settles more slowly (offline, over switch times 40-43 s:
-    # 3-13 rpm over 100-120 s) than from the start (test above), but the sticking has gone
-    assert not np.any(after["mode"] == STICK) and np.ptp(settled["angular_velocity"]) * 60 / (2 * math.pi) < 30
+    # 3.0-9.2 rpm over 100-120 s, test below) than from the start (test above), but the sticking has gone
+    assert not np.any(after["mode"] == STICK) and np.ptp(settled["angular_velocity"]) * 60 / (2 * math.pi) < 15
     again = subprocess.run(["drill_sim", "resimulate", str(bag), "-o", str(tmp_path / "again")], capture_output=True,
                            text=True, env=cli_env(), timeout=300)
     assert again.returncode == 0 and "bit for bit" in again.stdout, again.stdout + again.stderr
@@ -257,3 +257,43 @@ def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loo
     # built-in soft_torque after the same step: 5-s means 88.5-91.5 rpm), so the mean of 15 s, within 3 %
     followed = rows[(rows["time"] > 40) & (rows["time"] <= 55)]
     assert np.mean(followed["surface_speed"]) * 60 / (2 * math.pi) == pytest.approx(90.0, rel=0.03)
+
+
+@pytest.mark.parametrize("old", CONTROLLERS)
+def test_a_controller_switch_carries_the_motor_torque_on(old):
+    """Switching from ``old`` to any other controller at any of ten times in 3-60 s on well_a (off bottom, the
+    stiff loop's stick-slip cycle) changes the motor torque over the switching step by at most 1 % of its
+    running value (the mean |tau_m| over the last second); z_torque's reference starts at the setpoint. Before
+    the integral was set for it, a switch to z_torque mid-cycle took the motor from 1.6 to -60 kN m in a sample."""
+    params = load_params(config("well_a.yaml"), [])
+    for new in (controller for controller in CONTROLLERS if controller != old):
+        for time in np.linspace(3.0, 60.0, 10):
+            stepper = Stepper(params)
+            stepper.set_controller(old)
+            steps = round(time / stepper.dt)
+            stepper.advance(steps - 500)
+            torques = []
+            for _ in range(500):
+                stepper.advance(1)
+                torques.append(stepper.motor_torque)
+            running = float(np.mean(np.abs(torques)))
+            stepper.set_controller(new)
+            if new == "z_torque":
+                assert stepper.s[kernel.S_BANDPASS] == 0.0  # the reference omega_sp - k BP / zeta_p = omega_sp
+            stepper.advance(1)
+            assert abs(stepper.motor_torque - torques[-1]) <= 0.01 * running, (old, new, time)
+
+
+def test_z_torque_switched_on_mid_cycle_leaves_a_swing_of_a_few_rpm():
+    """docs/controllers.md: switched on at 40-43 s on well_a (seven times, half a second apart), z_torque leaves a
+    bit-speed swing of 3.0-9.2 rpm over 100-120 s, and no sticking."""
+    swings = []
+    for time in np.linspace(40.0, 43.0, 7):
+        sim = Simulation(load_params(config("well_a.yaml"), []))
+        entries = [ScenarioEntry(0.0, {"rpm": 60.0}), ScenarioEntry(float(time), {}, 0.0,
+                                                                     {"top_drive.controller": 3.0})]
+        rows = sim.run(12000, sim.stepper.scenario(entries))
+        settled = rows[rows["time"] > 100.0]
+        assert not np.any(settled["mode"] == STICK)
+        swings.append(np.ptp(settled["angular_velocity"]) * 60 / (2 * math.pi))
+    assert 2.7 < min(swings) and max(swings) < 10.0, swings

@@ -307,12 +307,18 @@ class Stepper:
         p[k.P_LOWPASS_DECAY] = math.exp(-self.dt / tuned.lowpass) if tuned.lowpass > 0 else 0.0
 
     def set_controller(self, controller: str) -> None:
-        """Another of the drive's controllers from the next step on, bumplessly: the integral is rescaled so
-        that the motor torque carries on from what the old gains gave."""
-        old = self.top_drive
-        self.top_drive = top_drive_from(self.params, self.string, self.first_mode, controller)
-        self.s[k.S_INTEGRAL] *= old.ki / self.top_drive.ki
-        self._write_controller(self.p, self.top_drive.tuning)
+        """Another of the drive's controllers from the next step on, bumplessly. z_torque's band-pass is primed
+        (its slow part at the present torque estimate, its output 0), so that its reference starts at the
+        setpoint; the integral is set so that the new gains give the motor torque the old ones gave, kp e + ki I
+        = tau_m with e the new loop's error now: the first step under the new controller repeats it."""
+        s = self.s
+        self.top_drive = tuned = top_drive_from(self.params, self.string, self.first_mode, controller)
+        if tuned.tuning.impedance_gain > 0.0:
+            s[k.S_HIGHPASS], s[k.S_BANDPASS] = s[k.S_TAU_M], 0.0
+            s[k.S_TOP_PREVIOUS] = s[k.S_OMEGA_TOP]  # the estimate tau_m - I_TD dOmega/dt starts at tau_m
+        error = s[k.S_OMEGA_REF] - s[k.S_OMEGA_TOP]
+        s[k.S_INTEGRAL] = (s[k.S_TAU_M] - tuned.kp * error) / tuned.ki
+        self._write_controller(self.p, tuned.tuning)
 
     def set_torque_setpoint(self, torque: float) -> None:
         """The motor torque commanded (top_drive.command: torque); the kernel clips it to the motor limits."""
