@@ -433,6 +433,7 @@ def cmd_plot(args: argparse.Namespace) -> None:
         raise UsageError(f"{args.bag}: nothing to draw for {', '.join(panels)}: "
                          + ("the string panels need the string/*_profile topics of a distributed pipe"
                             if set(panels) <= set(STRING_PANELS) else "the bag has no topic for them"))
+    Path(args.output).parent.mkdir(parents=True, exist_ok=True)  # as simulate and import make theirs
     drawn = plot_run(rows[keep], params, Path(args.output), size, panels, title=str(args.bag), profiles=profiles)
     print(f"wrote {args.output} ({size[0]}x{size[1]} px, {int(keep.sum())} samples; panels: {', '.join(drawn)})")
 
@@ -545,6 +546,7 @@ def cmd_export(args: argparse.Namespace) -> None:
     table = export_table(recorded.rows, args.index, args.rate, args.step)
     if not len(table.time):
         raise UsageError(f"{args.bag}: the bit never went deeper: nothing to index by depth")
+    out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() == ".csv":
         write_csv(out, table, start)
     else:

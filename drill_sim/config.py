@@ -103,8 +103,9 @@ def params_from_file(path: str | Path) -> dict[str, Any]:
 
 
 def parse_override(text: str) -> tuple[str, Any]:
-    """'name=value' with the value read as YAML (so numbers are numbers)."""
+    """'name=value' (or ROS's 'name:=value') with the value read as YAML (so numbers are numbers)."""
     name, sep, raw = text.partition("=")
+    name = name[:-1] if name.endswith(":") else name
     if not sep or not name.strip():
         raise ConfigError(f"--set {text}: expected name=value")
     try:
@@ -174,16 +175,20 @@ def load_params(path: str | Path | None, overrides: Sequence[str] = (),
             raise ConfigError(f"{survey}: {error}") from None
         if problem is not None:
             raise ConfigError(f"{survey}: {problem[1]}")
-    source = str(path) if path else "--set"
+    given = {}
     for text in overrides:
         name, value = parse_override(text)
-        values[name] = value
-    try:
+        given[name] = value
+    values.update(given)
+    try:  # a bad value is blamed on where it came from: --set, or else the file
         for name, value in values.items():
-            validate_value(name, value)
+            try:
+                validate_value(name, value)
+            except ParameterError as error:
+                raise ConfigError(f"{'--set' if name in given or not path else path}: {error}") from None
         return resolve(values)
     except ParameterError as error:
-        raise ConfigError(f"{source}: {error}") from None
+        raise ConfigError(f"{'--set' if error.name in given or not path else path}: {error}") from None
 
 
 def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weight: float) -> list[ScenarioEntry]:

@@ -19,7 +19,10 @@ def summary_line(label: str, samples: np.ndarray, bit_radius: float) -> str:
         return np.isfinite(samples[field])
 
     def shown(values: np.ndarray, number: Callable[[np.ndarray], float], digits: int) -> str:
-        return f"{number(values):.{digits}f}" if len(values) else "n/a"
+        if not len(values):
+            return "n/a"
+        text = f"{number(values):.{digits}f}"
+        return f"{0.0:.{digits}f}" if float(text) == 0.0 else text  # never "-0.0"
 
     speed = finite("angular_velocity")
     omega = samples["angular_velocity"][speed]

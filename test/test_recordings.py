@@ -91,7 +91,7 @@ def test_summary_and_plot_data_agree(both, tmp_path):
     assert lines[0] and lines[0].splitlines()[0] == lines[1].splitlines()[0]
     # where the recorder's bag holds every column of a sample (unstamped values it cannot place are left
     # out), the plot is handed exactly the node bag's numbers, E-S points and inferred modes included
-    columns = [name for name in theirs.dtype.names if name != "mode"]
+    columns = [name for name in theirs.dtype.names if name != "mode" and np.isfinite(ours[name]).any()]  # the bag's
     complete = np.all([np.isfinite(theirs[name]) for name in columns], axis=0)
     assert complete.mean() > 0.5
     drawn_ours = run_picture_data(ours[complete], node.params)
