@@ -34,9 +34,10 @@ def scorecard(config: str) -> None:
         subprocess.run([sys.executable, "-m", "drill_sim.cli", "benchmark", "--params", str(ROOT / "config" / config),
                         "-o", tmp, "--quiet"], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
         elapsed = time.perf_counter() - started
-        table = (Path(tmp) / "scorecard.md").read_text().splitlines()[2:]
+        table = [line for line in (Path(tmp) / "scorecard.md").read_text().splitlines() if line.startswith("|")]
     print("\n".join(table))
-    print(f"benchmark of {config}: 15 runs of 120 s end to end in {elapsed:.1f} s (process start included)")
+    print(f"benchmark of {config}: 75 runs of 120 s (15 cells x 5 members) end to end in {elapsed:.1f} s "
+          f"(process start included)")
 
 
 def controller_cost(config: str, steps: int = 200_000, settings: tuple[str, ...] = ()) -> None:

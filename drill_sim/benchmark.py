@@ -16,6 +16,11 @@ same way. Built-in scenarios, each ``DURATION`` s from the params' own setpoints
 Until its switch-on a run turns on the stiff loop, as the rig did before the controller was switched on,
 so that the scores from switch-on (time to mitigate) measure the controller against an established cycle.
 A scenario file runs its controller from the start.
+
+Each controller x scenario runs over ``runs`` members (``members``): the first is the params as given, the others
+draw, from a generator seeded with ``seed``, the wall's friction coefficients and the rock's intrinsic specific
+energy each within +-SPREAD and the start perturbation within +-PERTURBATION; every controller runs the same
+members, and the scorecard gives each score's median and range, so that a bistable controller shows as such.
 """
 from __future__ import annotations
 
@@ -42,6 +47,11 @@ BASE_LOOP = "stiff"  # the drive's loop before a controller is switched on
 BUILT_IN = ("startup_off_bottom", "tag_bottom", "rpm_step", "wob_step", "formation")
 DURATION = 120.0
 MITIGATED = 0.5  # severity below which stick-slip counts as mitigated
+RUNS, SEED = 5, 1
+SPREAD = 0.10        # the members' friction coefficients and intrinsic specific energy: x U(1 - SPREAD, 1 + SPREAD)
+PERTURBATION = 0.01  # and their start perturbation: U(-PERTURBATION, PERTURBATION)
+WALL_FRICTION = ("wellbore.cased_static_friction", "wellbore.cased_kinetic_friction",
+                 "wellbore.open_hole_static_friction", "wellbore.open_hole_kinetic_friction")
 
 # (column, unit, heading of scorecard.md); the CSV names a column "name [unit]"
 SCORES = (("stick_fraction", "", "stick fraction"), ("severity", "", "severity, last 20 s"),
@@ -58,6 +68,7 @@ class BenchmarkScenario:
     entries: Sequence[ScenarioEntry]
     overrides: Mapping[str, Value] = field(default_factory=dict)
     switch_on: float = 0.0
+    built_in: bool = True  # made from the params (rebuilt for each member); a scenario file is not
 
 
 def built_in_scenarios(params: Mapping[str, Value]) -> dict[str, BenchmarkScenario]:
@@ -93,7 +104,7 @@ def scenarios_from(names: Sequence[str], params: Mapping[str, Value]) -> list[Be
             chosen.append(built_in[name])
         elif name.endswith((".yaml", ".yml")):
             submerged = Stepper(params).string.submerged_weight
-            chosen.append(BenchmarkScenario(Path(name).stem, load_scenario(name, params, submerged)))
+            chosen.append(BenchmarkScenario(Path(name).stem, load_scenario(name, params, submerged), built_in=False))
         else:
             raise ConfigError(f"--scenarios {name}: expected one of {', '.join(BUILT_IN)} or a scenario file (.yaml)")
     return chosen
@@ -152,15 +163,41 @@ class BenchmarkRun:
     scenario: str
     rows: np.ndarray
     scores: dict[str, float]
+    member: int = 0
+
+
+def members(params: Mapping[str, Value], runs: int = RUNS, seed: int = SEED) -> list[dict[str, Value]]:
+    """The params of each member: the first as given, the others with the wall's friction coefficients and the
+    rock's intrinsic specific energy each scaled by U(1 - SPREAD, 1 + SPREAD) and the start perturbation
+    U(-PERTURBATION, PERTURBATION), drawn in that order from one generator seeded with ``seed``."""
+    generator = np.random.default_rng(seed)
+    drawn = [dict(params)]
+    for _ in range(runs - 1):
+        friction, energy = generator.uniform(1.0 - SPREAD, 1.0 + SPREAD, 2)
+        member = dict(params)
+        for name in WALL_FRICTION:
+            member[name] = float(params[name]) * float(friction)
+        member["rock.intrinsic_specific_energy"] = float(params["rock.intrinsic_specific_energy"]) * float(energy)
+        member["sim.perturbation"] = float(generator.uniform(-PERTURBATION, PERTURBATION))
+        drawn.append(member)
+    return drawn
+
+
+def member_scenario(scenario: BenchmarkScenario, params: Mapping[str, Value]) -> BenchmarkScenario:
+    """A built-in scenario made again from a member's params (its stringer doubles the member's own rock)."""
+    return built_in_scenarios(params)[scenario.name] if scenario.built_in else scenario
 
 
 def run_benchmark(params: Mapping[str, Value], controllers: Sequence[str], scenarios: Sequence[BenchmarkScenario],
                   duration: float = DURATION, workers: int = 0, scheduler: str | None = None,
-                  progress: Callable[[int, int], None] | None = None) -> list[BenchmarkRun]:
-    """Every controller on every scenario, scenario by scenario in the order given."""
-    cases = [(case_parameters(params, controller, scenario), controller, scenario)
-             for scenario in scenarios for controller in controllers]
-    tasks = [(case, controller, scenario, duration) for case, controller, scenario in cases]
+                  progress: Callable[[int, int], None] | None = None, runs: int = 1,
+                  seed: int = SEED) -> list[BenchmarkRun]:
+    """Every controller on every scenario over ``runs`` members, scenario by scenario in the order given."""
+    cases = [(case_parameters(member, controller, member_scenario(scenario, member)), controller,
+              member_scenario(scenario, member), number)
+             for scenario in scenarios for controller in controllers
+             for number, member in enumerate(members(params, runs, seed))]
+    tasks = [(case, controller, scenario, duration) for case, controller, scenario, _ in cases]
     results: list[np.ndarray | None] = [None] * len(tasks)
 
     def done(index: int, rows: np.ndarray) -> None:
@@ -178,27 +215,58 @@ def run_benchmark(params: Mapping[str, Value], controllers: Sequence[str], scena
             for index, future in enumerate([pool.submit(run_case, *task) for task in tasks]):
                 done(index, future.result())
     radius = float(params["bit.radius"])
-    return [BenchmarkRun(controller, scenario.name, rows, score(rows, radius, scenario.switch_on))
-            for (_, controller, scenario), rows in zip(cases, results)]
+    return [BenchmarkRun(controller, scenario.name, rows, score(rows, radius, scenario.switch_on), number)
+            for (_, controller, scenario, number), rows in zip(cases, results)]
+
+
+def cells(runs: Sequence[BenchmarkRun]) -> list[tuple[str, str, list[BenchmarkRun]]]:
+    """The runs grouped by (scenario, controller), in their order."""
+    grouped: dict[tuple[str, str], list[BenchmarkRun]] = {}
+    for run in runs:
+        grouped.setdefault((run.scenario, run.controller), []).append(run)
+    return [(scenario, controller, group) for (scenario, controller), group in grouped.items()]
+
+
+def summary(values: Sequence[float]) -> tuple[float, float, float]:
+    """(median, min, max) of a score over the members (inf counted as the largest)."""
+    ordered = sorted(values)
+    return float(np.median(ordered)), ordered[0], ordered[-1]
 
 
 def write_scorecard(directory: Path, runs: Sequence[BenchmarkRun], title: str) -> None:
-    """scorecard.csv (a header row of names and units) and scorecard.md (one table, controller x scenario)."""
+    """scorecard.csv (a header row of names and units; per score the median over the members, then its min and
+    max) and scorecard.md (one table, controller x scenario: median, and the range where the members differ)."""
+    grouped = cells(runs)
+    members_per_cell = max((len(group) for _, _, group in grouped), default=1)
     with open(directory / "scorecard.csv", "w", newline="") as file:
         writer = csv.writer(file)
-        writer.writerow(["scenario", "controller"] + [f"{name} [{unit}]" if unit else name for name, unit, _ in SCORES])
-        for run in runs:
-            writer.writerow([run.scenario, run.controller] + [repr(run.scores[name]) for name, _, _ in SCORES])
+        header = ["scenario", "controller", "members"]
+        for name, unit, _ in SCORES:
+            header += [f"{name} [{unit}]" if unit else name, f"{name} min", f"{name} max"]
+        writer.writerow(header)
+        for scenario, controller, group in grouped:
+            row = [scenario, controller, len(group)]
+            for name, _, _ in SCORES:
+                row += [repr(value) for value in summary([run.scores[name] for run in group])]
+            writer.writerow(row)
+    spread = f", the median of {members_per_cell} members (range in brackets)" if members_per_cell > 1 else ""
     lines = [f"# Controller benchmark: {title}", "",
+             f"Scores from each scenario's switch-on{spread}; severity over the last 20 s; ROP and MSE on bottom.", "",
              "| scenario | controller | " + " | ".join(heading for _, _, heading in SCORES) + " |",
              "|---|---|" + "---:|" * len(SCORES)]
-    for run in runs:
-        cells = [_cell(name, run.scores[name]) for name, _, _ in SCORES]
-        lines.append(f"| {run.scenario} | {run.controller} | " + " | ".join(cells) + " |")
+    for scenario, controller, group in grouped:
+        shown = [_range(name, summary([run.scores[name] for run in group])) for name, _, _ in SCORES]
+        lines.append(f"| {scenario} | {controller} | " + " | ".join(shown) + " |")
     (directory / "scorecard.md").write_text("\n".join(lines) + "\n")
+
+
+def _range(name: str, values: tuple[float, float, float]) -> str:
+    """A cell: the median, and [min-max] where the members differ in what it shows."""
+    median, low, high = (_cell(name, value) for value in values)
+    return median if low == high else f"{median} [{low}–{high}]"
 
 
 def _cell(name: str, value: float) -> str:
     if math.isinf(value):
-        return "not mitigated" if name == "time_to_mitigate" else "-"
+        return "not mitigated" if name == "time_to_mitigate" else "inf"
     return f"{value:.2f}" if name in ("stick_fraction", "severity") else f"{value:.4g}"

@@ -586,6 +586,8 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
                          f"on at {late[0].switch_on:g} s")
     if args.external and not (args.wait > 0 and math.isfinite(args.wait)):
         raise UsageError(f"--wait: {args.wait:g} is out of range: expected a number of seconds > 0")
+    if args.runs < 1 or args.seed < 0:
+        raise UsageError(f"--runs {args.runs} --seed {args.seed}: expected at least one run and a seed >= 0")
     if args.workers < 0 or (args.workers and args.scheduler):
         raise UsageError("--workers must be >= 0; give --workers N or --scheduler ADDRESS, not both")
     out = Path(args.output)
@@ -593,7 +595,8 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
     say_if_compiling(kernel.run_samples)
     started = time.monotonic()
     progress = None if args.quiet else CountProgress("runs")
-    runs = run_benchmark(params, controllers, scenarios, args.duration, args.workers, args.scheduler, progress)
+    runs = run_benchmark(params, controllers, scenarios, args.duration, args.workers, args.scheduler, progress,
+                         args.runs, args.seed)
     if args.external:
         from drill_sim.external_benchmark import run_external
 
@@ -606,7 +609,8 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
         plot_benchmark(out / f"{scenario.name}.png", scenario.name,
                        [(run.controller, run.rows) for run in runs if run.scenario == scenario.name], title)
     print((out / "scorecard.md").read_text().rstrip())
-    print(f"{len(runs)} runs x {args.duration:g} s in {time.monotonic() - started:.1f} s; wrote {out / 'scorecard.csv'}, "
+    print(f"{len(runs)} runs x {args.duration:g} s in {time.monotonic() - started:.1f} s ({args.runs} members, seed "
+          f"{args.seed}); wrote {out / 'scorecard.csv'}, "
           f"{out / 'scorecard.md'} and {len(scenarios)} figures")
 
 
@@ -725,6 +729,10 @@ def build_parser() -> argparse.ArgumentParser:
                            help="built-in scenarios (startup_off_bottom, tag_bottom, rpm_step, wob_step, formation: "
                                 "the default, all) and scenario files")
     benchmark.add_argument("--duration", type=float, default=120.0, metavar="S", help="simulated s per run (120)")
+    benchmark.add_argument("--runs", type=int, default=5, metavar="N",
+                           help="members per controller x scenario: the params, then N - 1 drawn with the wall friction "
+                                "and the rock's intrinsic specific energy within +-10 %% (5)")
+    benchmark.add_argument("--seed", type=int, default=1, metavar="S", help="of the members' draws (1)")
     benchmark.add_argument("--workers", type=int, default=0, metavar="N", help="a local Dask cluster of N processes")
     benchmark.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask cluster")
     benchmark.add_argument("--external", action="store_true",

@@ -227,13 +227,19 @@ def plot_samples(values: Sequence[float], name: str, table: Mapping[str, np.ndar
 
 
 def plot_benchmark(path: Path, scenario: str, runs: Sequence[tuple[str, np.ndarray]], title: str = "") -> None:
-    """Bit speed over time, one line per controller, each with its surface speed (thin, dashed)."""
+    """Bit speed over time, one colour per controller, each with its surface speed (thin, dashed); a controller's
+    first run (the params as given) drawn full, its other members faint, so that their spread shows."""
     figure, axis = plt.subplots(figsize=(12, 5), dpi=DPI, constrained_layout=True)
-    for index, (controller, rows) in enumerate(runs):
-        colour = f"C{index}"
-        axis.plot(rows["time"], rows["angular_velocity"] / RPM_TO_RAD_S, color=colour, lw=0.8, label=f"{controller}: bit")
-        axis.plot(rows["time"], rows["surface_speed"] / RPM_TO_RAD_S, color=colour, lw=0.6, ls="--",
-                  label=f"{controller}: surface")
+    colours: dict[str, str] = {}
+    for controller, rows in runs:
+        first = controller not in colours
+        colour = colours.setdefault(controller, f"C{len(colours)}")
+        alpha = 1.0 if first else 0.3
+        axis.plot(rows["time"], rows["angular_velocity"] / RPM_TO_RAD_S, color=colour, lw=0.8, alpha=alpha,
+                  label=f"{controller}: bit" if first else None)
+        if first:
+            axis.plot(rows["time"], rows["surface_speed"] / RPM_TO_RAD_S, color=colour, lw=0.6, ls="--",
+                      label=f"{controller}: surface")
     axis.set_xlabel("simulated time, s")
     axis.set_ylabel("rpm")
     axis.set_title(f"{scenario}" + (f" ({title})" if title else ""))

@@ -96,13 +96,16 @@ def test_rop_and_mse_count_new_hole_on_bottom_only():
 def test_the_benchmark_writes_the_scorecard_of_its_runs(tmp_path):
     result = subprocess.run(["drill_sim", "benchmark", "--params", str(config("well_a.yaml")), "--controllers",
                              "stiff,z_torque", "--scenarios", "startup_off_bottom,formation", "--duration", "60",
-                             "-o", str(tmp_path), "--quiet"], capture_output=True, text=True, env=cli_env(), timeout=300)
+                             "--runs", "1", "-o", str(tmp_path), "--quiet"], capture_output=True, text=True,
+                            env=cli_env(), timeout=300)
     assert result.returncode == 0, result.stderr
     with open(tmp_path / "scorecard.csv") as file:
         table = list(csv.DictReader(file))
-    assert list(table[0]) == ["scenario", "controller", "stick_fraction", "severity", "time_to_mitigate [s]",
-                              "peak_surface_torque [kN m]", "peak_bit_rpm [rpm]", "mean_rop [m/h]", "mse [MPa]",
-                              "top_drive_energy [MJ]"]
+    columns = [name for name, unit, _ in SCORES]
+    assert list(table[0])[:3] == ["scenario", "controller", "members"] and table[0]["members"] == "1"
+    assert list(table[0])[3::3] == ["stick_fraction", "severity", "time_to_mitigate [s]", "peak_surface_torque [kN m]",
+                                    "peak_bit_rpm [rpm]", "mean_rop [m/h]", "mse [MPa]", "top_drive_energy [MJ]"]
+    assert list(table[0])[4::3] == [f"{name} min" for name in columns]
     assert [(row["scenario"], row["controller"]) for row in table] == [
         ("startup_off_bottom", "stiff"), ("startup_off_bottom", "z_torque"), ("formation", "stiff"),
         ("formation", "z_torque")]
@@ -112,9 +115,9 @@ def test_the_benchmark_writes_the_scorecard_of_its_runs(tmp_path):
         scenario = scenarios[row["scenario"]]
         rows = run_case(case_parameters(params, row["controller"], scenario), row["controller"], scenario, 60.0)
         expected = score(rows, 0.108, scenario.switch_on)
-        for (name, unit, _), column in zip(SCORES, list(row)[2:]):
+        for (name, unit, _), column in zip(SCORES, list(row)[3::3]):
             assert float(row[column]) == pytest.approx(expected[name], rel=1e-12, nan_ok=True) or \
-                math.isinf(expected[name])
+                (math.isinf(expected[name]) and row[column] == "inf")
     markdown = (tmp_path / "scorecard.md").read_text()
     assert markdown.count("\n| startup_off_bottom |") == 2 and "time to mitigate, s" in markdown
     assert (tmp_path / "startup_off_bottom.png").stat().st_size > 10_000 and (tmp_path / "formation.png").exists()
@@ -193,3 +196,34 @@ def test_no_scorecard_row_drills_for_less_than_the_rocks_intrinsic_specific_ener
     assert len(drilled) >= 9  # rpm_step, wob_step, formation at least, for each controller
     for run in drilled:
         assert run.scores["mse"] * 1e6 >= 0.99 * 60e6, (run.scenario, run.controller, run.scores["mse"])
+
+
+def test_the_members_show_a_bistable_cell_and_the_same_seed_gives_the_same_scorecard(tmp_path):
+    """--runs 5 on well_a: the members (wall friction and eps within +-10 %) of z_torque on rpm_step fall on both
+    sides, some with the sticking gone and some sticking (stick fraction 0.00-0.35), and the cell's range says so;
+    the medians are the members' medians; the same seed writes the same scorecard, another seed another."""
+    def benchmark(out, seed):
+        result = subprocess.run(["drill_sim", "benchmark", "--params", str(config("well_a.yaml")), "--controllers",
+                                 "z_torque", "--scenarios", "rpm_step", "--seed", str(seed), "-o", str(out), "--quiet"],
+                                capture_output=True, text=True, env=cli_env(), timeout=300)
+        assert result.returncode == 0, result.stderr
+        return (out / "scorecard.csv").read_text(), (out / "scorecard.md").read_text()
+
+    first, again, other = benchmark(tmp_path / "a", 1), benchmark(tmp_path / "b", 1), benchmark(tmp_path / "c", 2)
+    assert first == again and first[0] != other[0]
+    [row] = list(csv.DictReader(first[0].splitlines()))
+    assert row["members"] == "5"
+    assert float(row["stick_fraction min"]) == 0.0 and float(row["stick_fraction max"]) > 0.2
+    assert "| rpm_step | z_torque | 0.35 [0.00–0.35] |" in first[1]
+    from drill_sim.benchmark import member_scenario, members
+
+    params = load_params(config("well_a.yaml"))
+    drawn = members(params, 5, 1)
+    assert drawn[0] == params and all(0.9 <= m["rock.intrinsic_specific_energy"] / 60e6 <= 1.1 for m in drawn[1:])
+    severities = []
+    for member in drawn:  # each member run on its own: the cell is their median and range
+        scenario = member_scenario(built_in_scenarios(params)["rpm_step"], member)
+        rows = run_case(case_parameters(member, "z_torque", scenario), "z_torque", scenario, 120.0)
+        severities.append(score(rows, 0.108, scenario.switch_on)["severity"])
+    assert float(row["severity"]) == pytest.approx(float(np.median(severities)), rel=1e-12)
+    assert (float(row["severity min"]), float(row["severity max"])) == (min(severities), max(severities))
