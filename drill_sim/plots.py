@@ -63,8 +63,8 @@ def run_picture_data(rows: np.ndarray, params: Mapping[str, Value], panels: Sequ
                 data[panel]["surface"] = rows["surface_wob"] / 1e3
         elif panel == "pressure":
             data[panel] = {"time": t, "standpipe": rows["standpipe_pressure"] / 1e6}
-        elif panel == "depth_of_cut":
-            data[panel] = {"time": t, "d": rows["depth_of_cut"] * 1e3}
+        elif panel == "depth_of_cut":  # off bottom (d < 0: the bit above the rock) there is no cut to draw
+            data[panel] = {"time": t, "d": np.where(rows["depth_of_cut"] >= 0.0, rows["depth_of_cut"], np.nan) * 1e3}
         elif panel == "mode":
             data[panel] = {"time": t, "mode": np.asarray(rows["mode"])}
         else:
@@ -145,12 +145,20 @@ def friction_line(params: Mapping[str, Value]) -> tuple[tuple[float, float], np.
 
 
 def es_diagram(axis: plt.Axes, points: Mapping[str, np.ndarray], params: Mapping[str, Value]) -> None:
-    """E = 2T/(a^2 d) against S = W/(a d), the cutting point (zeta eps, eps) and the friction line."""
+    """E = 2T/(a^2 d) against S = W/(a d), the cutting point (zeta eps, eps) and the friction line; the axes end at
+    the 99th percentile of the points (or twice the cutting point), so that a few outliers of a tag or a bounce
+    (tiny depths of cut) do not squeeze the cloud into a corner."""
     specific, energy = points["S"], points["E"]
     axis.plot(specific / 1e6, energy / 1e6, ".", ms=1.5, alpha=0.4, label="run")
     cutting, line = friction_line(params)
+    finite = np.isfinite(specific) & np.isfinite(energy)  # a recorder's bag may miss a sample's W or T
+    specific, energy = specific[finite], energy[finite]
     high = max(float(np.percentile(specific, 99)) if len(specific) else 0.0, 2 * cutting[0])
     shown = line[0] <= high
+    top = max(float(np.percentile(energy, 99)) if len(energy) else 0.0, 2 * cutting[1],
+              float(np.max(line[1][shown])) if shown.any() else 0.0)
+    axis.set_xlim(0.0, 1.05 * high / 1e6)
+    axis.set_ylim(0.0, 1.05 * top / 1e6)
     axis.plot(line[0][shown] / 1e6, line[1][shown] / 1e6, "k--", lw=1, label="friction line")
     axis.plot([cutting[0] / 1e6], [cutting[1] / 1e6], "ko", label="cutting point (ζε, ε)")
     axis.set_xlabel("S = W/(a d), MPa")

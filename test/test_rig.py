@@ -426,3 +426,25 @@ def test_a_summary_never_prints_a_negative_zero():
     rows["rate_of_penetration"] = -1e-6  # a bit creeping up by 3.6 mm/h
     line = summary_line("run", rows, 0.108)
     assert "ROP 0.0 m/h" in line and "-0.0" not in line
+
+
+def test_the_plot_draws_no_depth_of_cut_off_bottom_and_keeps_outliers_off_the_es_axes():
+    """A tag from off bottom: the depth-of-cut panel is handed no value while the bit hangs above the rock (the
+    kernel's d < 0 there is a distance, -3000 mm/rev once drawn); the E-S axes end near the 99th percentile of
+    the points and twice the cutting point (60 MPa x 2), whatever a few outliers reach."""
+    import matplotlib.pyplot as plt
+
+    from drill_sim.plots import es_diagram, run_picture_data
+
+    sim, rows = run("default.yaml", (*DRAWWORKS, "sim.initial_state=off_bottom"), 100.0, "tag_bottom.yaml")
+    drawn = run_picture_data(rows, sim.stepper.params)["depth_of_cut"]["d"]
+    hanging = rows["depth_of_cut"] < 0.0
+    assert hanging.sum() > 5000 and np.all(np.isnan(drawn[hanging])) and np.all(drawn[~hanging] >= 0.0)
+    points = {"S": np.concatenate([np.full(995, 40e6), np.full(5, 1e11)]),  # 0.5 % outliers
+              "E": np.concatenate([np.full(995, 70e6), np.full(5, 1e11)])}
+    figure, axis = plt.subplots()
+    es_diagram(axis, points, sim.stepper.params)
+    cutting = 0.6 * 60e6  # zeta eps
+    assert axis.get_xlim() == pytest.approx((0.0, 1.05 * 2 * cutting / 1e6))
+    assert axis.get_ylim()[1] == pytest.approx(1.05 * 2 * 60.0)
+    plt.close(figure)
