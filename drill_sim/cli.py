@@ -296,7 +296,8 @@ def cmd_simulate(args: argparse.Namespace) -> None:
                 progress(done / total)
     elapsed = time.monotonic() - started
     samples = np.concatenate(chunks)
-    changes = [entry.time for entry in scenario.entries] if scenario else []
+    # a scenario file's phases; a rig's log moves its setpoints every row, so it gets the whole run only
+    changes = [entry.time for entry in scenario.entries] if scenario and not args.drive else []
     for line in phase_summaries(samples, changes, stepper.bit.bit_radius):
         print(line)
     print(summary_line("whole run", samples, stepper.bit.bit_radius))

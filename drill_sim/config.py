@@ -132,16 +132,34 @@ def read_csv_rows(path: str | Path, what: str) -> list[list[str]]:
 SURVEY_COLUMNS = {"md": "wellbore.survey_md", "inc": "wellbore.survey_inclination", "azi": "wellbore.survey_azimuth"}
 
 
+SURVEY_UNITS = {"md": {"": 1.0, "m": 1.0, "ft": 0.3048, "feet": 0.3048}, "inc": {"": 1.0, "deg": 1.0, "°": 1.0},
+                "azi": {"": 1.0, "deg": 1.0, "°": 1.0}}  # to m and degrees
+
+
+def header_name(cell: str) -> tuple[str, str]:
+    """A header cell as (name, unit), lower case: 'MD [m]', 'MD (ft)' and 'md' all name MD."""
+    match = re.fullmatch(r"\s*([^\[(]*?)\s*(?:[\[(]\s*([^\])]*?)\s*[\])])?\s*", cell)
+    name, unit = (match.group(1), match.group(2) or "") if match else (cell, "")
+    return name.strip().lower(), unit.strip().lower()
+
+
 def survey_from_csv(path: str | Path) -> dict[str, tuple[float, ...]]:
-    """The usual survey export: columns MD, INC, AZI (any case, in any order, other columns ignored), m and
-    degrees, one station a row; as the three wellbore.survey_* parameters."""
+    """The usual survey export: columns MD, INC, AZI (any case, in any order, other columns ignored; a unit in
+    brackets as the log importer writes them, MD in m or ft, angles in degrees), one station a row; as the three
+    wellbore.survey_* parameters."""
     rows = read_csv_rows(path, "a survey")
-    header = [name.strip().lower() for name in rows[0]]
-    columns = {}
+    header = [header_name(cell) for cell in rows[0]]
+    names = [name for name, _ in header]
+    columns, scales = {}, {}
     for short in SURVEY_COLUMNS:
-        if short not in header:
+        if short not in names:
             raise ConfigError(f"{path}: row 1: no {short.upper()} column (the header has {', '.join(rows[0])})")
-        columns[short] = header.index(short)
+        columns[short] = names.index(short)
+        unit = header[columns[short]][1]
+        if unit not in SURVEY_UNITS[short]:
+            raise ConfigError(f"{path}: row 1, column {short.upper()}: unit {unit!r} not known; expected one of "
+                              + ", ".join(repr(u) for u in SURVEY_UNITS[short] if u))
+        scales[short] = SURVEY_UNITS[short][unit]
     stations: dict[str, list[float]] = {name: [] for name in SURVEY_COLUMNS.values()}
     for number, row in enumerate(rows[1:], start=2):
         if not any(cell.strip() for cell in row):
@@ -149,7 +167,7 @@ def survey_from_csv(path: str | Path) -> dict[str, tuple[float, ...]]:
         for short, name in SURVEY_COLUMNS.items():
             cell = row[columns[short]].strip() if columns[short] < len(row) else ""
             try:
-                value = float(cell)
+                value = float(cell) * scales[short]
             except ValueError:
                 raise ConfigError(f"{path}: row {number}, column {short.upper()}: {cell!r:.40} is not a number") from None
             if not math.isfinite(value):
@@ -187,8 +205,10 @@ def load_params(path: str | Path | None, overrides: Sequence[str] = (),
             except ParameterError as error:
                 raise ConfigError(f"{'--set' if name in given or not path else path}: {error}") from None
         return resolve(values)
-    except ParameterError as error:
-        raise ConfigError(f"{'--set' if error.name in given or not path else path}: {error}") from None
+    except ParameterError as error:  # a relation between values: blamed on the source of the named one
+        blamed = "--set" if error.name in given else survey if survey is not None and error.name in SURVEY_COLUMNS.values() \
+            else path or "--set"
+        raise ConfigError(f"{blamed}: {error}") from None
 
 
 def load_scenario(path: str | Path, params: Mapping[str, Value], submerged_weight: float) -> list[ScenarioEntry]:

@@ -207,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.try_shutdown()
     if len(rows):
         radius = float(params["bit.radius"])
-        for line in phase_summaries(rows, [entry.time for entry in scenario.entries], radius):
+        phases = [] if args.drive else [entry.time for entry in scenario.entries]  # a log moves every row
+        for line in phase_summaries(rows, phases, radius):
             print(line)
         print(summary_line(f"as seen over topics ({len(rows)} samples, surface {driver.sent_rpm:.0f} rpm at the end)",
                            rows, radius))

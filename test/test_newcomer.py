@@ -321,3 +321,60 @@ def test_a_file_name_with_a_newline_is_still_one_line(command):
     """Found by bench/fuzz.py (seed 4089816546): the name was printed as it was, over two lines."""
     result = tool(*command, timeout=60)
     assert result.returncode == 2 and result.stderr.count("\n") == 1 and "no\\nsuch" in result.stderr, result.stderr
+
+
+def test_a_set_typo_is_blamed_on_set_and_the_ros_habit_of_colon_equals_is_taken(tmp_path):
+    typo = tool("drill_sim", "info", "--params", str(config("default.yaml")), "--set", "surface.rmp=120")
+    assert typo.returncode == 2 and typo.stderr.strip() == "drill_sim info: --set: surface.rmp: unknown parameter"
+    clash = tool("drill_sim", "info", "--params", str(config("default.yaml")), "--set", "hoist.controller=wob")
+    assert clash.returncode == 2 and clash.stderr.startswith("drill_sim info: --set: hoist.controller:")
+    ros = tool("drill_sim", "info", "--params", str(config("default.yaml")), "--set", "surface.rpm:=120")
+    assert ros.returncode == 0 and "steady state at 120 rpm" in ros.stdout, ros.stderr
+
+
+def test_export_and_plot_make_the_folder_they_write_into(tmp_path):
+    bag = tmp_path / "bag"
+    assert tool("drill_sim", "simulate", "--params", str(config("default.yaml")), "--duration", "2", "-o", str(bag),
+                "--quiet").returncode == 0
+    for command, target in (("export", tmp_path / "new" / "run.csv"), ("plot", tmp_path / "other" / "deeper" / "p.png")):
+        result = tool("drill_sim", command, str(bag), "-o", str(target))
+        assert result.returncode == 0 and target.stat().st_size > 1000, result.stderr
+
+
+def test_a_summary_never_prints_a_negative_zero():
+    from drill_sim.model import kernel
+    from drill_sim.report import summary_line
+
+    rows = np.zeros(100, dtype=[(name, "f8") for name in kernel.SAMPLE_FIELDS])
+    rows["rate_of_penetration"] = -1e-6  # a bit creeping up by 3.6 mm/h
+    line = summary_line("run", rows, 0.108)
+    assert "ROP 0.0 m/h" in line and "-0.0" not in line
+
+
+def test_a_run_driven_by_a_rig_log_ends_with_one_summary_not_one_per_row(tmp_path):
+    """config/logs/connection_restart.csv has 61 rows, each a setpoint change: the run's summary is the whole
+    run (and the closing line), not a phase per row (2835 lines for a 30-s log at 100 Hz once)."""
+    result = tool("drill_sim", "simulate", "--params", str(config("default.yaml")), "--drive",
+                  str(config("logs/connection_restart.csv")), "--duration", "30", "-o", str(tmp_path / "bag"), "--quiet")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == 3 and lines[0].startswith("t = 10..30 s:")  # the last 20 s, as a run without a scenario
+    assert lines[1].startswith("whole run:") and lines[2].startswith("simulated 30 s")
+
+
+def test_a_survey_with_the_log_importers_units_in_feet_and_its_own_blame(tmp_path):
+    """A survey as the log importer writes headers, 'MD [ft],INC [deg],AZI [deg]': 3280.84 ft is 1000 m. With the
+    lumped string the deviated well is refused in the survey's name, not the params file's; an unknown unit is one
+    line naming the column."""
+    survey = tmp_path / "survey.csv"
+    survey.write_text("MD [ft],INC [deg],AZI [deg]\n0,0,0\n3280.84,0,0\n6561.68,30,45\n")
+    result = tool("drill_sim", "info", "--params", str(config("default_distributed.yaml")), "--survey", str(survey))
+    assert result.returncode == 0, result.stderr
+    # 1000 m vertical, then 1000 m building to 30 deg: the bit at 1200 m MD is 200 m into the build
+    assert "wellbore: 3 survey stations, bit at MD 1200 m, largest dogleg severity 0.9 deg/30 m" in result.stdout.replace(
+        " TVD 1199.63 m,", "")
+    lumped = tool("drill_sim", "info", "--params", str(config("default.yaml")), "--survey", str(survey))
+    assert lumped.returncode == 2 and lumped.stderr.startswith(f"drill_sim info: {survey}: wellbore.survey_inclination")
+    survey.write_text("MD (yd),INC,AZI\n0,0,0\n")
+    odd = tool("drill_sim", "info", "--params", str(config("default_distributed.yaml")), "--survey", str(survey))
+    assert odd.returncode == 2 and "column MD: unit 'yd' not known" in odd.stderr and odd.stderr.count("\n") == 1

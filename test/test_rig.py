@@ -400,34 +400,7 @@ def test_a_bad_machine_parameter_is_one_line_and_exit_2_offline_and_in_the_node(
     assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
 
 
-# --- a newcomer's command lines (issue notes: --set typos, ROS's := and missing output folders) -------------------
-def test_a_set_typo_is_blamed_on_set_and_the_ros_habit_of_colon_equals_is_taken(tmp_path):
-    typo = tool("drill_sim", "info", "--params", str(config("default.yaml")), "--set", "surface.rmp=120")
-    assert typo.returncode == 2 and typo.stderr.strip() == "drill_sim info: --set: surface.rmp: unknown parameter"
-    clash = tool("drill_sim", "info", "--params", str(config("default.yaml")), "--set", "hoist.controller=wob")
-    assert clash.returncode == 2 and clash.stderr.startswith("drill_sim info: --set: hoist.controller:")
-    ros = tool("drill_sim", "info", "--params", str(config("default.yaml")), "--set", "surface.rpm:=120")
-    assert ros.returncode == 0 and "steady state at 120 rpm" in ros.stdout, ros.stderr
-
-
-def test_export_and_plot_make_the_folder_they_write_into(tmp_path):
-    bag = tmp_path / "bag"
-    assert tool("drill_sim", "simulate", "--params", str(config("default.yaml")), "--duration", "2", "-o", str(bag),
-                "--quiet").returncode == 0
-    for command, target in (("export", tmp_path / "new" / "run.csv"), ("plot", tmp_path / "other" / "deeper" / "p.png")):
-        result = tool("drill_sim", command, str(bag), "-o", str(target))
-        assert result.returncode == 0 and target.stat().st_size > 1000, result.stderr
-
-
-def test_a_summary_never_prints_a_negative_zero():
-    from drill_sim.report import summary_line
-
-    rows = np.zeros(100, dtype=[(name, "f8") for name in kernel.SAMPLE_FIELDS])
-    rows["rate_of_penetration"] = -1e-6  # a bit creeping up by 3.6 mm/h
-    line = summary_line("run", rows, 0.108)
-    assert "ROP 0.0 m/h" in line and "-0.0" not in line
-
-
+# --- what the rig's runs hand the plot ----------------------------------------------------------------
 def test_the_plot_draws_no_depth_of_cut_off_bottom_and_keeps_outliers_off_the_es_axes():
     """A tag from off bottom: the depth-of-cut panel is handed no value while the bit hangs above the rock (the
     kernel's d < 0 there is a distance, -3000 mm/rev once drawn); the E-S axes end near the 99th percentile of
