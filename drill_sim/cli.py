@@ -523,11 +523,15 @@ class CountProgress(Progress):
 def cmd_export(args: argparse.Namespace) -> None:
     from datetime import datetime, timezone
 
-    from drill_sim.formats import CHANNELS, export_table, write_csv, write_las
+    from drill_sim.formats import CHANNELS, export_table, write_csv, write_drillbotics, write_las
 
     out = Path(args.output)
-    if out.suffix.lower() not in (".csv", ".las"):
-        raise UsageError(f"-o {args.output}: expected a .csv or .las file")
+    drillbotics = args.format == "drillbotics"
+    if out.suffix.lower() not in ((".csv",) if drillbotics else (".csv", ".las")):
+        raise UsageError(f"-o {args.output}: expected a .csv or .las file" if not drillbotics
+                         else f"-o {args.output}: --format drillbotics writes a .csv file")
+    if drillbotics and args.index != "time":
+        raise UsageError("--format drillbotics is a time series: --index time")
     if not (args.step > 0 and math.isfinite(args.step)) or not (args.rate >= 0 and math.isfinite(args.rate)):
         raise UsageError("--step must be > 0 and --rate >= 0")
     recorded = read_samples(args.bag)
@@ -544,6 +548,15 @@ def cmd_export(args: argparse.Namespace) -> None:
             start = datetime.fromisoformat(logged) if logged else datetime.fromtimestamp(
                 Path(reader.path).stat().st_mtime, timezone.utc) - timedelta(seconds=float(recorded.rows["time"][-1]))
     start = start if start.tzinfo else start.replace(tzinfo=timezone.utc)
+    if drillbotics:  # one row a second unless --rate says otherwise, the rows the bag's samples at those times
+        rate = args.rate or 1.0
+        every = max(1, round(1.0 / (rate * float(np.median(np.diff(recorded.rows["time"])))))) \
+            if len(recorded.rows) > 1 else 1
+        picked = recorded.rows[every - 1::every]
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_drillbotics(out, picked, start)
+        print(f"wrote {out}: {len(picked)} rows at {rate:g} Hz in the Drillbotics columns")
+        return
     table = export_table(recorded.rows, args.index, args.rate, args.step)
     if not len(table.time):
         raise UsageError(f"{args.bag}: the bit never went deeper: nothing to index by depth")
@@ -653,7 +666,11 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--index", choices=("time", "depth"), default="time",
                         help="one row per sample (time, the default) or per --step m of new bit depth (depth)")
     export.add_argument("--step", type=float, default=0.1, metavar="M", help="depth step of --index depth (0.1 m)")
-    export.add_argument("--rate", type=float, default=0.0, metavar="HZ", help="rows per simulated s (0 = every sample)")
+    export.add_argument("--rate", type=float, default=0.0, metavar="HZ",
+                        help="rows per simulated s (0 = every sample; 1 for --format drillbotics)")
+    export.add_argument("--format", choices=("table", "drillbotics"), default="table",
+                        help="table: every channel, CSV or LAS by the file's suffix; drillbotics: the Drillbotics "
+                             "virtual rig's drilling_timeseries.csv columns and units (docs/rig.md)")
     export.add_argument("--start-time", default=None, metavar="ISO",
                         help="UTC time of simulated time 0 (default: the bag's recording, or its log's start)")
     export.set_defaults(func=cmd_export)

@@ -117,6 +117,44 @@ def export_table(rows: np.ndarray, index: str = "time", rate: float = 0.0, step:
     return ExportTable("time", picked["time"], {f: picked[f] * BY_FIELD[f].scale for f in fields}, None)
 
 
+# The Drillbotics virtual rig's time series (drilling_timeseries.csv): column, the SAMPLE_DTYPE fields it may come
+# from (the first with values), and the factor from SI. The weight is the rig's surface WOB where the drawworks
+# gives one, else the applied weight of the force hook; rpm, torque and the hook load are the surface's.
+DRILLBOTICS = (
+    ("bit_depth_m", ("depth",), 1.0),
+    ("rpm", ("surface_speed",), 1.0 / RPM_TO_RAD_S),
+    ("wob_kN", ("surface_wob", "weight"), 1e-3),
+    ("torque_kNm", ("surface_torque",), 1e-3),
+    ("flow_in_lpm", ("flow_rate",), 60000.0),
+    ("flow_out_lpm", ("flow_out",), 60000.0),
+    ("spp_MPa", ("standpipe_pressure",), 1e-6),
+    ("rop_mph", ("rate_of_penetration",), 3600.0),
+    ("hookload_kN", ("hook_load",), 1e-3),
+)
+
+
+def drillbotics_columns(rows: np.ndarray) -> dict[str, np.ndarray]:
+    """Each Drillbotics column of ``rows`` in its unit; NaN where the run has no such channel (no pumps)."""
+    columns = {}
+    for name, fields, scale in DRILLBOTICS:
+        found = [field for field in fields if np.isfinite(rows[field]).any()]
+        columns[name] = rows[found[0]] * scale if found else np.full(len(rows), np.nan)
+    return columns
+
+
+def write_drillbotics(path: Path, rows: np.ndarray, start: datetime) -> None:
+    """drilling_timeseries.csv as the Drillbotics virtual track names it: timestamp_utc_iso (UTC, ms) and the
+    DRILLBOTICS columns, a row per sample given, empty where a channel has no value."""
+    columns = drillbotics_columns(rows)
+    with open(path, "w", newline="") as file:
+        writer = csv.writer(file)
+        writer.writerow(["timestamp_utc_iso", *columns])
+        for row in range(len(rows)):
+            cells = [utc_text(start + timedelta(seconds=float(rows["time"][row])))]
+            cells += ["" if not math.isfinite(v) else repr(float(v)) for v in (c[row] for c in columns.values())]
+            writer.writerow(cells)
+
+
 def write_csv(path: Path, table: ExportTable, start: datetime) -> None:
     """One header row of ``name [unit]``, then a row per sample: UTC time, simulated time, (depth), values."""
     with open(path, "w", newline="") as file:

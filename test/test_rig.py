@@ -421,3 +421,46 @@ def test_the_plot_draws_no_depth_of_cut_off_bottom_and_keeps_outliers_off_the_es
     assert axis.get_xlim() == pytest.approx((0.0, 1.05 * 2 * cutting / 1e6))
     assert axis.get_ylim()[1] == pytest.approx(1.05 * 2 * 60.0)
     plt.close(figure)
+
+
+# --- the Drillbotics time series --------------------------------------------------------------------------------
+def test_the_drillbotics_export_of_a_connection(tmp_path):
+    """drill_sim export --format drillbotics on a bag of connection.yaml (drawworks and pumps): the Drillbotics
+    columns in their units, a row a second (UTC ISO-8601 with ms, 1 s apart), each value the bag's sample at that
+    time; by hand: 60 rpm, 80 kN and 2000 L/min before the pick-up, no flow and no hook load in the slips."""
+    import csv
+    from datetime import datetime
+
+    from drill_sim.bags.simulation_bag import read_samples
+
+    bag, out = tmp_path / "bag", tmp_path / "drilling_timeseries.csv"
+    settings = [item for s in (*DRAWWORKS, *PUMPS, "hoist.controller=wob", "surface.flow_rate=2000")
+                for item in ("--set", s)]
+    assert tool("drill_sim", "simulate", "--params", str(config("default.yaml")), *settings, "--scenario",
+                str(config("scenarios") / "connection.yaml"), "--duration", "300", "-o", str(bag),
+                "--quiet").returncode == 0
+    result = tool("drill_sim", "export", str(bag), "--format", "drillbotics", "-o", str(out))
+    assert result.returncode == 0 and "300 rows at 1 Hz" in result.stdout, result.stderr
+    with open(out) as file:
+        table = list(csv.DictReader(file))
+    assert list(table[0]) == ["timestamp_utc_iso", "bit_depth_m", "rpm", "wob_kN", "torque_kNm", "flow_in_lpm",
+                              "flow_out_lpm", "spp_MPa", "rop_mph", "hookload_kN"]
+    stamps = [datetime.fromisoformat(row["timestamp_utc_iso"].replace("Z", "+00:00")) for row in table]
+    assert all(row["timestamp_utc_iso"].endswith("Z") and len(row["timestamp_utc_iso"]) == 24 for row in table)
+    assert {(b - a).total_seconds() for a, b in zip(stamps, stamps[1:])} == {1.0}
+    rows = read_samples(bag).rows
+    at = {round(t, 6): r for t, r in zip(rows["time"], rows)}
+    for number, row in enumerate(table, start=1):
+        sample = at[float(number)]
+        assert float(row["bit_depth_m"]) == sample["depth"]
+        assert float(row["rpm"]) == pytest.approx(sample["surface_speed"] * 60 / (2 * math.pi), rel=1e-12)
+        assert float(row["wob_kN"]) == pytest.approx(sample["surface_wob"] / 1e3, rel=1e-12)
+        assert float(row["flow_out_lpm"]) == pytest.approx(sample["flow_out"] * 60000, rel=1e-12)
+        assert float(row["spp_MPa"]) == pytest.approx(sample["standpipe_pressure"] / 1e6, rel=1e-12)
+        assert float(row["hookload_kN"]) == pytest.approx(sample["hook_load"] / 1e3, rel=1e-12)
+    first, held = table[9], table[149]  # t = 10 s drilling; t = 150 s in the slips
+    assert float(first["rpm"]) == pytest.approx(60.0) and float(first["flow_in_lpm"]) == pytest.approx(2000.0)
+    assert float(first["wob_kN"]) == pytest.approx(80.0, rel=0.1)
+    assert float(held["flow_in_lpm"]) == 0.0 and float(held["hookload_kN"]) == 0.0
+    las = tool("drill_sim", "export", str(bag), "--format", "drillbotics", "-o", str(tmp_path / "x.las"))
+    assert las.returncode == 2 and "writes a .csv file" in las.stderr
