@@ -47,6 +47,8 @@ simulated time and are stamped with it.
 def default_text(value: object) -> str:
     if isinstance(value, tuple):
         return "[]" if not value else "[" + ", ".join(f"{v:g}" for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
     return repr(value) if isinstance(value, str) else f"{value:g}"
 
 

@@ -164,6 +164,7 @@ class BenchmarkRun:
     rows: np.ndarray
     scores: dict[str, float]
     member: int = 0
+    misses: int | None = None  # a live run in lockstep: the samples it stepped past without the controller's answer
 
 
 def members(params: Mapping[str, Value], runs: int = RUNS, seed: int = SEED) -> list[dict[str, Value]]:
@@ -257,6 +258,10 @@ def write_scorecard(directory: Path, runs: Sequence[BenchmarkRun], title: str) -
     for scenario, controller, group in grouped:
         shown = [_range(name, summary([run.scores[name] for run in group])) for name, _, _ in SCORES]
         lines.append(f"| {scenario} | {controller} | " + " | ".join(shown) + " |")
+    live = [run for run in runs if run.misses is not None]
+    if live:
+        lines += ["", "Live runs in lockstep, samples stepped past without the controller's answer: "
+                  + ", ".join(f"{run.scenario} {run.misses}" for run in live) + "."]
     (directory / "scorecard.md").write_text("\n".join(lines) + "\n")
 
 

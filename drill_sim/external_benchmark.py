@@ -5,8 +5,11 @@ directory), follows its /clock and plays the scenario as ``drill_sim_scenario`` 
 the scenario's surface speed goes to ``controller/rpm_reference`` (every sample, so a controller that joins
 late hears it at once), not to the simulator. The user's node reads that reference and commands the rig,
 speed on ``surface/rpm_setpoint`` or torque on ``surface/torque_setpoint`` (``top_drive.command: torque``);
-the weight still goes to the simulator as a hook load. When the run ends the node's bag is scored as the
-built-in runs are.
+the weight still goes to the simulator as a hook load (the autodriller's target under the drawworks). The node runs
+in lockstep (``sim.lockstep``): it publishes a sample and steps on once the controller has answered it, so that
+the controller sees the built-in ones' one-sample delay however late it answers, and the reference goes out one
+sample ahead, so that the answer to sample k has the reference of sample k. When the run ends the node's bag is
+scored as the built-in runs are, with the lockstep's misses (samples it stepped past on its timeout).
 """
 from __future__ import annotations
 
@@ -39,8 +42,10 @@ EXTERNAL = "external"  # the scorecard's name for the user's controller
 class ExternalRun(ScenarioDriver):
     """The scenario driver that also counts the user's commands to the simulator."""
 
-    def __init__(self, scenario: Scenario, submerged_weight: float, until: float) -> None:
-        super().__init__(scenario, submerged_weight, until, rpm_topic=RPM_REFERENCE.name, rpm_every_sample=True)
+    def __init__(self, scenario: Scenario, submerged_weight: float, until: float, drawworks: bool,
+                 sample: float) -> None:
+        super().__init__(scenario, submerged_weight, until, rpm_topic=RPM_REFERENCE.name, rpm_every_sample=True,
+                         drawworks=drawworks, ahead=sample)
         self.commands = 0
         for topic in (RPM_SETPOINT, TORQUE_SETPOINT):
             self.create_subscription(Float64, topic.name, self._on_command, QOS)
@@ -71,31 +76,56 @@ def run_external(params: Mapping[str, Value], params_file: str | None, settings:
                 f"{duration:g} s simulated at real-time factor {float(params['sim.real_time_factor']):g}")
             bag = directory / EXTERNAL / scenario.name
             rows = _one_run(stop, params, params_file, settings, scenario, duration, wait, bag)
+            misses = lockstep_misses(bag)
+            say(f"drill_sim benchmark --external: {scenario.name}: {misses} lockstep misses (samples stepped past "
+                "on sim.lockstep_timeout without your controller's answer)")
             runs.append(BenchmarkRun(EXTERNAL, scenario.name, rows,
-                                     score(rows, float(params["bit.radius"]), scenario.switch_on)))
+                                     score(rows, float(params["bit.radius"]), scenario.switch_on), misses=misses))
     finally:
         rclpy.try_shutdown()
     return runs
+
+
+def lockstep_misses(bag: Path) -> int:
+    """The lockstep misses the node's last /diagnostics in its bag counted (0 if it has none)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    from drill_sim.bags.reader import BagReader
+
+    last = None
+    with BagReader(bag) as reader:
+        for info, _, data in reader.messages():
+            if info.topic.endswith("/diagnostics"):
+                last = data
+    if last is None:
+        return 0
+    values = {v.key: v.value for v in deserialize_message(last, DiagnosticArray).status[0].values}
+    return int(values.get("lockstep_misses", 0))
 
 
 def _one_run(stop: StopRequest, params: Mapping[str, Value], params_file: str | None, settings: Sequence[str],
              scenario: BenchmarkScenario, duration: float, wait: float, bag: Path) -> np.ndarray:
     stepper = Stepper({**params, **scenario.overrides})
     plan = stepper.scenario(scenario.entries)
-    overrides = {**scenario.overrides, "surface.rpm": plan.rpm.initial}
+    # lockstep: the node steps on once the controller has answered each sample, whatever the machine's load
+    overrides = {**scenario.overrides, "surface.rpm": plan.rpm.initial, "sim.lockstep": True}
     bag.parent.mkdir(parents=True, exist_ok=True)
     log = (bag.parent / f"{scenario.name}.log").open("w")
     node = subprocess.Popen(_node_command(params_file, settings, overrides, bag), stdout=log,
                             stderr=subprocess.STDOUT)
-    driver = ExternalRun(plan, stepper.string.submerged_weight, duration)
+    driver = ExternalRun(plan, stepper.string.submerged_weight, duration, stepper.hoist is not None,
+                         1.0 / float(params["sim.publish_rate"]))
     executor = SingleThreadedExecutor()
     executor.add_node(driver)
     try:
         def ended() -> bool:  # the node gave up (its log says why)
             return node.poll() is not None
 
-        stop.spin(executor, until=time.monotonic() + wait + 60.0, done=lambda: driver.clock_seen or ended())
-        if not driver.clock_seen and not stop.requested:
+        # the node is up once it is on the graph (in lockstep its first sample waits for the controller)
+        stop.spin(executor, until=time.monotonic() + wait + 60.0,
+                  done=lambda: "drill_sim" in driver.get_node_names() or ended())
+        if "drill_sim" not in driver.get_node_names() and not stop.requested:
             raise ConfigError(f"{scenario.name}: the simulator did not start (its log: {log.name})")
         stop.spin(executor, until=time.monotonic() + wait, done=lambda: driver.commands > 0 or ended())
         if driver.commands == 0 and not stop.requested:
@@ -117,4 +147,5 @@ def _one_run(stop: StopRequest, params: Mapping[str, Value], params_file: str | 
         log.close()
     if status != 0:
         raise ConfigError(f"{scenario.name}: the simulator ended with status {status} (its log: {log.name})")
-    return read_samples(bag).rows
+    rows = read_samples(bag).rows
+    return rows[rows["time"] <= duration + 1e-9]  # the node steps on until the stop reaches it: the run is duration

@@ -79,6 +79,7 @@ from drill_sim.model.simulation import SAMPLE_DTYPE, Simulation, samples_from_ro
 from drill_sim.model.stepper import MODE_NAMES
 from drill_sim.pacing import Pacer
 from drill_sim.topics import (
+    SURFACE_TORQUE,
     BLOCK_VELOCITY_SETPOINT,
     DIAGNOSTICS,
     FLOW_RATE_SETPOINT,
@@ -123,6 +124,8 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
         desc.integer_range = [IntegerRange(from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
     elif spec.kind is tuple:
         desc.dynamic_typing = True
+    elif spec.kind is bool:
+        desc.type = ParameterType.PARAMETER_BOOL
     else:
         desc.type = ParameterType.PARAMETER_STRING
     return desc
@@ -157,13 +160,25 @@ class DrillSimNode(Node):
         self.diagnostics_publisher = self.create_publisher(message_class(DIAGNOSTICS.msgtype), DIAGNOSTICS.name, QOS,
                                                            event_callbacks=quiet)
         self.rejected = {kind: 0 for kind in (RPM, HOOK_LOAD, WOB, TORQUE, BLOCK_VELOCITY, ROP, FLOW, SLIPS, ZERO_WOB)}
+        # Lockstep: after each block of samples the node waits for the command that answers it on the commanded
+        # topic (the drive's command mode), or sim.lockstep_timeout of wall time (a miss, counted).
+        self.lockstep = bool(self.params["sim.lockstep"])
+        period = float(self.params["sim.lockstep_period"])
+        self.lockstep_samples = max(1, round(period * self.rate)) if period > 0 else 1
+        self.commanded = TORQUE if self.params["top_drive.command"] == "torque" else RPM
+        self.commands = 0  # commands that came on the commanded topic
+        self.awaited: int | None = None  # the count a command must pass before the next block; None: no wait
+        self.lockstep_deadline = 0.0
+        self.lockstep_misses = 0
+        self._answered = threading.Event()
         self.clipped_torques = 0
         quiet_in = SubscriptionEventCallbacks(use_default_callbacks=False)
-        for kind, topic in ((RPM, RPM_SETPOINT), (HOOK_LOAD, HOOK_LOAD_SETPOINT), (WOB, WOB_SETPOINT),
-                            (TORQUE, TORQUE_SETPOINT), *MACHINE_SETPOINTS):
-            self.create_subscription(Float64, topic.name,
-                                     self._locked(lambda msg, kind=kind: self._on_setpoint(kind, msg.data)), QOS,
-                                     event_callbacks=quiet_in)
+        self.setpoint_subscriptions = {
+            kind: self.create_subscription(Float64, topic.name,
+                                           self._locked(lambda msg, kind=kind: self._on_setpoint(kind, msg.data)), QOS,
+                                           event_callbacks=quiet_in)
+            for kind, topic in ((RPM, RPM_SETPOINT), (HOOK_LOAD, HOOK_LOAD_SETPOINT), (WOB, WOB_SETPOINT),
+                                (TORQUE, TORQUE_SETPOINT), *MACHINE_SETPOINTS)}
         self.create_subscription(Bool, SLIPS_TOPIC.name,
                                  self._locked(lambda msg: self._apply(SLIPS, 1.0 if msg.data else 0.0)), QOS,
                                  event_callbacks=quiet_in)
@@ -243,6 +258,9 @@ class DrillSimNode(Node):
 
     # --- inputs and services -------------------------------------------------------------
     def _on_setpoint(self, kind: str, value: float) -> None:
+        if kind == self.commanded:  # the controller's answer, taken or refused: lockstep steps on
+            self.commands += 1
+            self._answered.set()
         if kind == TORQUE:
             self._on_torque_setpoint(value)
             return
@@ -289,6 +307,7 @@ class DrillSimNode(Node):
         self.sim.apply(TORQUE, torque)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.awaited = None  # lockstep: the first sample after a reset goes out at once
         self._close_bag()
         self.sim = Simulation(self.params)
         self.pacer.rebase(time.monotonic(), 0.0)
@@ -318,18 +337,55 @@ class DrillSimNode(Node):
                 return callback(*args)
         return run
 
+    def _controller_matched(self) -> bool:
+        """A controller is on the wire: a publisher of the commanded topic and a reader of surface/torque, both
+        matched (so that the first sample reaches it and its answer reaches the node)."""
+        torque = self.sample_publishers[self.topics.index(SURFACE_TORQUE)]
+        return (self.setpoint_subscriptions[self.commanded].get_publisher_count() > 0
+                and torque.get_subscription_count() > 0)
+
+    def _lockstep_due(self, due: int, now: float) -> int:
+        """Of the samples ``due``, how many lockstep lets out now: the first once a controller is matched, then the
+        next block once the last one's command has come or its timeout passed (a miss); none while it waits."""
+        if self.awaited is None and not self._controller_matched():
+            return 0
+        if self.awaited is not None:
+            if self.commands > self.awaited:
+                pass
+            elif now >= self.lockstep_deadline:
+                self.lockstep_misses += 1
+            else:
+                return 0
+        return min(due, self.lockstep_samples)
+
     def _run_ticks(self) -> None:
         while not self._stopping.is_set():
+            waiting = 0.0
             with self._lock:
                 pacer, done = self.pacer, self.sim.samples_done
-                due = pacer.samples_due(time.monotonic(), self.rate, done)
+                now = time.monotonic()
+                due = pacer.samples_due(now, self.rate, done)
+                if due > 0 and self.lockstep:
+                    due = self._lockstep_due(due, now)
+                    waiting = self.lockstep_deadline - now if due == 0 else 0.0
                 if due > 0:
-                    self._tick(due)
-                    due = pacer.samples_due(time.monotonic(), self.rate, self.sim.samples_done)
-                    if pacer.behind(due) > max(1, self.rate * TICK_BUDGET):
-                        self.overruns += 1  # counted in /diagnostics; the warning waits for a sustained shortfall
+                    if self.lockstep:
+                        self._answered.clear()
+                        self._tick(due)
+                        self.awaited = self.commands
+                        self.lockstep_deadline = time.monotonic() + float(self.params["sim.lockstep_timeout"])
+                        due = 0  # the next block waits for its command, not for the pacer
+                    else:
+                        self._tick(due)
+                        due = pacer.samples_due(time.monotonic(), self.rate, self.sim.samples_done)
+                        if pacer.behind(due) > max(1, self.rate * TICK_BUDGET):
+                            self.overruns += 1  # counted in /diagnostics; the warning waits for a sustained shortfall
                 now = time.monotonic()
                 delay = pacer.next_due(now, self.rate, self.sim.samples_done) - now if due <= 0 else 0.0
+            if waiting > 0.0 or (self.lockstep and self.awaited is not None and delay <= 0.0):
+                # lockstep: wait for the command (its callback sets the event), at most until the timeout
+                self._answered.wait(min(max(waiting, 0.0) or CALLBACK_TURN, MAX_SLEEP))
+                continue
             # A plain sleep, not an Event's timed wait: at 100 wake-ups a second the Condition machinery
             # of Event.wait is CPU of its own, and finish() waits at most MAX_SLEEP for the thread.
             if delay > 0:
@@ -377,7 +433,8 @@ class DrillSimNode(Node):
         self._diagnostics_mark = (now, self.sim.time)
         stepper = self.sim.stepper
         mode = MODE_NAMES[stepper.mode]
-        behind = self.pacer.factor > 0 and not self.pacer.paused and self.achieved_factor < 0.9 * self.pacer.factor
+        behind = (self.pacer.factor > 0 and not self.pacer.paused and not self.lockstep
+                  and self.achieved_factor < 0.9 * self.pacer.factor)  # lockstep waits for its controller on purpose
         self.periods_behind = self.periods_behind + 1 if behind else 0
         if self.periods_behind >= OVERRUN_WINDOW:
             self._warn("overrun", f"cannot keep up with real-time factor {self.pacer.factor:g}: achieved "
@@ -396,6 +453,8 @@ class DrillSimNode(Node):
             "rejected_torque_setpoints": self.rejected[TORQUE],
             **{f"rejected_{kind}_setpoints": self.rejected[kind] for kind in (BLOCK_VELOCITY, ROP, FLOW, SLIPS, ZERO_WOB)},
             "clipped_torque_setpoints": self.clipped_torques,
+            "lockstep": self.lockstep,
+            "lockstep_misses": self.lockstep_misses,
             "controller": str(self.params[CONTROLLER_PARAMETER]),
             "stick_slip_severity": self.sim.severity,
             "stick_fraction": self.sim.stick_fraction,

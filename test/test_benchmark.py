@@ -4,10 +4,11 @@ from __future__ import annotations
 import csv
 import math
 import subprocess
+import sys
 
 import numpy as np
 import pytest
-from helpers import bag_messages, claim_domain, cli_env, config
+from helpers import ROOT, bag_messages, claim_domain, cli_env, config
 
 from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.benchmark import BUILT_IN, SCORES, built_in_scenarios, case_parameters, run_case, score
@@ -165,8 +166,9 @@ def test_the_benchmark_scores_an_external_controller_from_the_live_node(tmp_path
     rpm = load_params(config("default.yaml"))["surface.rpm"]
     assert commanded[0] == pytest.approx(rpm) and commanded[-1] == pytest.approx(2 * rpm)
     rows = read_samples(bag).rows
-    after = rows[rows["time"] >= 30.0]
     assert rows["time"][-1] >= 70.0 - 1e-9
+    rows = rows[rows["time"] <= 70.0 + 1e-9]  # scored over the run's duration (the node steps on until it is stopped)
+    after = rows[rows["time"] >= 30.0]
     assert float(table[1]["stick_fraction"]) == pytest.approx(np.count_nonzero(after["angular_velocity"] == 0.0)
                                                               / len(after))
     assert "| rpm_step | external |" in (tmp_path / "scorecard.md").read_text()
@@ -227,3 +229,43 @@ def test_the_members_show_a_bistable_cell_and_the_same_seed_gives_the_same_score
         severities.append(score(rows, 0.108, scenario.switch_on)["severity"])
     assert float(row["severity"]) == pytest.approx(float(np.median(severities)), rel=1e-12)
     assert (float(row["severity min"]), float(row["severity max"])) == (min(severities), max(severities))
+
+
+@pytest.mark.live
+@pytest.mark.parametrize("controller,duration", [(["python", "examples/my_controller.py"], "40"),
+                                                 (["drill_sim_controller", "--mode", "torque_feedback"], "40")])
+def test_an_external_controller_in_lockstep_scores_the_same_twice_also_on_a_busy_machine(tmp_path, controller,
+                                                                                          duration):
+    """--external runs the node in lockstep: it steps on only once the controller has answered each sample, so
+    the external row is the same on a rerun, the second one with the other core kept busy by a spinning
+    process; no sample was stepped past on the timeout. (Without lockstep the pi loop's severity was
+    0.094/0.097/0.114/0.228/0.649 for a controller 1-5 samples late.) Over the first 40 s of rpm_step the
+    reference is constant: a changing one travels on its own topic, and a controller that takes the latest may
+    take a change one sample early or late (docs/controllers.md)."""
+    env = cli_env(ROS_DOMAIN_ID=str(claim_domain()))
+    command = [sys.executable if part == "python" else part for part in controller]
+    if command[0] == "drill_sim_controller":
+        command += ["--params", str(config("default.yaml"))]
+
+    def scored(out, busy: bool) -> dict[str, str]:
+        spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if busy else None
+        user = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env, cwd=ROOT)
+        try:
+            result = subprocess.run(["drill_sim", "benchmark", "--params", str(config("default.yaml")), "--set",
+                                     "sim.real_time_factor=0", "--controllers", "stiff", "--scenarios", "rpm_step",
+                                     "--duration", duration, "--runs", "1", "--external", "-o", str(out), "--quiet"],
+                                    capture_output=True, text=True, env=env, timeout=300)
+        finally:
+            user.terminate()
+            user.communicate(timeout=30)
+            if spinner is not None:
+                spinner.kill()
+                spinner.wait()
+        assert result.returncode == 0, result.stderr
+        assert "rpm_step: 0 lockstep misses" in result.stderr
+        with open(out / "scorecard.csv") as file:
+            return [row for row in csv.DictReader(file) if row["controller"] == "external"][0]
+
+    first, second = scored(tmp_path / "a", False), scored(tmp_path / "b", True)
+    assert first == second
+    assert float(first["peak_bit_rpm [rpm]"]) > 60.0  # a run that turned, scored

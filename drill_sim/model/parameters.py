@@ -13,7 +13,7 @@ from typing import Union
 
 from .survey import survey_problem
 
-Value = Union[float, int, str, tuple[float, ...]]
+Value = Union[float, int, str, bool, tuple[float, ...]]
 
 
 def printable(name: object) -> str:
@@ -49,6 +49,8 @@ class ParameterSpec:
         return type(self.default)
 
     def range_text(self) -> str:
+        if self.kind is bool:
+            return "true or false"
         if self.choices:
             return "one of " + ", ".join(self.choices)
         if self.kind is str:
@@ -67,6 +69,10 @@ class ParameterSpec:
 
     def validate(self, value: object) -> Value:
         """Return ``value`` converted to this parameter's type, or raise ParameterError."""
+        if self.kind is bool:
+            if not isinstance(value, bool):
+                raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r:.40}")
+            return value
         if self.kind is tuple:
             if not isinstance(value, (list, tuple)):
                 raise ParameterError(self.name, f"expected {self.range_text()}, got {value!r:.40}")
@@ -159,6 +165,13 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("sim.bit_clearance", 0.5, "m", "height of the bit above the hole bottom for sim.initial_state: off_bottom",
        0.0, 100.0),
     _p("sim.perturbation", 1e-3, "", "relative perturbation of the initial bit speed (steady start)", -0.5, 0.5),
+    _p("sim.lockstep", False, "", "the node publishes a sample and steps on only once the command for it has come "
+       "(on surface/rpm_setpoint, or surface/torque_setpoint with top_drive.command: torque) or "
+       "sim.lockstep_timeout has passed (a miss, counted; the last command holds), at most at sim.real_time_factor"),
+    _p("sim.lockstep_period", 0.0, "s", "lockstep: one command per this much simulated time; 0 = one per sample",
+       0.0, 100.0),
+    _p("sim.lockstep_timeout", 1.0, "s", "lockstep: wall time the node waits for a command before it steps on",
+       1e-3, 600.0, runtime=True),
     _p("limits.max_rpm", 400.0, "rev/min", "rpm setpoints above this are rejected", 0.0, 1000.0, runtime=True),
     _p("limits.max_hook_load", 0.0, "N", "hook-load setpoints above this are rejected; 0 = 2 * W_s",
        0.0, 1e9, runtime=True),
