@@ -163,7 +163,9 @@ def test_a_controller_switched_through_the_parameter_service_is_in_the_bag_and_r
     assert round(switch.time * 100) == pytest.approx(switch.time * 100, abs=1e-6)  # on a sample boundary
     rows = read_samples(bag).rows
     before = rows[(rows["time"] > switch.time - 20) & (rows["time"] <= switch.time)]
-    after = rows[(rows["time"] > switch.time + 20) & (rows["time"] <= 120.0)]
+    # bumpless, z_torque takes 0-45 s to end the sticking, by the cycle's phase at the switch (offline, switch
+    # times 20-45 s a second apart); the call lands just after 40 s
+    after = rows[(rows["time"] > switch.time + 50) & (rows["time"] <= 120.0)]
     settled = rows[(rows["time"] > 100.0) & (rows["time"] <= 120.0)]
     assert np.ptp(before["angular_velocity"]) * 60 / (2 * math.pi) > 100 and np.any(before["mode"] == STICK)
     # switched on in the middle of a cycle z_torque settles more slowly than from the start (test above), but the
