@@ -194,10 +194,11 @@ def run_benchmark(params: Mapping[str, Value], controllers: Sequence[str], scena
                   progress: Callable[[int, int], None] | None = None, runs: int = 1,
                   seed: int = SEED) -> list[BenchmarkRun]:
     """Every controller on every scenario over ``runs`` members, scenario by scenario in the order given."""
-    cases = [(case_parameters(member, controller, member_scenario(scenario, member)), controller,
-              member_scenario(scenario, member), number)
-             for scenario in scenarios for controller in controllers
-             for number, member in enumerate(members(params, runs, seed))]
+    drawn = members(params, runs, seed)
+    made = [[member_scenario(scenario, member) for member in drawn] for scenario in scenarios]
+    cases = [(case_parameters(member, controller, made[s][number]), controller, made[s][number], number)
+             for s in range(len(scenarios)) for controller in controllers
+             for number, member in enumerate(drawn)]
     tasks = [(case, controller, scenario, duration) for case, controller, scenario, _ in cases]
     results: list[np.ndarray | None] = [None] * len(tasks)
 

@@ -139,7 +139,7 @@ def rig_info(stepper) -> list[str]:
     params, hoist, hydraulics = stepper.params, stepper.hoist, stepper.hydraulics
     lines = []
     if hoist is not None:
-        lines += [f"drawworks: block within {hoist.max_speed:g} m/s and {hoist.max_acceleration:g} m/s^2; the pipe's "
+        lines += [f"drawworks: block within {hoist.max_speed:g} m/s and {params['hoist.max_acceleration']:g} m/s^2; the pipe's "
                   f"axial stiffness K_a = {hoist.axial_stiffness:.6g} N/m (drill-off time "
                   f"{drill_off_time(params, hoist.axial_stiffness):.4g} s at {float(params['surface.rpm']) or 60:g} rpm)",
                   f"  autodriller {params['hoist.controller']}: wob kp = {hoist.wob_kp:.4g} m/s per N, ki = "

@@ -307,7 +307,7 @@ class DrillSimNode(Node):
         self.sim.apply(TORQUE, torque)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self.awaited = None  # lockstep: the first sample after a reset goes out at once
+        self.awaited = None  # lockstep: the first sample after a reset waits for a matched controller, not an answer
         self._close_bag()
         self.sim = Simulation(self.params)
         self.pacer.rebase(time.monotonic(), 0.0)

@@ -89,12 +89,9 @@ ALL_SETPOINT_TOPICS = {**SETPOINT_TOPICS, **MACHINE_SETPOINT_TOPICS}
 
 def setpoint_topics(params: Mapping[str, Value]) -> dict[str, Topic]:
     """The setpoint kinds a run with ``params`` keeps on topics of their own."""
-    topics = dict(SETPOINT_TOPICS)
-    if params.get("hoist.model") == "drawworks":
-        topics[BLOCK_VELOCITY], topics[ROP] = BLOCK_VELOCITY_SETPOINT, ROP_SETPOINT
-    if params.get("pumps.model") == "hydraulics":
-        topics[FLOW] = FLOW_RATE_SETPOINT
-    return topics
+    modelled = {BLOCK_VELOCITY: params.get("hoist.model") == "drawworks", ROP: params.get("hoist.model") == "drawworks",
+                FLOW: params.get("pumps.model") == "hydraulics"}
+    return {**SETPOINT_TOPICS, **{kind: topic for kind, topic in MACHINE_SETPOINT_TOPICS.items() if modelled[kind]}}
 
 
 def parameter_change_text(kind: str, value: float) -> str:

@@ -675,6 +675,21 @@ def block_step(velocity, target, max_change, max_speed):
 
 
 @njit(**STEP)
+def machines_step(omega_o, omega_ref, top_max_change, drawworks, block_v, block_x, block_target, block_max_change,
+                  block_max_speed, slips, dt):
+    """One step of the machines at the string's top: the speed reference within top_drive.max_acceleration (the
+    setpoint itself without a limit), the block within the drawworks' limits, and the string top's axial speed
+    (the block's, 0 in slips). Returns (omega_ref, block_v, block_x, v_top)."""
+    omega_ref = rate_limited(omega_o, omega_ref, top_max_change) if top_max_change > 0.0 else omega_o
+    v_top = 0.0
+    if drawworks:
+        block_v = block_step(block_v, block_target, block_max_change, block_max_speed)
+        block_x += block_v * dt
+        v_top = 0.0 if slips else block_v
+    return omega_ref, block_v, block_x, v_top
+
+
+@njit(**STEP)
 def autodriller(mode, kp, ki, max_rop, max_wob, surface_wob, wob_setpoint, block_setpoint, rop_setpoint, integral,
                 interval, holding):
     """The block velocity the autodriller asks of the drawworks, and its new integral, over ``interval`` s.
@@ -808,7 +823,7 @@ def advance(p, s, ring, pipe, steps):
     block_target, wob_integral = autodriller(
         int(s[S_AUTODRILLER]), p[P_WOB_KP], p[P_WOB_KI], p[P_MAX_ROP], p[P_MAX_WOB], s[S_HOOK_ZERO] - hook_load, w_o,
         s[S_BLOCK_SETPOINT], s[S_ROP_SETPOINT], s[S_WOB_INTEGRAL], steps * dt, slips)
-    v_top = 0.0
+    v_top = 0.0  # the string top's axial speed (machines_step)
     if p[P_STRING_MODEL] == DISTRIBUTED:
         # A wave-carrying pipe between the top drive and the rigid BHA (docs/distributed.md). D = tau + Z_T omega
         # travels down and U = tau - Z_T omega up, one node per step. Axially D_a = f + Z_A v gains the
@@ -825,11 +840,9 @@ def advance(p, s, ring, pipe, steps):
         axial = mode_rows(width, D_A, U_A, SPEED_A, FORCE_A, OTHER_A, WEIGHT_A, STATIC_A, GRAVITY_A, BELOW_A)
         top_force = -hook_load
         for _ in range(steps):
-            omega_ref = rate_limited(omega_o, omega_ref, top_max_change) if top_max_change > 0.0 else omega_o
-            if drawworks:
-                block_v = block_step(block_v, block_target, block_max_change, block_max_speed)
-                block_x += block_v * dt
-                v_top = 0.0 if slips else block_v
+            omega_ref, block_v, block_x, v_top = machines_step(omega_o, omega_ref, top_max_change, drawworks, block_v,
+                                                               block_x, block_target, block_max_change,
+                                                               block_max_speed, slips, dt)
             if loss_t > 0.0:
                 pipe_losses(pipe, D_T, U_T, nodes_t, mask, step, loss_t, z_t, 0.0)
             if loss_a > 0.0:
@@ -893,12 +906,10 @@ def advance(p, s, ring, pipe, steps):
         # The paper's string: a massless torsional spring C from the surface to a rigid BHA.
         string_force, string_weight = w_o, p[P_SUBMERGED_WEIGHT]
         for _ in range(steps):
-            omega_ref = rate_limited(omega_o, omega_ref, top_max_change) if top_max_change > 0.0 else omega_o
-            if drawworks:
-                block_v = block_step(block_v, block_target, block_max_change, block_max_speed)
-                block_x += block_v * dt
-                v_top = 0.0 if slips else block_v
-                # the pipe as an axial spring K_a between the string's top and the BHA: M dV/dt = W_s - K_a e - W
+            omega_ref, block_v, block_x, v_top = machines_step(omega_o, omega_ref, top_max_change, drawworks, block_v,
+                                                               block_x, block_target, block_max_change,
+                                                               block_max_speed, slips, dt)
+            if drawworks:  # the pipe an axial spring K_a between the string's top and the BHA: W_s - K_a e
                 string_force = string_weight - axial_stiffness * stretch
             if slips:  # the rotary table holds the top; the drive stands broken out, its brake on
                 omega_top = tau_m = 0.0

@@ -44,15 +44,13 @@ def axial_stiffness(params: Mapping[str, Value]) -> float:
 
 @dataclass(frozen=True)
 class Hoist:
-    """The drawworks' limits and the wob autodriller's gains."""
+    """The drawworks' speed limit, the string's axial stiffness and the wob autodriller's gains (its runtime limits,
+    MACHINE_LIMITS, are written into ``p`` from the parameters)."""
 
     max_speed: float         # m/s
-    max_acceleration: float  # m/s^2
     axial_stiffness: float   # K_a, N/m
     wob_kp: float            # m/s per N
     wob_ki: float            # m/s^2 per N
-    max_rop: float           # m/s
-    max_wob: float           # N
 
 
 def drill_off_time(params: Mapping[str, Value], stiffness: float) -> float:
@@ -70,9 +68,7 @@ def hoist_from(params: Mapping[str, Value]) -> Hoist:
     stiffness = axial_stiffness(params)
     kp = float(params["hoist.wob_kp"]) or 1.0 / (stiffness * AUTODRILLER_TIME_CONSTANT)
     ki = float(params["hoist.wob_ki"]) or kp / drill_off_time(params, stiffness)
-    return Hoist(max_speed=float(params["hoist.max_speed"]), max_acceleration=float(params["hoist.max_acceleration"]),
-                 axial_stiffness=stiffness, wob_kp=kp, wob_ki=ki, max_rop=float(params["hoist.max_rop"]) * M_PER_H,
-                 max_wob=float(params["hoist.max_wob"]))
+    return Hoist(max_speed=float(params["hoist.max_speed"]), axial_stiffness=stiffness, wob_kp=kp, wob_ki=ki)
 
 
 @dataclass(frozen=True)
