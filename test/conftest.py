@@ -1,5 +1,6 @@
 import fcntl
 import os
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -15,27 +16,87 @@ from helpers import claim_domain  # noqa: E402  (importable once the line above 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = str(claim_domain())
 
+ALONE_GROUP = "live_alone"
+
 
 def pytest_configure(config) -> None:
     config.addinivalue_line("markers", "live(alone=True): runs real-time ROS processes; alone on the machine unless "
                             "alone=False, for a loop in lockstep (below)")
 
 
+def _alone(item: pytest.Item) -> bool:
+    live = item.get_closest_marker("live")
+    return live is not None and live.kwargs.get("alone", True)
+
+
+def pytest_collection_modifyitems(config, items: list[pytest.Item]) -> None:
+    """The tests that must have the machine to themselves come first, as one group (``--dist loadgroup``
+    sends it to one worker, which runs them one after the other); every other test is grouped by its file, so
+    that a module's fixtures are made once, as with ``--dist loadfile``."""
+    items.sort(key=lambda item: not _alone(item))  # stable: the file order is kept within each part
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(ALONE_GROUP if _alone(item) else item.nodeid.split("::")[0]))
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item, nextitem):
     """``make test`` runs two pytest workers, one per core. A test marked ``live`` (real-time nodes, players,
-    recorders, controllers: pacing, losses and stalls depend on the CPU they get) runs alone: it takes a
-    lock exclusively that every other test takes shared, so it starts once the other worker's test has
-    ended and the other worker waits until it has ended (setup, module fixtures and teardown included).
-    Offline tests run two at a time. A ``live(alone=False)`` test runs its loop in lockstep (the node steps on
+    recorders, controllers: pacing, losses and stalls depend on the CPU they get) must not share the CPU.
+
+    Where the run may lower and raise its processes' scheduling class (CAP_SYS_NICE, as root in CI), every
+    other test runs in the class SCHED_IDLE: it gets only the CPU time that nothing else wants, and a process
+    of the live test that wakes up takes its core at once. So offline tests go on beside a live one without
+    taking CPU from it, and a live test takes a lock exclusively only against another live test.
+
+    Without that right, a live test takes the lock exclusively that every other test takes shared: it starts
+    once the other worker's test has ended, and the other worker waits until it has ended (setup, module
+    fixtures and teardown included). A ``live(alone=False)`` test runs its loop in lockstep (the node steps on
     only once the controller has answered each sample, every answer counted), so its claims are exact whatever
-    CPU it gets, and only its duration depends on it: it takes the lock shared, as offline tests do. Without
-    workers the lock is never contended."""
-    live = item.get_closest_marker("live")
-    exclusive = live is not None and live.kwargs.get("alone", True)
+    CPU it gets, and only its duration depends on it: it counts as an offline test. Without workers the lock
+    is never contended."""
+    alone = _alone(item)
+    if _may_yield_the_cpu():
+        _schedule_process_tree(os.SCHED_OTHER if alone else os.SCHED_IDLE)
+        if not alone:
+            yield
+            return
     with open(_share_lock(), "w") as share:
-        fcntl.flock(share, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        fcntl.flock(share, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
         yield
+
+
+_MAY_YIELD: list[bool] = []
+
+
+def _may_yield_the_cpu() -> bool:
+    """Whether this run's processes may go to SCHED_IDLE and back: tried once, in a child process."""
+    if not _MAY_YIELD:
+        probe = ("import os; p = os.sched_param(0); os.sched_setscheduler(0, os.SCHED_IDLE, p); "
+                 "os.sched_setscheduler(0, os.SCHED_OTHER, p)")
+        _MAY_YIELD.append("PYTEST_XDIST_WORKER" in os.environ
+                          and subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0)
+    return _MAY_YIELD[0]
+
+
+def _schedule_process_tree(policy: int) -> None:
+    """Put every thread of this worker and of the processes it started (a module fixture's node, say) in the
+    scheduling class ``policy``; processes started later inherit it from the thread that starts them."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            parent = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        children.setdefault(parent, []).append(int(stat.parent.name))
+    pending = [os.getpid()]
+    while pending:
+        pid = pending.pop()
+        pending.extend(children.get(pid, ()))
+        for task in Path(f"/proc/{pid}/task").glob("[0-9]*"):
+            try:
+                os.sched_setscheduler(int(task.name), policy, os.sched_param(0))
+            except OSError:  # the thread or process has just ended
+                pass
 
 
 def _share_lock() -> Path:
