@@ -89,7 +89,7 @@ p.publish(Float64(data=120.0)); time.sleep(1)\""; \
 	exec $(VENV)/bin/drill_sim_node --ros-args --params-file config/default.yaml -p record.path:=$$bag
 
 test: install
-	$(PY) -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder --durations=15 test
+	$(PY) -m pytest -q -n 3 --dist loadgroup --no-loadscope-reorder --durations=15 test
 
 # Every benchmark, its output kept in bench/results/ and quoted into the README (bench/quote.py);
 # about 25 minutes, 10 of them the soak.

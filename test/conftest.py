@@ -22,6 +22,29 @@ ALONE_GROUP = "live_alone"
 def pytest_configure(config) -> None:
     config.addinivalue_line("markers", "live(alone=True): runs real-time ROS processes; alone on the machine unless "
                             "alone=False, for a loop in lockstep (below)")
+    config.addinivalue_line("markers", "own_compile_cache: compiles the kernel into a cache of its own; starts first, "
+                            "without waiting for the suite's warm-up")
+    if not hasattr(config, "workerinput"):  # the run itself, before it starts its workers
+        _warm_up_the_compile_cache()
+
+
+_WARM_UP: list[subprocess.Popen] = []
+
+
+def _warm_up_the_compile_cache() -> None:
+    """One process compiles the kernel into the package's cache (test/warm_cache.py) while the workers start;
+    it holds a lock until it ends, which a test takes shared before its first use of the kernel (below). Two
+    processes compiling at once would each take half a minute of a core, and a test's node would wait for it."""
+    with open(_run_file("warm"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        _WARM_UP.append(subprocess.Popen([sys.executable, str(Path(__file__).with_name("warm_cache.py"))],
+                                         pass_fds=(lock.fileno(),), stdout=subprocess.DEVNULL))
+
+
+def _wait_for_the_warm_up(item: pytest.Item) -> None:
+    if item.get_closest_marker("own_compile_cache") is None:
+        with open(_run_file("warm"), "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_SH)
 
 
 def _alone(item: pytest.Item) -> bool:
@@ -33,7 +56,7 @@ def pytest_collection_modifyitems(config, items: list[pytest.Item]) -> None:
     """The tests that must have the machine to themselves come first, as one group (``--dist loadgroup``
     sends it to one worker, which runs them one after the other); every other test is grouped by its file, so
     that a module's fixtures are made once, as with ``--dist loadfile``."""
-    items.sort(key=lambda item: not _alone(item))  # stable: the file order is kept within each part
+    items.sort(key=lambda item: (not _alone(item), item.get_closest_marker("own_compile_cache") is None))
     for item in items:
         item.add_marker(pytest.mark.xdist_group(ALONE_GROUP if _alone(item) else item.nodeid.split("::")[0]))
 
@@ -54,13 +77,14 @@ def pytest_runtest_protocol(item, nextitem):
     only once the controller has answered each sample, every answer counted), so its claims are exact whatever
     CPU it gets, and only its duration depends on it: it counts as an offline test. Without workers the lock
     is never contended."""
+    _wait_for_the_warm_up(item)
     alone = _alone(item)
     if _may_yield_the_cpu():
         _schedule_process_tree(os.SCHED_OTHER if alone else os.SCHED_IDLE)
         if not alone:
             yield
             return
-    with open(_share_lock(), "w") as share:
+    with open(_run_file("share"), "w") as share:
         fcntl.flock(share, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
         yield
 
@@ -99,13 +123,16 @@ def _schedule_process_tree(policy: int) -> None:
                 pass
 
 
-def _share_lock() -> Path:
-    """The lock the workers of this run share, named after the run's own process (the workers' parent), so
-    that a concurrent run is not held up."""
+def _run_file(name: str) -> Path:
+    """A lock the workers of this run share, named after the run's own process (the workers' parent), so that
+    a concurrent run is not held up."""
     run = os.getppid() if "PYTEST_XDIST_WORKER" in os.environ else os.getpid()
-    return Path(tempfile.gettempdir()) / f"drill_sim_test_share_{run}.lock"
+    return Path(tempfile.gettempdir()) / f"drill_sim_test_{name}_{run}.lock"
 
 
 def pytest_unconfigure(config) -> None:
-    if not hasattr(config, "workerinput"):  # the run itself, not one of its workers: the lock is done with
-        _share_lock().unlink(missing_ok=True)
+    if not hasattr(config, "workerinput"):  # the run itself, not one of its workers: the locks are done with
+        for warm_up in _WARM_UP:
+            warm_up.wait()
+        for name in ("share", "warm"):
+            _run_file(name).unlink(missing_ok=True)

@@ -104,6 +104,7 @@ def run_read_only(tmp_path) -> subprocess.CompletedProcess:
                           env=environment, timeout=600, cwd=tmp_path)
 
 
+@pytest.mark.own_compile_cache
 def test_the_compile_cache_falls_back_to_a_user_directory_when_the_package_is_read_only(tmp_path):
     package = tmp_path / "pkg"
     for name in ("drill_sim", "msg_adapters"):

@@ -259,6 +259,7 @@ def test_a_closed_pipe_is_silence_from_every_executable(tmp_path, command):
 
 
 @pytest.mark.live
+@pytest.mark.own_compile_cache
 def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
     """The node compiles its kernel (an empty compile cache) before it starts its real-time clock: at factor
     1 the first second of simulated time reaches a client at the pace of the seconds after it (a ratio of
