@@ -88,7 +88,10 @@ n=rclpy.create_node('pub'); p=n.create_publisher(Float64,'surface/rpm_setpoint',
 p.publish(Float64(data=120.0)); time.sleep(1)\""; \
 	exec $(VENV)/bin/drill_sim_node --ros-args --params-file config/default.yaml -p record.path:=$$bag
 
+# The package's own bytecode first: these machines set PYTHONDONTWRITEBYTECODE=1, so each of the hundreds of
+# processes the suite starts would compile drill_sim's modules again (0.1 s of a core each).
 test: install
+	$(PY) -m compileall -q drill_sim msg_adapters test
 	$(PY) -m pytest -q -n 3 --dist loadgroup --no-loadscope-reorder --durations=15 test
 
 # Every benchmark, its output kept in bench/results/ and quoted into the README (bench/quote.py);

@@ -21,7 +21,7 @@ ALONE_GROUP = "live_alone"
 
 def pytest_configure(config) -> None:
     config.addinivalue_line("markers", "live(alone=True): runs real-time ROS processes; alone on the machine unless "
-                            "alone=False, for a loop in lockstep (below)")
+                            "alone=False: what it claims holds whatever CPU it gets (below)")
     config.addinivalue_line("markers", "own_compile_cache: compiles the kernel into a cache of its own; starts first, "
                             "without waiting for the suite's warm-up")
     if not hasattr(config, "workerinput"):  # the run itself, before it starts its workers
@@ -63,20 +63,23 @@ def pytest_collection_modifyitems(config, items: list[pytest.Item]) -> None:
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item, nextitem):
-    """``make test`` runs two pytest workers, one per core. A test marked ``live`` (real-time nodes, players,
+    """``make test`` runs three pytest workers on two cores. A test marked ``live`` (real-time nodes, players,
     recorders, controllers: pacing, losses and stalls depend on the CPU they get) must not share the CPU.
 
     Where the run may lower and raise its processes' scheduling class (CAP_SYS_NICE, as root in CI), every
     other test runs in the class SCHED_IDLE: it gets only the CPU time that nothing else wants, and a process
     of the live test that wakes up takes its core at once. So offline tests go on beside a live one without
-    taking CPU from it, and a live test takes a lock exclusively only against another live test.
+    taking CPU from it, on the two workers that do not run the live group, and a live test takes a lock
+    exclusively only against another live test.
 
     Without that right, a live test takes the lock exclusively that every other test takes shared: it starts
-    once the other worker's test has ended, and the other worker waits until it has ended (setup, module
-    fixtures and teardown included). A ``live(alone=False)`` test runs its loop in lockstep (the node steps on
-    only once the controller has answered each sample, every answer counted), so its claims are exact whatever
-    CPU it gets, and only its duration depends on it: it counts as an offline test. Without workers the lock
-    is never contended."""
+    once the other workers' tests have ended, and they wait until it has ended (setup, module fixtures and
+    teardown included).
+
+    A ``live(alone=False)`` test claims only what holds whatever CPU it gets: order, counts, values, exit
+    statuses and lines, or a loop in lockstep (the node steps on only once the controller has answered each
+    sample, every answer counted); only its duration depends on the CPU, so it counts as an offline test.
+    Without workers the lock is never contended."""
     _wait_for_the_warm_up(item)
     alone = _alone(item)
     if _may_yield_the_cpu():

@@ -132,7 +132,7 @@ def test_a_constant_motor_torque_accelerates_the_drive_by_its_excess_over_the_pi
 
 
 # --- C5: switched while running -------------------------------------------------------------------------------------
-@pytest.mark.live
+@pytest.mark.live(alone=False)  # order, values and exits: the same on a busy machine (conftest.py)
 def test_a_controller_switched_through_the_parameter_service_is_in_the_bag_and_resimulates(tmp_path):
     from ros_helpers import Client, NodeProcess, sim_time
     from rosgraph_msgs.msg import Clock

@@ -96,7 +96,7 @@ def parameter_message(name: str, value) -> ParameterMsg:
     return ParameterMsg(name=name, value=content)
 
 
-@pytest.mark.live
+@pytest.mark.live(alone=False)  # order, values and exits: the same on a busy machine (conftest.py)
 def test_the_parameter_service_and_setpoint_topics_of_a_live_node(tmp_path):
     """Random calls on the parameter service and a 10 kHz burst of bad setpoints: every bad value is
     refused with a reason or counted; the node keeps publishing finite outputs."""

@@ -139,7 +139,7 @@ def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
     assert "waiting for /clock" in said and waiting.returncode == 0 and "Traceback" not in err
 
 
-@pytest.mark.live
+@pytest.mark.live(alone=False)  # order, values and exits: the same on a busy machine (conftest.py)
 def test_the_examples_run_against_a_live_node_and_stop_cleanly(tmp_path):
     from ros_helpers import NodeProcess
 
@@ -216,7 +216,7 @@ def past_pythons_own_start(process: subprocess.Popen) -> bool:
         line.endswith(".so") and ("/lib-dynload/" in line or "/site-packages/" in line) for line in maps.splitlines())
 
 
-@pytest.mark.live
+@pytest.mark.live(alone=False)  # order, values and exits: the same on a busy machine (conftest.py)
 @pytest.mark.parametrize("delay", [0.0, 0.3, 1.2, 3.0])
 def test_ctrl_c_at_any_moment_of_every_executable_is_no_traceback(tmp_path, delay):
     """All nine started together (in one DDS domain: they see each other, as on a rig) and interrupted
@@ -399,7 +399,7 @@ def test_a_survey_with_the_log_importers_units_in_feet_and_its_own_blame(tmp_pat
     assert odd.returncode == 2 and "column MD: unit 'yd' not known" in odd.stderr and odd.stderr.count("\n") == 1
 
 
-@pytest.mark.live
+@pytest.mark.live(alone=False)  # order, values and exits: the same on a busy machine (conftest.py)
 def test_drill_sim_param_gets_and_sets_the_running_nodes_parameters_and_says_a_refusal_in_one_line(tmp_path):
     """What the README gives for `ros2 param set` (the .venv has no ros2 command line): set, then get, through the
     node's parameter services, an integer taken for a double; a refusal is one line naming the parameter, exit 2."""

@@ -380,6 +380,7 @@ def test_a_short_soak_keeps_pace_memory_and_every_sample_and_the_overrun_warning
     assert float(match.group(1)) < 9000 and int(match.group(2)) >= 5
 
 
+@pytest.mark.live(alone=False)  # order, values and exits: the same on a busy machine (conftest.py)
 def test_a_scenario_the_node_plays_is_the_offline_run_sample_for_sample(tmp_path):
     """sim.scenario: the node applies a scenario file's setpoints at their samples, as ``drill_sim simulate
     --scenario`` does: over wob_step.yaml's first 40 s (150 rpm from the first sample, the weight raised over

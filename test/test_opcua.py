@@ -240,14 +240,14 @@ def test_the_adcs_sequence_and_a_watchdog_that_works(tmp_path):
             await inside("RequestedRotationSpeed").write_value(ua.Variant(3.0, ua.VariantType.Double))  # no limit
             await asyncio.sleep(1.0)
             assert await outside("ActualRotationSpeedSetPoint").read_value() == 0.0
-            await inside("RequestedRotationAccelerationLimit").write_value(ua.Variant(2.0, ua.VariantType.Double))
+            await inside("RequestedRotationAccelerationLimit").write_value(ua.Variant(4.0, ua.VariantType.Double))
             await inside("RequestedRotationSpeed").write_value(ua.Variant(4.0 * math.pi, ua.VariantType.Double))
-            await asyncio.sleep(6.0)
+            await asyncio.sleep(3.5)  # the ramp takes pi s
             state["beating"] = False
             while await outside("RotationControlGranted").read_value():
                 await asyncio.sleep(0.01)
             timings["dropped after"] = time.monotonic() - timings["last beat"]
-            await asyncio.sleep(5.0)
+            await asyncio.sleep(3.5)  # the ramp down to the safe state takes pi s
             state["beating"] = True
             await asyncio.sleep(1.0)
             assert not await outside("RotationControlGranted").read_value()  # not without asking
@@ -297,8 +297,8 @@ def test_the_adcs_sequence_and_a_watchdog_that_works(tmp_path):
     assert speed[top] == pytest.approx(4 * math.pi, rel=1e-9)  # 120 rpm, reached
     between = (speed > 2 * math.pi + 0.5) & (speed < 4 * math.pi - 0.5)
     rising, falling = between & (np.arange(len(speed)) < top), between & (np.arange(len(speed)) > top)
-    assert np.polyfit(rows["time"][rising], speed[rising], 1)[0] == pytest.approx(2.0, rel=0.02)
-    assert np.polyfit(rows["time"][falling], speed[falling], 1)[0] == pytest.approx(-2.0, rel=0.02)  # safe state
+    assert np.polyfit(rows["time"][rising], speed[rising], 1)[0] == pytest.approx(4.0, rel=0.02)
+    assert np.polyfit(rows["time"][falling], speed[falling], 1)[0] == pytest.approx(-4.0, rel=0.02)  # safe state
     assert speed[-1] == 0.0
 
 
