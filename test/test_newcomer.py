@@ -323,7 +323,7 @@ def test_a_ctrl_c_during_the_first_compile_ends_simulate_without_finishing_the_c
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                env=cli_env(NUMBA_CACHE_DIR=str(cache)))
     assert "compiling the model kernel" in process.stderr.readline()
-    time.sleep(1.0)  # the moment of the Ctrl-C: within the compile (5-15 s), not a wait for anything
+    time.sleep(1.0)  # the moment of the Ctrl-C: within the compile (about 30 s), not a wait for anything
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=120)
     assert process.returncode == 130 and "Traceback" not in err, err[-800:]

@@ -1239,7 +1239,7 @@ def telemetry_frames(rows, every, frame_period, tolerance, window, frames):
     return count
 
 
-COMPILE_NOTICE = "compiling the model kernel (first start only, 5-15 s; later starts load it from the cache)"
+COMPILE_NOTICE = "compiling the model kernel (first start only, about half a minute; later starts load it from the cache)"
 
 
 def compiled(dispatcher: Callable[..., object]) -> bool:
