@@ -31,8 +31,10 @@ class NodeProcess:
     """`drill_sim_node` as a subprocess with a params file, overrides and optional namespace."""
 
     def __init__(self, tmp_path: Path, *overrides: str, namespace: str = "", params: str = "default.yaml",
-                 extra_ros_args: tuple[str, ...] = (), env: dict[str, str] | None = None) -> None:
-        args = ["drill_sim_node", "--ros-args", "--params-file", str(config(params)), *extra_ros_args]
+                 extra_ros_args: tuple[str, ...] = (), env: dict[str, str] | None = None,
+                 prefix: tuple[str, ...] = ()) -> None:
+        """``prefix``: a command that execs the node (``unshare`` around it, say), so that its pid is the node's."""
+        args = [*prefix, "drill_sim_node", "--ros-args", "--params-file", str(config(params)), *extra_ros_args]
         for override in overrides:
             args += ["-p", override]
         if namespace:

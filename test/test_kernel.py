@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import ast
 import re
-import shutil
 import subprocess
 import sys
 
@@ -79,50 +78,6 @@ def test_without_the_compiler_30_s_of_stick_slip_alone_and_in_a_parallel_ensembl
     compiled = np.array([getattr(stats, f) for f in stats.__dataclass_fields__])
     assert compiled.shape == (9, 3) and np.all(compiled[0] == 2000)
     np.testing.assert_array_equal(np.load(tmp_path / "ensemble.npy"), compiled)
-
-
-RUN = """
-import drill_sim
-from drill_sim.config import load_params
-from drill_sim.model import kernel
-from drill_sim.model.simulation import Simulation
-print("cached before:", kernel.compiled(kernel.run_samples))
-rows = Simulation(load_params(None, [])).run(50)
-print("cached after:", kernel.compiled(kernel.run_samples))
-print(drill_sim.__file__, repr(float(rows["torque"][-1])))
-"""
-
-
-def run_read_only(tmp_path) -> subprocess.CompletedProcess:
-    """RUN with the package on a read-only bind mount, as after a colcon install into a system prefix."""
-    package = tmp_path / "pkg"
-    command = f"mount --bind -o ro {package} {package} && exec {sys.executable} -c '{RUN}'"
-    environment = cli_env(PYTHONPATH=str(package), HOME=str(tmp_path / "home"),
-                          XDG_CACHE_HOME=str(tmp_path / "home" / ".cache"), NUMBA_DEBUG_CACHE="1")
-    environment.pop("NUMBA_CACHE_DIR", None)
-    return subprocess.run(["unshare", "--mount", "sh", "-c", command], capture_output=True, text=True,
-                          env=environment, timeout=600, cwd=tmp_path)
-
-
-@pytest.mark.own_compile_cache
-def test_the_compile_cache_falls_back_to_a_user_directory_when_the_package_is_read_only(tmp_path):
-    package = tmp_path / "pkg"
-    for name in ("drill_sim", "msg_adapters"):
-        shutil.copytree(ROOT / name, package / name, ignore=shutil.ignore_patterns("__pycache__"))
-    cold = run_read_only(tmp_path)
-    assert cold.returncode == 0, cold.stderr
-    assert cold.stdout.splitlines()[-1].startswith(str(package / "drill_sim"))  # the read-only copy ran
-    assert "data saved to" in cold.stdout
-    assert "cached before: False" in cold.stdout and "cached after: True" in cold.stdout
-    user_cache = list((tmp_path / "home" / ".cache" / "numba").rglob("kernel.*.nbi"))
-    assert user_cache, "no compiled kernel in the user cache"
-    assert not list(package.rglob("*.nbi"))
-    warm = run_read_only(tmp_path)
-    assert warm.returncode == 0, warm.stderr
-    assert "data loaded from" in warm.stdout and "data saved to" not in warm.stdout
-    assert "cached before: True" in warm.stdout
-    assert warm.stdout.splitlines()[-1] == cold.stdout.splitlines()[-1]
-    # NUMBA_CACHE_DIR, when set, is honoured: test_newcomer's cold starts compile into one of their own
 
 
 # The bit-rock constants: a law of the bit is arithmetic on one of them. Outside kernel.py they are only

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -258,25 +259,52 @@ def test_a_closed_pipe_is_silence_from_every_executable(tmp_path, command):
     assert len(piped.stdout.splitlines()) == 1 and piped.stderr == "", (command, piped.stderr[-500:])
 
 
+WARM_START = """
+import drill_sim
+from drill_sim.config import load_params
+from drill_sim.model import kernel
+from drill_sim.model.simulation import Simulation
+print("cached before:", kernel.compiled(kernel.run_samples))
+rows = Simulation(load_params(None, [])).run(50)
+print(drill_sim.__file__, repr(float(rows["torque"][-1])))
+"""
+
+
+def read_only(package: Path) -> tuple[str, ...]:
+    """A command prefix that runs what follows it with ``package`` on a read-only bind mount (in a mount namespace
+    of its own), as after a colcon install into a system prefix; it execs, so its pid is the program's."""
+    return "unshare", "--mount", "sh", "-c", 'mount --bind -o ro "$0" "$0" && exec "$@"', str(package)
+
+
 @pytest.mark.live
 @pytest.mark.own_compile_cache
 def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
-    """The node compiles its kernel (an empty compile cache) before it starts its real-time clock: at factor
-    1 the first second of simulated time reaches a client at the pace of the seconds after it (a ratio of
-    the two paces, measured in the same run), not as a burst (it once came in 46 ms)."""
+    """The node, started from a read-only copy of the package with an empty user cache, compiles its kernel into
+    the user's cache (numba's fallback when the sources' folder cannot be written) before it starts its real-time
+    clock: at factor 1 the first second of simulated time reaches a client at the pace of the seconds after it (a
+    ratio of the two paces, measured in the same run), not as a burst (it once came in 46 ms). A second start
+    from the read-only copy loads the kernel from that cache and computes the same numbers as this tree."""
     from ros_helpers import Client, NodeProcess
     from rosgraph_msgs.msg import Clock
 
+    package, home = tmp_path / "pkg", tmp_path / "home"
+    for name in ("drill_sim", "msg_adapters"):
+        shutil.copytree(ROOT / name, package / name, ignore=shutil.ignore_patterns("__pycache__"))
+    # an empty NUMBA_CACHE_DIR is numba's "not set": the cache goes where numba chooses
+    env = {"PYTHONPATH": str(package), "HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache"),
+           "NUMBA_CACHE_DIR": "", "NUMBA_DEBUG_CACHE": "1"}
     client = Client("pacing")
     clock = client.subscribe_received("/clock", Clock)
-    node = NodeProcess(tmp_path, "sim.real_time_factor:=1.0", env={"NUMBA_CACHE_DIR": str(tmp_path / "cache")})
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=1.0", env=env, prefix=read_only(package))
     try:
         client.wait_for_sim_time(clock, 3.0, 180.0)
     finally:
         assert node.stop() == 0, node.output
         client.close()
-    assert "compiling the model kernel" in node.output  # it did start cold
-    assert list((tmp_path / "cache").rglob("kernel.run_samples-*.nbi"))  # into the NUMBA_CACHE_DIR given
+    assert "compiling the model kernel" in node.output and "data saved to" in node.output  # it did start cold
+    # in the user cache: the node ran the read-only copy (this tree's sources' folder can be written)
+    assert list((home / ".cache" / "numba").rglob("kernel.run_samples-*.nbi")), "no kernel in the user cache"
+    assert not list(package.rglob("*.nbi"))
     received = np.array([at for at, _ in clock])
     stamps = np.array([m.clock.sec + m.clock.nanosec * 1e-9 for _, m in clock])
     assert stamps[0] <= 0.05  # the client heard the run from its first samples
@@ -284,6 +312,17 @@ def test_after_a_cold_compile_the_first_second_is_paced_like_the_rest(tmp_path):
     pace_first = np.ptp(stamps[first]) / np.ptp(received[first])  # simulated s per wall s
     pace_rest = np.ptp(stamps[rest]) / np.ptp(received[rest])
     assert pace_first / pace_rest == pytest.approx(1.0, abs=0.2), (pace_first, pace_rest)
+
+    warm = subprocess.run([*read_only(package), sys.executable, "-c", WARM_START], capture_output=True, text=True,
+                          env=cli_env(**env), timeout=300, cwd=tmp_path)
+    assert warm.returncode == 0, warm.stderr
+    assert "cached before: True" in warm.stdout and "data loaded from" in warm.stdout
+    assert "data saved to" not in warm.stdout
+    ran, torque = warm.stdout.splitlines()[-1].split()
+    assert ran.startswith(str(package / "drill_sim"))  # the read-only copy ran
+    from drill_sim.config import load_params
+    from drill_sim.model.simulation import Simulation
+    assert float(torque) == float(Simulation(load_params(None, [])).run(50)["torque"][-1])
 
 
 SWALLOWING = {
