@@ -331,7 +331,8 @@ def test_the_members_show_a_bistable_cell_and_the_same_seed_gives_the_same_score
 
 @pytest.mark.live(alone=False)  # in lockstep: exact on a busy machine (conftest.py)
 @pytest.mark.parametrize("controller,scenario,duration", [
-    (["python", "examples/my_controller.py"], "rpm_step", "70"),
+    # examples/my_controller.py on rpm_step: its external row equals the offline loop's to 1e-12 (below), which
+    # a rerun could not tell from itself
     (["drill_sim_controller", "--mode", "torque_feedback"], "wob_step", "65")])
 def test_an_external_controller_in_lockstep_scores_the_same_twice_also_on_a_busy_machine(tmp_path, controller,
                                                                                           scenario, duration):
@@ -339,7 +340,8 @@ def test_an_external_controller_in_lockstep_scores_the_same_twice_also_on_a_busy
     the controller has answered each read-out, applies the scenario's weight at its samples and sends the
     reference of each block before it, so the external row is the same on a rerun, the second one with the other
     core kept busy by a spinning process; no sample was stepped past on the timeout. Each run passes a ramp: the
-    reference doubles over 60-65 s of rpm_step, the weight rises by half over 60-62 s of wob_step. (Without
+    weight rises by half over 60-62 s of wob_step (the example controller through rpm_step, where the reference
+    doubles over 60-65 s: the next test, against the offline loop). (Without
     lockstep the pi loop's severity was 0.094/0.097/0.114/0.228/0.649 for a controller 1-5 samples late; with
     the reference and the weight from the benchmark's own process, as before, reruns differed in the fourth
     digit and, under the suite's load, the example's severity on the typical rig went from 0.11 to 0.41 and 0.68.)"""

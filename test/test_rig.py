@@ -439,10 +439,10 @@ def test_the_drillbotics_export_of_a_connection(tmp_path):
     settings = [item for s in (*DRAWWORKS, *PUMPS, "hoist.controller=wob", "surface.flow_rate=2000")
                 for item in ("--set", s)]
     assert tool("drill_sim", "simulate", "--params", str(config("default.yaml")), *settings, "--scenario",
-                str(config("scenarios") / "connection.yaml"), "--duration", "300", "-o", str(bag),
-                "--quiet").returncode == 0
+                str(config("scenarios") / "connection.yaml"), "--duration", "160", "-o", str(bag),
+                "--quiet").returncode == 0  # to the middle of the slips
     result = tool("drill_sim", "export", str(bag), "--format", "drillbotics", "-o", str(out))
-    assert result.returncode == 0 and "300 rows at 1 Hz" in result.stdout, result.stderr
+    assert result.returncode == 0 and "160 rows at 1 Hz" in result.stdout, result.stderr
     with open(out) as file:
         table = list(csv.DictReader(file))
     assert list(table[0]) == ["timestamp_utc_iso", "bit_depth_m", "rpm", "wob_kN", "torque_kNm", "flow_in_lpm",
