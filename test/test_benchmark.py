@@ -331,8 +331,8 @@ def test_the_members_show_a_bistable_cell_and_the_same_seed_gives_the_same_score
 
 @pytest.mark.live(alone=False)  # in lockstep: exact on a busy machine (conftest.py)
 @pytest.mark.parametrize("controller,scenario,duration", [
-    # examples/my_controller.py on rpm_step: its external row equals the offline loop's to 1e-12 (below), which
-    # a rerun could not tell from itself
+    # examples/my_controller.py on rpm_step: held to the offline loop's row in the next test (under load a
+    # reference of its ramp can reach the controller a block late, docs/node.md, and a rerun would differ)
     (["drill_sim_controller", "--mode", "torque_feedback"], "wob_step", "65")])
 def test_an_external_controller_in_lockstep_scores_the_same_twice_also_on_a_busy_machine(tmp_path, controller,
                                                                                           scenario, duration):
@@ -404,12 +404,14 @@ def test_the_example_controller_on_a_rigs_sensors_still_ends_the_sticking_on_the
     assert float(rows["external"]["severity"]) < 0.5 * float(rows["stiff"]["severity"])
     assert "read only the sensors, measured/*" in (tmp_path / "scorecard.md").read_text()
     # the same loop offline, a block of samples to each torque read-out, the example's law on each, the
-    # reference of the block's last sample: the live row is that loop's (the node plays the scenario)
+    # reference of the block's last sample: the live row is that loop's (the node plays the scenario) where each
+    # reference reached the controller before its read-out; under load one of the ramp's may come after it, a
+    # block late (docs/node.md: 0.6 % on the severity in one suite run), so the scores are held to 2 %
     offline = example_controller_offline(load_params([config("default.yaml"), config("sensors/" + fragment)]),
                                          "rpm_step", float(rate))
     for name in ("stick_fraction", "severity", "peak_bit_rpm"):
         live = float(rows["external"][name if name != "peak_bit_rpm" else "peak_bit_rpm [rpm]"])
-        assert live == pytest.approx(offline[name], rel=1e-12, abs=1e-12), (name, live, offline[name])
+        assert live == pytest.approx(offline[name], rel=0.02, abs=1e-12), (name, live, offline[name])
 
 
 def example_controller_offline(params, scenario_name: str, rate: float, duration: float = 120.0,
