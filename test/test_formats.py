@@ -9,7 +9,7 @@ from datetime import datetime, timedelta
 import lasio
 import numpy as np
 import pytest
-from helpers import config, drill_sim, tool
+from helpers import config, drill_sim, start
 
 from drill_sim.bags.simulation_bag import read_run, read_samples
 from drill_sim.model.lumped import RPM_TO_RAD_S
@@ -132,12 +132,20 @@ def test_a_rig_log_drives_the_live_node_through_the_scenario_driver(tmp_path):
 
     bag = tmp_path / "live"
     log = config("logs/connection_restart.csv")
+    # the driver first, listening for /clock before the node starts: at factor 10 the log's ramp (4-14 s) is over
+    # 1.4 s of wall time after the node's start, and a driver that took longer to start (a loaded machine) sent
+    # only the 60 rpm after it
+    driver = start("drill_sim_scenario", "--drive", str(log), "--until", "40")
+    waiting = driver.stderr.readline()
+    assert "waiting for /clock" in waiting, waiting + driver.stderr.read()
     node = NodeProcess(tmp_path, "sim.real_time_factor:=10.0", "sim.initial_state:=rest", f"record.path:={bag}")
     try:
-        driver = tool("drill_sim_scenario", "--drive", str(log), "--until", "40", timeout=120)
-        assert driver.returncode == 0, driver.stderr
-        assert "as seen over topics" in driver.stdout
+        out, err = driver.communicate(timeout=120)
+        assert driver.returncode == 0, err
+        assert "as seen over topics" in out
     finally:
+        if driver.poll() is None:
+            driver.kill()
         assert node.stop() == 0, node.output
     with open(log) as file:
         table = list(csv.reader(file))[1:]
