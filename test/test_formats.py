@@ -132,13 +132,14 @@ def test_a_rig_log_drives_the_live_node_through_the_scenario_driver(tmp_path):
 
     bag = tmp_path / "live"
     log = config("logs/connection_restart.csv")
-    # the driver first, listening for /clock before the node starts: at factor 10 the log's ramp (4-14 s) is over
-    # 1.4 s of wall time after the node's start, and a driver that took longer to start (a loaded machine) sent
-    # only the 60 rpm after it
+    # the driver first, listening for /clock before the node starts, and the node at factor 3: the log's ramp
+    # (4-14 s) then lasts from 1.3 to 4.7 s of wall time after the node's start. At factor 10 it was over after
+    # 1.4 s, and on a loaded machine the driver's setpoints were matched to the node only after it (2.3 s once;
+    # the driver sends nothing before they are)
     driver = start("drill_sim_scenario", "--drive", str(log), "--until", "40")
     waiting = driver.stderr.readline()
     assert "waiting for /clock" in waiting, waiting + driver.stderr.read()
-    node = NodeProcess(tmp_path, "sim.real_time_factor:=10.0", "sim.initial_state:=rest", f"record.path:={bag}")
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=3.0", "sim.initial_state:=rest", f"record.path:={bag}")
     try:
         out, err = driver.communicate(timeout=120)
         assert driver.returncode == 0, err

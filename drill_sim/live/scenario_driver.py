@@ -96,6 +96,12 @@ class ScenarioDriver(Node):
     def _on_clock(self, msg: Clock) -> None:
         now = msg.clock.sec + msg.clock.nanosec * 1e-9
         self.clock_seen = True
+        self.done = now >= self.until
+        weight_publisher = self.wob_publisher if self.drawworks else self.hook_load_publisher
+        if self.rpm_publisher.get_subscription_count() == 0 or weight_publisher.get_subscription_count() == 0:
+            # the simulator's /clock can reach us before our setpoints reach it (each pair of endpoints is matched
+            # on its own): what went out now would be lost, so nothing goes out until it listens
+            return
         due = []
         ready = self.parameters is None or self.parameters.service_is_ready()  # else a request could be lost
         while ready and self.steps and self.steps[0][0] <= now:
@@ -113,7 +119,6 @@ class ScenarioDriver(Node):
             else:
                 self.hook_load_publisher.publish(Float64(data=self.submerged_weight - weight))
             self.sent_weight = weight
-        self.done = now >= self.until
 
     def _send(self, steps: list[tuple[str, float]]) -> None:
         """The runtime parameters of these steps in one request, then, once the node has answered, the machines'
