@@ -140,6 +140,37 @@ def test_the_scenario_driver_says_what_it_waits_for_and_gives_up(tmp_path):
     assert "waiting for /clock" in said and waiting.returncode == 0 and "Traceback" not in err
 
 
+@pytest.mark.live(alone=False)  # what is sent and the exit: the same on a busy machine (conftest.py)
+def test_the_scenario_driver_sends_nothing_to_a_clock_without_a_simulator():
+    """A /clock with nothing that takes both setpoints (a player's; here the test's, which takes the rpm only)
+    is no simulator: the driver sends nothing, though the clock passes rpm_step's ramp (30-35 s), and gives
+    up with one line and exit 2."""
+    from builtin_interfaces.msg import Time
+    from ros_helpers import Client
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+
+    client = Client("clock_only")
+    try:
+        clock = client.publisher("/clock", Clock)
+        heard = client.subscribe("/surface/rpm_setpoint", Float64)
+        driver = start("drill_sim_scenario", str(config("scenarios/rpm_step.yaml")), "--wait", "3")
+        now = 0.0
+        while driver.poll() is None and now < 1e5:
+            clock.publish(Clock(clock=Time(sec=int(now))))
+            now += 5.0  # the ramp's start and end (30 s, 35 s) among the times sent
+            time.sleep(0.05)
+        out, err = driver.communicate(timeout=20)
+    finally:
+        client.close()
+    assert driver.returncode == 2, err
+    assert err.splitlines() == [
+        "drill_sim_scenario: waiting for /clock from the simulator (at most 3 s)",
+        "drill_sim_scenario: /clock came, but nothing took /surface/rpm_setpoint and /surface/hook_load_setpoint "
+        "within 3 s more (is the clock drill_sim_node's, not a player's?)"]
+    assert heard == [] and now > 35.0
+
+
 @pytest.mark.live(alone=False)  # order, values and exits: the same on a busy machine (conftest.py)
 def test_the_examples_run_against_a_live_node_and_stop_cleanly(tmp_path):
     from ros_helpers import NodeProcess

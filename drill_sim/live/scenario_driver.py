@@ -77,6 +77,7 @@ class ScenarioDriver(Node):
         self.drawworks = drawworks
         self.hook_load_publisher = self.create_publisher(Float64, HOOK_LOAD_SETPOINT.name, QOS)
         self.wob_publisher = self.create_publisher(Float64, WOB_SETPOINT.name, QOS)
+        self.weight_publisher = self.wob_publisher if drawworks else self.hook_load_publisher
         self.machine_publishers = {kind: self.create_publisher(kind_type, topic.name, QOS)
                                    for kind, (topic, kind_type, _) in MACHINE_MESSAGES.items()}
         self.sent_rpm = scenario.rpm.initial
@@ -97,8 +98,7 @@ class ScenarioDriver(Node):
         now = msg.clock.sec + msg.clock.nanosec * 1e-9
         self.clock_seen = True
         self.done = now >= self.until
-        weight_publisher = self.wob_publisher if self.drawworks else self.hook_load_publisher
-        if self.rpm_publisher.get_subscription_count() == 0 or weight_publisher.get_subscription_count() == 0:
+        if not self.listened_to():
             # the simulator's /clock can reach us before our setpoints reach it (each pair of endpoints is matched
             # on its own): what went out now would be lost, so nothing goes out until it listens
             return
@@ -119,6 +119,10 @@ class ScenarioDriver(Node):
             else:
                 self.hook_load_publisher.publish(Float64(data=self.submerged_weight - weight))
             self.sent_weight = weight
+
+    def listened_to(self) -> bool:
+        """Whether something subscribes to both the rpm setpoint and the weight's (the hook load or the WOB)."""
+        return self.rpm_publisher.get_subscription_count() > 0 and self.weight_publisher.get_subscription_count() > 0
 
     def _send(self, steps: list[tuple[str, float]]) -> None:
         """The runtime parameters of these steps in one request, then, once the node has answered, the machines'
@@ -174,7 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--until", type=float, default=None, metavar="S",
                         help="simulated time to stop at (default: 20 s after the last entry)")
     parser.add_argument("--wait", type=float, default=30.0, metavar="S",
-                        help="give up when no /clock comes from the simulator within S wall seconds (default 30)")
+                        help="give up when no /clock comes from the simulator within S wall seconds, or nothing "
+                             "takes the setpoints within S s after it (default 30)")
     args = parser.parse_args(ros_args)
     try:
         params = load_params(args.params, args.set)
@@ -197,9 +202,18 @@ def main(argv: list[str] | None = None) -> int:
         executor.add_node(driver)
         print(f"drill_sim_scenario: waiting for /clock from the simulator (at most {args.wait:g} s)", file=sys.stderr)
         stop.spin(executor, until=time.monotonic() + args.wait, done=lambda: driver.clock_seen)
-        if not driver.clock_seen and not stop.requested:
+        if driver.clock_seen:  # a clock alone may be a player's: the setpoints need a simulator that takes them
+            stop.spin(executor, until=time.monotonic() + args.wait, done=driver.listened_to)
+        if stop.requested:
+            pass
+        elif not driver.clock_seen:
             print(f"drill_sim_scenario: no /clock from a simulator within {args.wait:g} s (is drill_sim_node running, "
                   f"in this ROS_DOMAIN_ID and namespace?)", file=sys.stderr)
+            status = 2
+        elif not driver.listened_to():
+            print(f"drill_sim_scenario: /clock came, but nothing took {driver.rpm_publisher.topic_name} and "
+                  f"{driver.weight_publisher.topic_name} within {args.wait:g} s more (is the clock drill_sim_node's, "
+                  f"not a player's?)", file=sys.stderr)
             status = 2
         else:
             stop.spin(executor, done=lambda: driver.done)
