@@ -41,10 +41,15 @@ def _warm_up_the_compile_cache() -> None:
                                          pass_fds=(lock.fileno(),), stdout=subprocess.DEVNULL))
 
 
+_WARMED: list[bool] = []
+
+
 def _wait_for_the_warm_up(item: pytest.Item) -> None:
-    if item.get_closest_marker("own_compile_cache") is None:
+    """Once per worker, before its first test that uses the package's cache: the warm-up is over for good."""
+    if not _WARMED and item.get_closest_marker("own_compile_cache") is None:
         with open(_run_file("warm"), "a") as lock:
             fcntl.flock(lock, fcntl.LOCK_SH)
+        _WARMED.append(True)
 
 
 def _alone(item: pytest.Item) -> bool:
@@ -105,9 +110,16 @@ def _may_yield_the_cpu() -> bool:
     return _MAY_YIELD[0]
 
 
+_POLICY: list[int] = []  # the scheduling class this worker's tree is in
+
+
 def _schedule_process_tree(policy: int) -> None:
     """Put every thread of this worker and of the processes it started (a module fixture's node, say) in the
-    scheduling class ``policy``; processes started later inherit it from the thread that starts them."""
+    scheduling class ``policy``; threads and processes started later inherit it from the thread that starts
+    them, so the tree is walked only when the class changes."""
+    if _POLICY == [policy]:
+        return
+    _POLICY[:] = [policy]
     children: dict[int, list[int]] = {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
