@@ -8,7 +8,8 @@ End to end: `drill_sim simulate` as a new process (compile cache warm), every ou
 100 Hz into a bag, for --duration and for --long simulated seconds (the fixed costs of a process,
 ~0.6 s of start, imports and loading the cached kernel, weigh less in a long run). Each figure is the
 best of three runs. The old pure-Python stepper measured 915 ns/step on this machine. The deviated wells
-add the wall friction's cost per pipe node.
+add the wall friction's cost per pipe node. A scenario with the rig's machines (connection.yaml, whose ramps
+change a setpoint every sample) end to end for --duration.
 """
 from __future__ import annotations
 
@@ -39,11 +40,17 @@ CASES = {
     "well_b, off bottom": ("well_b.yaml", []),
 }
 
+# a scenario with the rig's machines: its ramps change a setpoint every sample (70 s of it), each a block of
+# its own through the kernel and a setpoint into the bag
+SCENARIO_CASES = {
+    "default.yaml, drawworks and pumps, connection.yaml": (
+        "default.yaml", ["hoist.model=drawworks", "pumps.model=hydraulics"], "scenarios/connection.yaml"),
+}
 
 ROUNDS = 3  # every figure is the best of this many runs: a neighbour on these shared machines can halve a run
 
 
-def simulate(config: str, overrides: list[str], duration: float) -> tuple[float, int]:
+def simulate(config: str, overrides: list[str], duration: float, scenario: str | None = None) -> tuple[float, int]:
     best, size = math.inf, 0
     for _ in range(ROUNDS):
         with tempfile.TemporaryDirectory() as tmp:
@@ -52,6 +59,8 @@ def simulate(config: str, overrides: list[str], duration: float) -> tuple[float,
                        "--duration", str(duration), "-o", str(bag), "--quiet"]
             for override in overrides:
                 command += ["--set", override]
+            if scenario is not None:
+                command += ["--scenario", str(ROOT / "config" / scenario)]
             started = time.perf_counter()
             subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
             best = min(best, time.perf_counter() - started)
@@ -95,6 +104,10 @@ def main() -> None:
             print(f"simulate {duration:g} s end to end, {name} ({len(SAMPLE_TOPICS)} topics at 100 Hz into the bag, "
                   f"process start included): {duration / elapsed:7.0f}x real time, {messages / elapsed:9.0f} messages "
                   f"per wall s, bag {size / 1e6:.1f} MB")
+    for name, (config, overrides, scenario) in SCENARIO_CASES.items():
+        elapsed, size = simulate(config, overrides, args.duration, scenario)
+        print(f"simulate {args.duration:g} s end to end, {name} (process start included): "
+              f"{args.duration / elapsed:7.0f}x real time, bag {size / 1e6:.1f} MB")
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"{time.strftime('%Y-%m-%d')}")
 

@@ -349,6 +349,67 @@ def test_samples_written_in_batches_are_the_samples_written_each_tick(tmp_path, 
         t for t in clocks if t <= stamp]
 
 
+def test_a_ramps_setpoints_go_in_with_their_samples_and_cost_no_packed_write_each(tmp_path, monkeypatch):
+    """rpm_step's ramp (a setpoint every sample over 30-35 s) with the typical rig's read-outs, handed over in one
+    batch, into a bag split every 33.3 s (inside the ramp): the messages of the node's way, a tick at a time (one
+    sample, its read-outs, what was applied after it), each in the file its log time falls in, and a setpoint
+    after every message of the sample stamped at its time. The packed writes are as many as without the
+    setpoints (one stretch of samples a setpoint made 500 more)."""
+    params = load_params([config("default.yaml"), config("sensors/typical_land_rig.yaml")],
+                         ["record.max_bag_duration=33.3"])
+
+    def run(ticks: int) -> list[tuple[np.ndarray, list, object]]:
+        sim = Simulation(params, measure=True)
+        ws = sim.stepper.string.submerged_weight
+        scenario = Scenario(load_scenario(config("scenarios/rpm_step.yaml"), params, ws), 60.0, 80000.0, ws)
+        blocks = []
+        for _ in range(ticks):
+            rows = sim.run(4000 // ticks, scenario)
+            blocks.append((rows, sim.applied, sim.take_measurements()))
+            sim.applied = []
+        return blocks
+
+    packed = []
+    write_fixed = BagWriter.write_fixed
+    monkeypatch.setattr(BagWriter, "write_fixed", lambda self, *a: packed.append(self.path.name) or write_fixed(self, *a))
+
+    def write(name: str, blocks: list, with_setpoints: bool = True) -> list[list[tuple[str, int, bytes]]]:
+        """Each file's messages in mcap's log-time order."""
+        with SimulationBagWriter(tmp_path / name, params) as bag:
+            for rows, applied, measured in blocks:
+                bag.write(rows, applied if with_setpoints else [], measured)
+        files = []
+        for path in sorted((tmp_path / name).glob("*.mcap")):
+            with path.open("rb") as stream:
+                files.append([(c.topic, m.log_time, m.data)
+                              for _, c, m in make_reader(stream).iter_messages(log_time_order=True)])
+        return files
+
+    batch = run(1)
+    ramp = [setpoint.time for setpoint in batch[0][1] if setpoint.kind == RPM]
+    assert len(ramp) == 500 and 30.0 <= ramp[0] < ramp[-1] <= 35.0 and len(batch[0][2]) > 1000
+    files, each_tick = write("batch", batch), write("ticks", run(4000))
+    packed_with = packed.count("batch")
+    write("without", batch, with_setpoints=False)
+    assert packed_with == packed.count("without") < 20
+    assert sorted(m for f in files for m in f) == sorted(m for f in each_tick for m in f)
+    duration = round(33.3e9)
+    assert len(files) == 2 and files[1][0][1] >= files[0][0][1] + duration
+    setpoints_in = []
+    for messages in files:
+        times = [log_time for _, log_time, _ in messages]
+        assert max(times) < min(times) + duration
+        setpoints = [i for i, (topic, _, _) in enumerate(messages) if topic == "/surface/rpm_setpoint"]
+        for i in setpoints:
+            sample = [j for j, (topic, log_time, _) in enumerate(messages)
+                      if log_time == messages[i][1] and topic != "/surface/rpm_setpoint"]
+            assert len(sample) >= len(SAMPLE_TOPICS) and max(sample) < i  # its topics, and read-outs if any
+        setpoints_in.append(len(setpoints))
+    split = files[0][0][1] + duration
+    assert setpoints_in == [sum(round(t * 1e9) < split for t in ramp), sum(round(t * 1e9) >= split for t in ramp)]
+    assert 0 not in setpoints_in
+
+
 def test_an_existing_output_is_refused(tmp_path):
     from drill_sim.bags.errors import BagError
 

@@ -223,36 +223,38 @@ class SimulationBagWriter:
             self.write_waiting()
 
     def _write_rows(self, samples: np.ndarray, applied: Iterable[AppliedSetpoint], measured: Measurements) -> None:
-        """Samples and setpoints in log-time order, a sample stamped t before a setpoint applied at t; the read-outs
-        of each stretch of samples between setpoints right after it. (Within a stretch they follow samples later
-        than they: a chunk need not be in log-time order, every reader here and rosbags sort it, and cutting the
-        stretch at every read-out made writing 14 times slower.)"""
-        times = samples["time"]
-        readout_times = measured.time
-        done, written = 0, 0
+        """The samples, read-outs and setpoints of a batch, each kind in one go per file of a split bag: the
+        samples first, then their read-outs, then the setpoints applied among them. A chunk need not be in
+        log-time order: every reader here and rosbags sort it, equal times in file order, so a sample stamped
+        t and its read-outs still come before a setpoint applied at t. (Writing each setpoint between the samples around it
+        made a scenario's ramp, a setpoint a sample, ten times slower to write; cutting at every read-out, 14.)
+        Each message goes into the file its log time falls in, as it would written on its own."""
+        times, applied = samples["time"], list(applied)
+        done, written, given = 0, 0, 0
+        while done < len(samples):  # a bag split by duration: one stretch of samples per file
+            split = self.bag.split_time(int(stamps_ns(times[done])))
+            cut = len(samples) if split is None else min(len(samples), max(done + 1, int(np.searchsorted(
+                stamps_ns(times[done:]), split)) + done))
+            self._write_samples(samples[done:cut])
+            until = int(np.searchsorted(measured.time, times[cut - 1], side="right"))
+            self._write_readouts(measured, written, until)
+            upto = given
+            while upto < len(applied) and (split is None or int(stamps_ns(applied[upto].time)) < split):
+                upto += 1
+            self._write_setpoints(applied[given:upto])
+            done, written, given = cut, max(written, until), upto
+        self._write_readouts(measured, written, len(measured))  # any later than every sample given (none: each
+        # read-out is at a sample)
+        self._write_setpoints(applied[given:])  # with no sample in the batch
 
-        def stretch(upto: int) -> None:
-            nonlocal done, written
-            while done < upto:  # a bag split by duration: the read-outs go into the file of their samples
-                split = self.bag.split_time(int(stamps_ns(times[done])))
-                cut = upto if split is None else min(upto, max(done + 1, int(np.searchsorted(
-                    stamps_ns(times[done:upto]), split)) + done))
-                self._write_samples(samples[done:cut])
-                until = int(np.searchsorted(readout_times, times[cut - 1], side="right"))
-                self._write_readouts(measured, written, until)
-                done, written = cut, max(written, until)
-
+    def _write_setpoints(self, applied: Sequence[AppliedSetpoint]) -> None:
         for setpoint in applied:
-            stretch(int(np.searchsorted(times, setpoint.time, side="right")))
             log_time = int(stamps_ns(setpoint.time))
             if setpoint.kind in self.setpoint_channels:
                 self.bag.write(self.setpoint_channels[setpoint.kind], log_time, float64_cdr(setpoint.value))
             else:
                 self.bag.write(self.parameter_channel, log_time, string_cdr(parameter_change_text(setpoint.kind,
                                                                                                   setpoint.value)))
-        stretch(len(samples))
-        self._write_readouts(measured, written, len(measured))  # any later than every sample given (none: each
-        # read-out is at a sample)
 
     def _write_readouts(self, measured: Measurements, start: int, stop: int) -> None:
         """Read-outs ``start``..``stop`` of ``measured``: one batch for the channels read at the same times (the
