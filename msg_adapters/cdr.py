@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import operator
 import struct
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -63,6 +63,22 @@ def float64_value(data: bytes) -> float:
     return _FLOAT64_STRUCT.unpack_from(data)[1]
 
 
+def fixed_rows(messages: Sequence[bytes]) -> np.ndarray | None:
+    """Messages of one size as the rows of a byte array, to decode a topic's messages at once; None where their
+    sizes differ (decode them one by one)."""
+    if not messages or any(len(message) != len(messages[0]) for message in messages):
+        return None
+    return np.frombuffer(b"".join(messages), dtype=np.uint8).reshape(len(messages), len(messages[0]))
+
+
+def float64_values(messages: Sequence[bytes]) -> np.ndarray:
+    """``float64_value`` of each message."""
+    rows = fixed_rows(messages)
+    if rows is None or rows.shape[1] < FLOAT64.itemsize:
+        return np.array([float64_value(message) for message in messages], dtype=np.float64)
+    return rows[:, 4:12].copy().view("<f8")[:, 0]
+
+
 def string_cdr(text: str) -> bytes:
     """One std_msgs/String."""
     raw = text.encode("utf-8") + b"\0"
@@ -95,6 +111,14 @@ def bool_batch(values: np.ndarray) -> np.ndarray:
 
 def bool_value(data: bytes) -> bool:
     return len(data) > 4 and data[4] != 0
+
+
+def bool_values(messages: Sequence[bytes]) -> np.ndarray:
+    """``bool_value`` of each message, as 0.0 and 1.0."""
+    rows = fixed_rows(messages)
+    if rows is None or rows.shape[1] <= 4:
+        return np.array([float(bool_value(message)) for message in messages], dtype=np.float64)
+    return (rows[:, 4] != 0).astype(np.float64)
 
 
 def float64_batch(values: np.ndarray) -> np.ndarray:

@@ -66,10 +66,12 @@ from msg_adapters.cdr import (
     BOOL_FIELDS,
     FLOAT64_FIELDS,
     STAMPED_FIELDS,
-    bool_value,
+    bool_values,
+    fixed_rows,
     float64_batch,
     float64_cdr,
     float64_value,
+    float64_values,
     multi_array_batch,
     multi_array_values,
     sample_payloads,
@@ -415,6 +417,15 @@ def _clock_value(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
+def clock_stamps(messages: Sequence[bytes]) -> np.ndarray:
+    """The time (ns) of each rosgraph_msgs/Clock."""
+    rows = fixed_rows(messages)
+    if rows is None or rows.shape[1] < 12:
+        return np.array([_clock_value(message) for message in messages], dtype=np.int64)
+    return (rows[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64) * 1_000_000_000
+            + rows[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64))
+
+
 def place_by_log_time(sample_log: np.ndarray, message_log: np.ndarray) -> np.ndarray:
     """The sample index of each message of an unstamped topic in a bag without publish times, or -1 for all.
 
@@ -482,56 +493,69 @@ def read_samples(path: str | Path) -> RecordedSamples:
         positions = {topic.in_namespace(namespace): position for position, topic in enumerate(published_topics)}
         flags = {topic.in_namespace(namespace): name for topic, name in BOOL_FIELDS.items()}
         vectors = stamped_vectors_dtype(BIT_FRAME)
-        logged: dict[str, list[tuple[int, float, int]]] = {}  # field -> (log time, value, publish time)
-        stamps: dict[int, int] = {}  # sample stamp -> earliest log time of its stamped messages
-        published: list[tuple[int, int, int]] = []  # (publish time, stamp, position) of the stamped messages
-        source_timed = False  # publish times of the publisher's own (a recorder's bag), not the log times again
-        values: dict[str, dict[int, float]] = {}
-        clock: list[tuple[int, int]] = []  # (log time, stamp) of /clock
-        profiles: dict[str, list[tuple[int, bytes]]] = {}
-        measured_prefix = MEASURED_PREFIX if namespace == "/" else namespace.strip("/") + "/" + MEASURED_PREFIX
-        readouts: dict[str, list[tuple[int, float]]] = {}  # measured topic -> (log time, value)
+        # each topic's messages as read (in log-time order), decoded a topic at a time below
+        columns: dict[str, tuple[list[int], list[int], list[bytes]]] = {}
+        msgtypes: dict[str, str] = {}
         for info, log_time, publish_time, data in reader.timed_messages():
-            if info.topic.lstrip("/").startswith(measured_prefix) and info.msgtype == FLOAT64:
-                readouts.setdefault(info.topic.lstrip("/")[len(measured_prefix) - len(MEASURED_PREFIX):],
-                                    []).append((log_time, float64_value(data)))
+            column = columns.get(info.topic)
+            if column is None:
+                column = columns[info.topic] = ([], [], [])
+                msgtypes[info.topic] = info.msgtype
+            column[0].append(log_time)
+            column[1].append(publish_time)
+            column[2].append(data)
+    logged: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # field -> (log times, values, publish times)
+    values: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # field -> (stamps, values) of the stamped messages
+    profiles: dict[str, list[tuple[int, bytes]]] = {}
+    readouts: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # measured topic -> (log times, values)
+    clock = np.zeros((0, 2), dtype=np.int64)  # (log time, stamp) of /clock
+    timed: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = []  # (stamps, log, publish times, position) of
+    # /clock and the stamped topics: they give the samples
+    measured_prefix = MEASURED_PREFIX if namespace == "/" else namespace.strip("/") + "/" + MEASURED_PREFIX
+    for topic, (logs, publishes, datas) in columns.items():
+        log, publish = np.array(logs, dtype=np.int64), np.array(publishes, dtype=np.int64)
+        if topic.lstrip("/").startswith(measured_prefix) and msgtypes[topic] == FLOAT64:
+            readouts[topic.lstrip("/")[len(measured_prefix) - len(MEASURED_PREFIX):]] = (log, float64_values(datas))
+        elif topic in fields:
+            name, scale = fields[topic]
+            logged[name] = (log, float64_values(datas) * scale, publish)
+        elif topic in flags:
+            logged[flags[topic]] = (log, bool_values(datas), publish)
+        elif topic in profile_topics:
+            profiles[profile_topics[topic]] = list(zip(logs, datas))
+        elif topic == clock_topic:
+            stamp = clock_stamps(datas)
+            clock = np.column_stack((log, stamp))
+            timed.append((stamp, log, publish, positions[topic]))
+        elif topic in stamped:
+            whole = np.array([len(data) == vectors.itemsize for data in datas], dtype=bool)
+            if not whole.any():
                 continue
-            spec = fields.get(info.topic)
-            if spec is not None:
-                logged.setdefault(spec[0], []).append((log_time, float64_value(data) * spec[1], publish_time))
-                continue
-            if info.topic in flags:
-                logged.setdefault(flags[info.topic], []).append((log_time, float(bool_value(data)), publish_time))
-                continue
-            if info.topic in profile_topics:
-                profiles.setdefault(profile_topics[info.topic], []).append((log_time, data))
-                continue
-            if info.topic == clock_topic:
-                stamp = _clock_value(data)
-                clock.append((log_time, stamp))
-            elif info.topic in stamped and len(data) == vectors.itemsize:
-                message = np.frombuffer(data, dtype=vectors)[0]
-                stamp = int(message["sec"]) * 1_000_000_000 + int(message["nanosec"])
-                first, second = stamped[info.topic]
-                values.setdefault(first, {})[stamp] = float(message["az"])
-                values.setdefault(second, {})[stamp] = float(message["bz"])
-            else:
-                continue
-            stamps[stamp] = min(log_time, stamps.get(stamp, log_time))
-            published.append((publish_time, stamp, positions[info.topic]))
-            source_timed = source_timed or publish_time != log_time
-    if not stamps:  # a bag without stamped topics: bit/torque's log times are the samples
-        for log_time, _, _ in logged.get("torque", []):
-            stamps[log_time] = log_time
-    order = sorted(stamps)
+            decoded = np.frombuffer(b"".join(d for d, ok in zip(datas, whole) if ok), dtype=vectors)
+            stamp = decoded["sec"].astype(np.int64) * 1_000_000_000 + decoded["nanosec"].astype(np.int64)
+            first, second = stamped[topic]
+            values[first], values[second] = (stamp, decoded["az"].copy()), (stamp, decoded["bz"].copy())
+            timed.append((stamp, log[whole], publish[whole], positions[topic]))
+    all_stamps = np.concatenate([t[0] for t in timed]) if timed else np.zeros(0, dtype=np.int64)
+    all_logs = np.concatenate([t[1] for t in timed]) if timed else np.zeros(0, dtype=np.int64)
+    source_timed = any(bool(np.any(t[2] != t[1])) for t in timed)  # publish times of the publisher's own (a
+    # recorder's bag), not the log times again
+    if not len(all_stamps) and "torque" in logged:  # a bag without stamped topics: bit/torque's log times are the
+        all_stamps = all_logs = logged["torque"][0]  # samples
+    by_stamp = np.lexsort((all_logs, all_stamps))
+    order_stamps, first_of = np.unique(all_stamps[by_stamp], return_index=True)
+    order = order_stamps.tolist()
     if source_timed:  # only a recorder's bag is placed by publish time; the simulator's are not
         rate = float(params["sim.publish_rate"])
         row_of = {round(stamp * 1e-9 * rate): row for row, stamp in enumerate(order)}  # sample number -> row
-        stamped = np.sort(np.array([(publish, round(stamp * 1e-9 * rate), position) for publish, stamp, position
-                                    in published], dtype=PUBLISHED), order=["publish", "position"])
+        stamped_rows = np.zeros(len(all_stamps), dtype=PUBLISHED)
+        stamped_rows["publish"] = np.concatenate([t[2] for t in timed])
+        stamped_rows["sample"] = np.round(all_stamps * 1e-9 * rate)
+        stamped_rows["position"] = np.concatenate([np.full(len(t[0]), t[3]) for t in timed])
+        stamped_rows = np.sort(stamped_rows, order=["publish", "position"])
         field_positions = {spec[0]: positions[name] for name, spec in fields.items() if name in positions}
         field_positions.update({name: positions[topic] for topic, name in flags.items() if topic in positions})
-    sample_log = np.array([stamps[stamp] for stamp in order], dtype=np.int64)
+    sample_log = all_logs[by_stamp][first_of].astype(np.int64)
     rows = np.zeros(len(order), dtype=SAMPLE_DTYPE)
     rows["time"] = np.array(order, dtype=np.int64) * 1e-9
     missing, unplaced = [], []
@@ -540,39 +564,41 @@ def read_samples(path: str | Path) -> RecordedSamples:
         if name in ("time", "mode"):
             continue
         column = np.full(len(rows), np.nan)
-        if name in values:  # T, W, Omega, V stamped: exact
-            by_stamp = values[name]
-            column = np.array([by_stamp.get(stamp, np.nan) for stamp in order])
+        if name in values:  # T, W, Omega, V stamped: exact; of two messages with one stamp, the later
+            stamps_here, found = values[name]
+            last = len(stamps_here) - 1 - np.unique(stamps_here[::-1], return_index=True)[1]
+            column[np.searchsorted(order_stamps, stamps_here[last])] = found[last]
         elif name in logged and len(rows):
-            entries = sorted(logged[name])
+            log, found, publish = (part[np.argsort(logged[name][0], kind="stable")] for part in logged[name])
             if source_timed:
-                numbers = place_by_publish_time(stamped, np.array([publish for _, _, publish in entries],
-                                                                  dtype=np.int64), field_positions[name])
+                numbers = place_by_publish_time(stamped_rows, publish, field_positions[name])
                 index = np.array([row_of.get(number, -1) for number in numbers.tolist()], dtype=np.int64)
             else:
-                index = place_by_log_time(sample_log, np.array([log for log, _, _ in entries], dtype=np.int64))
+                index = place_by_log_time(sample_log, log)
             keep = (index >= 0) & (index < len(rows))
             if not keep.any():
                 unplaced.append(name)
-            column[index[keep]] = np.array([value for _, value, _ in entries])[keep]
+            column[index[keep]] = found[keep]
         elif name in expected:
             missing.append(name)
         rows[name] = column
     rows["mode"] = infer_modes(rows, params)
-    return RecordedSamples(rows, params, missing, profiles, clock, _on_simulated_time(readouts, clock), unplaced)
+    clock_pairs = [(int(log), int(stamp)) for log, stamp in clock]
+    return RecordedSamples(rows, params, missing, profiles, clock_pairs, _on_simulated_time(readouts, clock), unplaced)
 
 
-def _on_simulated_time(readouts: Mapping[str, list[tuple[int, float]]],
-                       clock: list[tuple[int, int]]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def _on_simulated_time(readouts: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                       clock: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Read-outs carry no stamp: in the simulator's own bags their log time is the simulated time; in a recorder's
-    it is the wall clock, put onto simulated time through /clock's log times (as the string profiles are)."""
-    pairs = sorted(clock)
+    it is the wall clock, put onto simulated time through /clock's (log time, stamp) rows (as the string profiles
+    are)."""
+    pairs = clock[np.lexsort((clock[:, 1], clock[:, 0]))]
     placed = {}
-    for topic, entries in readouts.items():
-        logs = np.array([log for log, _ in entries], dtype=np.float64)
-        if pairs and any(log != stamp for log, stamp in pairs):
-            logs = np.interp(logs, [log for log, _ in pairs], [stamp for _, stamp in pairs])
-        placed[topic] = (logs * 1e-9, np.array([value for _, value in entries]))
+    for topic, (log, found) in readouts.items():
+        logs = log.astype(np.float64)
+        if len(pairs) and np.any(pairs[:, 0] != pairs[:, 1]):
+            logs = np.interp(logs, pairs[:, 0], pairs[:, 1])
+        placed[topic] = (logs * 1e-9, found)
     return placed
 
 
