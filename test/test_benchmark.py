@@ -355,7 +355,8 @@ def test_an_external_controller_in_lockstep_scores_the_same_twice_also_on_a_busy
         user = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, env=env, cwd=ROOT)
         try:
             result = subprocess.run(["drill_sim", "benchmark", "--params", str(config("default.yaml")), "--set",
-                                     "sim.real_time_factor=0", "--controllers", "stiff", "--scenarios", scenario,
+                                     "sim.real_time_factor=0", "--set", "sim.lockstep_timeout=60", "--controllers",
+                                     "stiff", "--scenarios", scenario,
                                      "--duration", duration, "--runs", "1", "--external", "-o", str(out), "--quiet"],
                                     capture_output=True, text=True, env=env, timeout=300)
         finally:
@@ -388,7 +389,8 @@ def test_the_example_controller_on_a_rigs_sensors_still_ends_the_sticking_on_the
                             stderr=subprocess.STDOUT, env=env, cwd=ROOT)
     try:
         result = subprocess.run(["drill_sim", "benchmark", "--params", str(config("default.yaml")), "--params",
-                                 str(config("sensors/" + fragment)), "--set", "sim.real_time_factor=0", "--controllers",
+                                 str(config("sensors/" + fragment)), "--set", "sim.real_time_factor=0", "--set",
+                                 "sim.lockstep_timeout=60", "--controllers",
                                  "stiff", "--scenarios", "rpm_step", "--runs", "1", "--external", "-o", str(tmp_path),
                                  "--quiet"], capture_output=True, text=True, env=env, timeout=300)
     finally:

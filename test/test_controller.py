@@ -40,7 +40,9 @@ def assert_same_run(bag, offline: np.ndarray, loop) -> None:
         np.testing.assert_allclose(rows[field], offline[field], rtol=0, atol=1e-9, err_msg=field)
 
 
-LOCKSTEP = ["sim.lockstep:=true", "sim.lockstep_timeout:=5.0", "sim.publish_truth:=false"]
+# a minute before a miss: these tests run in SCHED_IDLE (conftest.py), and a fresh clone beside other work once
+# kept a controller from its core for over 5 s (one miss, the samples still the offline loop's)
+LOCKSTEP = ["sim.lockstep:=true", "sim.lockstep_timeout:=60.0", "sim.publish_truth:=false"]
 
 
 @pytest.mark.parametrize("drive", ["ideal", "pi"])

@@ -227,7 +227,7 @@ def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loo
     common = ("top_drive.model:=pi", "top_drive.command:=torque", "surface.rpm:=120.0")
     ideal = str(config("sensors/ideal.yaml"))  # the drive's own loop hears its speed at every sample
     node = NodeProcess(tmp_path, "sim.real_time_factor:=6.0", f"record.path:={bag}", *common, "sim.lockstep:=true",
-                       "sim.lockstep_timeout:=5.0",
+                       "sim.lockstep_timeout:=60.0",  # SCHED_IDLE can keep a process waiting seconds (conftest.py)
                        params="default_distributed.yaml", extra_ros_args=("--params-file", ideal))
     controller = subprocess.Popen(["drill_sim_controller", "--mode", "soft_torque", "--params",
                                    str(config("default_distributed.yaml")), "--params", ideal, "--set",
