@@ -404,3 +404,34 @@ def test_a_scenario_the_node_plays_is_the_offline_run_sample_for_sample(tmp_path
         np.testing.assert_array_equal(live[name][: len(alone)], alone[name], err_msg=name)
     weight = alone["weight"]
     assert weight[2900:3000].mean() < 0.8 * weight[3500:].mean()  # the ramp is in the run
+
+
+@pytest.mark.live(alone=False)  # counts: the same on a busy machine (conftest.py)
+def test_lockstep_steps_past_an_unanswered_sample_on_its_timeout_and_counts_it(tmp_path):
+    """sim.lockstep with a controller matched (a publisher of surface/rpm_setpoint, a reader of surface/torque)
+    that does not answer: the node makes its first sample, then one more each time sim.lockstep_timeout passes, a
+    miss each, so every /diagnostics says samples = misses + 1. One answer lets one sample out at once: from then
+    on, samples = misses + 2."""
+    node = NodeProcess(tmp_path, "sim.real_time_factor:=0.0", "sim.lockstep:=true", "sim.lockstep_timeout:=0.3")
+    client = Client("mute_controller")
+    diagnostics = client.subscribe("/diagnostics", DiagnosticArray)
+    client.subscribe("/surface/torque", Float64)
+    command = client.publisher("/surface/rpm_setpoint", Float64)
+
+    def counts(message) -> tuple[int, int]:
+        values = status(message)
+        return round(float(values["sim_time"]) * 100), int(values["lockstep_misses"])
+
+    try:
+        client.wait_for(lambda: diagnostics and counts(diagnostics[-1])[1] >= 3, 60.0, "three lockstep misses")
+        answered = len(diagnostics)
+        command.publish(Float64(data=60.0))
+        client.wait_for(lambda: len(diagnostics) > answered + 1 and counts(diagnostics[-1])[1] >= counts(
+            diagnostics[answered - 1])[1] + 3, 60.0, "three more misses after the answer")
+    finally:
+        assert node.stop() == 0, node.output
+        client.close()
+    before = [counts(message) for message in diagnostics[:answered]]
+    after = [counts(message) for message in diagnostics[answered:]]
+    assert all(samples == misses + 1 for samples, misses in before if samples > 0), before
+    assert all(samples - misses in (1, 2) for samples, misses in after) and after[-1][0] == after[-1][1] + 2, after
