@@ -63,15 +63,17 @@ def float64_value(data: bytes) -> float:
     return _FLOAT64_STRUCT.unpack_from(data)[1]
 
 
-def fixed_rows(messages: Sequence[bytes]) -> np.ndarray | None:
-    """Messages of one size as the rows of a byte array, to decode a topic's messages at once; None where their
-    sizes differ (decode them one by one)."""
+def fixed_rows(messages: Sequence[bytes] | np.ndarray) -> np.ndarray | None:
+    """Messages of one size as the rows of a byte array (as given, or joined), to decode a topic's messages at
+    once; None where their sizes differ (decode them one by one)."""
+    if isinstance(messages, np.ndarray):
+        return messages
     if not messages or any(len(message) != len(messages[0]) for message in messages):
         return None
     return np.frombuffer(b"".join(messages), dtype=np.uint8).reshape(len(messages), len(messages[0]))
 
 
-def float64_values(messages: Sequence[bytes]) -> np.ndarray:
+def float64_values(messages: Sequence[bytes] | np.ndarray) -> np.ndarray:
     """``float64_value`` of each message."""
     rows = fixed_rows(messages)
     if rows is None or rows.shape[1] < FLOAT64.itemsize:
@@ -113,7 +115,7 @@ def bool_value(data: bytes) -> bool:
     return len(data) > 4 and data[4] != 0
 
 
-def bool_values(messages: Sequence[bytes]) -> np.ndarray:
+def bool_values(messages: Sequence[bytes] | np.ndarray) -> np.ndarray:
     """``bool_value`` of each message, as 0.0 and 1.0."""
     rows = fixed_rows(messages)
     if rows is None or rows.shape[1] <= 4:

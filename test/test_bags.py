@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import subprocess
+from pathlib import Path
 import time
 from types import SimpleNamespace
 
@@ -280,6 +281,69 @@ def test_the_reader_gives_mcaps_log_time_order_and_only_the_topics_asked_for(tmp
     assert read == expected
     assert some == [m for m in expected if m[0] in ("/x2", "/x0")] and len(some) > 1900
     assert rare == [m for m in expected if m[0] == "/x2"] and len(rare) == 8
+
+
+def test_the_columns_are_the_messages_a_topic_at_a_time(tmp_path):
+    """BagReader.columns (the chunks read through their message indexes, with numpy) against timed_messages
+    (record by record, merged by log time): each topic's log times, publish times and data, in the same order, for
+    small overlapping chunks with equal log times (file order then) and messages of two sizes on one topic, a bag
+    split by duration, mcap's own writer with and without message indexes, lz4 chunks, and a copy cut short (the
+    last three read record by record)."""
+    from mcap.writer import CompressionType, IndexType
+    from mcap.writer import Writer as McapWriter
+
+    rng = np.random.default_rng(11)
+    times = np.arange(3000) * 10_000_000 + rng.integers(0, 30, 3000) * 10_000_000  # many equal times
+    with BagWriter(tmp_path / "overlap", chunk_size=700) as writer:
+        channels = [writer.add_topic(f"/x{k}", FLOAT64) for k in range(2)] + [writer.add_topic("/text", "std_msgs/msg/String")]
+        for i, log_time in enumerate(times.tolist()):
+            if i % 7 == 0:
+                writer.write(channels[2], log_time, cdr.string_cdr("a" * (i % 3)), publish_time=log_time + i)
+            else:
+                writer.write(channels[i % 2], log_time, cdr.float64_cdr(float(i)), publish_time=log_time + 2 * i)
+    with BagWriter(tmp_path / "split", max_bag_duration=int(7e9)) as writer:
+        channel = writer.add_topic("/x", FLOAT64)
+        for i, log_time in enumerate(times.tolist()):
+            writer.write(channel, log_time, cdr.float64_cdr(float(i)))
+
+    def by_mcap(name: str, **options) -> None:
+        (tmp_path / name).mkdir()
+        with (tmp_path / name / f"{name}_0.mcap").open("wb") as stream:
+            writer = McapWriter(stream, chunk_size=2000, **options)
+            writer.start("ros2", "test")
+            schema = writer.register_schema("std_msgs/msg/Float64", "ros2msg", b"float64 data")
+            ids = [writer.register_channel(f"/y{k}", "cdr", schema) for k in range(3)]
+            for i, log_time in enumerate(times.tolist()):
+                writer.add_message(ids[i % 3], log_time, cdr.float64_cdr(float(i)), log_time, sequence=i)
+            writer.finish()
+
+    by_mcap("indexed")
+    by_mcap("unindexed", index_types=IndexType.NONE)
+    by_mcap("lz4", compression=CompressionType.LZ4)
+    whole = next((tmp_path / "overlap").glob("*.mcap")).read_bytes()
+    (tmp_path / "cut").mkdir()
+    (tmp_path / "cut" / "cut_0.mcap").write_bytes(whole[: len(whole) * 2 // 3])
+    bags = {"overlap": True, "split": True, "indexed": True, "unindexed": False, "lz4": False, "cut": False}
+    for name, fast in bags.items():
+        with BagReader(tmp_path / name) as bag:
+            assert [part.columns() is not None for part in bag._parts] == [fast] * len(bag.files), name
+            expected: dict[str, list] = {}
+            for info, log_time, publish_time, data in bag.timed_messages():
+                expected.setdefault(info.topic, []).append((log_time, publish_time, data))
+        with BagReader(tmp_path / name) as bag:
+            columns = bag.columns()
+            complete, problem = bag.complete, bag.problem
+        got = {topic: list(zip(c.log_time.tolist(), c.publish_time.tolist(), c.messages)) for topic, c in columns.items()}
+        assert got == expected and sum(map(len, got.values())) > 900, name
+        assert (complete, bool(problem)) == (name != "cut", name == "cut")
+        assert all(c.info.count == len(got[topic]) for topic, c in columns.items())
+    assert isinstance(columns_of(tmp_path / "overlap")["/x0"].data, np.ndarray)
+    assert isinstance(columns_of(tmp_path / "overlap")["/text"].data, list)  # two sizes
+
+
+def columns_of(path: Path) -> dict:
+    with BagReader(path) as bag:
+        return bag.columns()
 
 
 def test_a_failure_in_the_chunk_thread_is_raised_in_the_writer(tmp_path):

@@ -47,14 +47,9 @@ class BagSummary:
 def summarize_bag(path: str | Path) -> BagSummary:
     """Read every message once (a damaged file as far as it goes)."""
     with BagReader(path) as reader:
-        by_channel: dict[int, TopicSummary] = {}
-        for info, log_time, _ in reader.messages():
-            summary = by_channel.get(info.channel_id)
-            if summary is None:
-                summary = by_channel[info.channel_id] = TopicSummary(info.topic, info.msgtype, 0, log_time, log_time)
-            summary.count += 1
-            summary.first = min(summary.first, log_time)
-            summary.last = max(summary.last, log_time)
+        by_channel = {column.info.channel_id: TopicSummary(column.info.topic, column.info.msgtype, len(column.log_time),
+                                                           int(column.log_time.min()), int(column.log_time.max()))
+                      for column in reader.columns().values()}
         for channel_id, info in reader.topics.items():
             by_channel.setdefault(channel_id, TopicSummary(info.topic, info.msgtype))
         params = stored_parameters(reader)

@@ -15,6 +15,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO, Collection, Container, Iterator
 
+import numpy as np
 import yaml
 import zstandard
 from mcap.exceptions import McapError
@@ -27,10 +28,15 @@ from .errors import BagError
 
 # What the mcap reader raises on damaged bytes, wherever in a record the damage falls (found by
 # test/test_fuzz.py: a flipped length byte overflows, a flipped chunk byte fails zstd).
-OP_MESSAGE, OP_CHUNK, OP_FOOTER, OP_DATA_END = 0x05, 0x06, 0x02, 0x0F
+OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX, OP_FOOTER, OP_DATA_END = 0x05, 0x06, 0x07, 0x02, 0x0F
 RECORD_HEAD = struct.Struct("<BQ")     # opcode, body length
 MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 CHUNK_HEAD = struct.Struct("<QQQI")    # message start and end time, uncompressed size and crc
+# a Message record's head as numpy reads it at each offset a message index gives: opcode, length, channel id,
+# sequence, log time, publish time (31 bytes, packed)
+MESSAGE_RECORD = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
+                           ("log_time", "<u8"), ("publish_time", "<u8")])
+INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 READ_ERRORS = (McapError, EOFError, ValueError, KeyError, IndexError, OSError, MemoryError, struct.error,
                OverflowError, ZstdError, RuntimeError)
 
@@ -46,6 +52,21 @@ class TopicInfo:
     encoding: str
     metadata: dict[str, str]
     count: int = 0
+
+
+@dataclass
+class TopicColumns:
+    """One topic's messages in the order ``timed_messages`` gives them: their log and publish times (ns), and
+    their serialized data, as the rows of a byte array where every message has one size, else as bytes."""
+
+    info: TopicInfo
+    log_time: np.ndarray
+    publish_time: np.ndarray
+    data: np.ndarray | list[bytes]
+
+    @property
+    def messages(self) -> list[bytes]:
+        return self.data if isinstance(self.data, list) else [row.tobytes() for row in self.data]
 
 
 def mcap_files(path: str | Path) -> list[Path]:
@@ -95,8 +116,13 @@ class BagReader:
                 self._merge(info).count += info.count
             for name, data in part.metadata.items():
                 self.metadata.setdefault(name, data)
-        self.problem = "; ".join(f"{p.path.name}: {p.problem}" for p in self._parts if p.problem) if len(
-            self._parts) > 1 else self._parts[0].problem
+        self.problem = self._problem()
+
+    def _problem(self) -> str:
+        """What stopped the read of each file that was not read whole, named by the file where there are several."""
+        if len(self._parts) == 1:
+            return self._parts[0].problem
+        return "; ".join(f"{part.path.name}: {part.problem}" for part in self._parts if part.problem)
 
     @property
     def complete(self) -> bool:
@@ -135,8 +161,32 @@ class BagReader:
         if topics is None:
             for channel_id, count in counted.items():
                 self.topics[channel_id].count = count
-        self.problem = "; ".join(f"{p.path.name}: {p.problem}" for p in self._parts if p.problem) if len(
-            self._parts) > 1 else self._parts[0].problem
+        self.problem = self._problem()
+
+    def columns(self) -> dict[str, TopicColumns]:
+        """Every message, a topic at a time (by name; a topic without messages is left out): what
+        ``timed_messages`` gives, without a Python step per message where a file allows it (a summary, and
+        message indexes for every chunk: the writers here and rosbag2 write them); a file without is read
+        message by message."""
+        pieces: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray | list[bytes]]]] = {}
+        for part in self._parts:
+            found = part.columns()
+            if found is None:
+                found = _grouped(part.timed_messages())
+            for channel_id, piece in found.items():
+                if len(piece[0]):
+                    pieces.setdefault(self._merge(part.topics[channel_id]).channel_id, []).append(piece)
+            for info in part.topics.values():
+                self._merge(info)
+        columns = {}
+        for channel_id, parts in pieces.items():
+            info = self.topics[channel_id]
+            info.count = sum(len(log) for log, _, _ in parts)
+            columns[info.topic] = TopicColumns(info, np.concatenate([log for log, _, _ in parts]),
+                                               np.concatenate([publish for _, publish, _ in parts]),
+                                               _joined([data for _, _, data in parts]))
+        self.problem = self._problem()
+        return columns
 
     def close(self) -> None:
         for part in self._parts:
@@ -175,6 +225,47 @@ def _chunk_messages(compression: str, records: bytes, uncompressed_size: int,
             channel_id, _, log_time, publish_time = MESSAGE_HEAD.unpack_from(data, body)
             if channels is None or channel_id in channels:
                 yield channel_id, log_time, publish_time, bytes(view[body + MESSAGE_HEAD.size:position])
+
+
+def _grouped(messages: Iterator[tuple[TopicInfo, int, int, bytes]]) -> dict[int, tuple[np.ndarray, np.ndarray,
+                                                                                       list[bytes]]]:
+    """(log times, publish times, data) of each channel's messages, in the order given."""
+    lists: dict[int, tuple[list[int], list[int], list[bytes]]] = {}
+    for info, log_time, publish_time, data in messages:
+        found = lists.get(info.channel_id)
+        if found is None:
+            found = lists[info.channel_id] = ([], [], [])
+        found[0].append(log_time)
+        found[1].append(publish_time)
+        found[2].append(data)
+    return {channel_id: (np.array(logs, dtype=np.int64), np.array(publishes, dtype=np.int64), datas)
+            for channel_id, (logs, publishes, datas) in lists.items()}
+
+
+def _joined(datas: list[np.ndarray | list[bytes]]) -> np.ndarray | list[bytes]:
+    """Pieces of one topic's data in order: one byte array where every piece holds rows of one size."""
+    if all(isinstance(d, np.ndarray) for d in datas) and len({d.shape[1] for d in datas}) == 1:
+        return np.concatenate(datas)
+    return [m for d in datas for m in (d if isinstance(d, list) else [row.tobytes() for row in d])]
+
+
+def _indexed_messages(data: np.ndarray, offsets: np.ndarray, channel_id: int) -> tuple[np.ndarray, np.ndarray,
+                                                                                        np.ndarray | list[bytes]]:
+    """(log times, publish times, data) of the Message records at ``offsets`` in a chunk's records, with numpy;
+    a ValueError where a record there is not a whole message of this channel."""
+    if len(offsets) and int(offsets.max()) + MESSAGE_RECORD.itemsize > len(data):
+        raise ValueError("a message index points past its chunk")
+    heads = data[offsets[:, None] + np.arange(MESSAGE_RECORD.itemsize)].view(MESSAGE_RECORD)[:, 0]
+    lengths = heads["length"].astype(np.int64) - (MESSAGE_RECORD.itemsize - 9)
+    if np.any(heads["opcode"] != OP_MESSAGE) or np.any(heads["channel"] != channel_id) or np.any(lengths < 0) \
+            or np.any(offsets + MESSAGE_RECORD.itemsize + lengths > len(data)):
+        raise ValueError("a message index does not point at this channel's messages")
+    starts = offsets + MESSAGE_RECORD.itemsize
+    if len(lengths) and np.all(lengths == lengths[0]):
+        messages: np.ndarray | list[bytes] = data[starts[:, None] + np.arange(lengths[0])]
+    else:
+        messages = [data[start:start + length].tobytes() for start, length in zip(starts.tolist(), lengths.tolist())]
+    return heads["log_time"].astype(np.int64), heads["publish_time"].astype(np.int64), messages
 
 
 def _log_time(message: tuple[int, int, int, bytes]) -> int:
@@ -265,6 +356,55 @@ class _FileReader:
         for item in self._scan():
             if topics is None or item[0].topic in topics:
                 yield item
+
+    def columns(self) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray | list[bytes]]] | None:
+        """(log times, publish times, data) of each channel's messages in ``timed_messages``' order (log time,
+        equal times in file order), each chunk's read through its message indexes; None where the file has no
+        summary, a chunk no message index, another compression than zstd or none, indexes that do not count
+        what the statistics count, or damage (read it message by message then)."""
+        summary = self._summary
+        if summary is None or not summary.chunk_indexes or summary.statistics is None:
+            return None
+        pieces: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray | list[bytes]]]] = {}
+        try:
+            for index in sorted(summary.chunk_indexes, key=lambda index: index.chunk_start_offset):
+                if index.compression not in ("zstd", "") or not index.message_index_offsets:
+                    return None
+                self._stream.seek(index.chunk_start_offset)
+                opcode, length = RECORD_HEAD.unpack(self._stream.read(RECORD_HEAD.size))
+                if opcode != OP_CHUNK:
+                    return None
+                compression, records, size = _chunk_body(self._stream.read(length))
+                data = np.frombuffer(zstandard.decompress(records, size) if compression == "zstd" else records,
+                                     dtype=np.uint8)
+                block_start = index.chunk_start_offset + index.chunk_length
+                self._stream.seek(block_start)
+                block = self._stream.read(index.message_index_length)
+                for channel_id, offset in index.message_index_offsets.items():
+                    at = offset - block_start
+                    opcode, length = RECORD_HEAD.unpack_from(block, at)
+                    indexed_channel, entries_length = struct.unpack_from("<HI", block, at + RECORD_HEAD.size)
+                    if opcode != OP_MESSAGE_INDEX or indexed_channel != channel_id:
+                        return None
+                    entries = np.frombuffer(block, dtype=INDEX_ENTRY, count=entries_length // INDEX_ENTRY.itemsize,
+                                            offset=at + RECORD_HEAD.size + 6)
+                    offsets = np.sort(entries["offset"].astype(np.int64), kind="stable")  # file order
+                    pieces.setdefault(channel_id, []).append(_indexed_messages(data, offsets, channel_id))
+        except READ_ERRORS:
+            return None
+        counted = summary.statistics.channel_message_counts
+        if any(sum(len(log) for log, _, _ in parts) != counted.get(channel_id, -1)
+               for channel_id, parts in pieces.items()) or sum(counted.values()) != sum(
+                   len(log) for parts in pieces.values() for log, _, _ in parts):
+            return None
+        channels = {}
+        for channel_id, parts in pieces.items():
+            log, publish = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+            data = _joined([p[2] for p in parts])
+            order = np.argsort(log, kind="stable")  # log time, equal times in file order
+            channels[channel_id] = (log[order], publish[order], data[order] if isinstance(data, np.ndarray)
+                                    else [data[i] for i in order.tolist()])
+        return channels
 
     def _merged_chunks(self, channels: Container[int] | None) -> Iterator[tuple[TopicInfo, int, int, bytes]]:
         """The chunks in file order, merged by log time: a message goes out once no chunk still to come

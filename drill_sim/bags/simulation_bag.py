@@ -493,17 +493,7 @@ def read_samples(path: str | Path) -> RecordedSamples:
         positions = {topic.in_namespace(namespace): position for position, topic in enumerate(published_topics)}
         flags = {topic.in_namespace(namespace): name for topic, name in BOOL_FIELDS.items()}
         vectors = stamped_vectors_dtype(BIT_FRAME)
-        # each topic's messages as read (in log-time order), decoded a topic at a time below
-        columns: dict[str, tuple[list[int], list[int], list[bytes]]] = {}
-        msgtypes: dict[str, str] = {}
-        for info, log_time, publish_time, data in reader.timed_messages():
-            column = columns.get(info.topic)
-            if column is None:
-                column = columns[info.topic] = ([], [], [])
-                msgtypes[info.topic] = info.msgtype
-            column[0].append(log_time)
-            column[1].append(publish_time)
-            column[2].append(data)
+        columns = reader.columns()  # each topic's messages in log-time order, decoded a topic at a time below
     logged: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}  # field -> (log times, values, publish times)
     values: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # field -> (stamps, values) of the stamped messages
     profiles: dict[str, list[tuple[int, bytes]]] = {}
@@ -512,9 +502,9 @@ def read_samples(path: str | Path) -> RecordedSamples:
     timed: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = []  # (stamps, log, publish times, position) of
     # /clock and the stamped topics: they give the samples
     measured_prefix = MEASURED_PREFIX if namespace == "/" else namespace.strip("/") + "/" + MEASURED_PREFIX
-    for topic, (logs, publishes, datas) in columns.items():
-        log, publish = np.array(logs, dtype=np.int64), np.array(publishes, dtype=np.int64)
-        if topic.lstrip("/").startswith(measured_prefix) and msgtypes[topic] == FLOAT64:
+    for topic, column in columns.items():
+        log, publish, datas = column.log_time, column.publish_time, column.data
+        if topic.lstrip("/").startswith(measured_prefix) and column.info.msgtype == FLOAT64:
             readouts[topic.lstrip("/")[len(measured_prefix) - len(MEASURED_PREFIX):]] = (log, float64_values(datas))
         elif topic in fields:
             name, scale = fields[topic]
@@ -522,16 +512,19 @@ def read_samples(path: str | Path) -> RecordedSamples:
         elif topic in flags:
             logged[flags[topic]] = (log, bool_values(datas), publish)
         elif topic in profile_topics:
-            profiles[profile_topics[topic]] = list(zip(logs, datas))
+            profiles[profile_topics[topic]] = list(zip(log.tolist(), column.messages))
         elif topic == clock_topic:
             stamp = clock_stamps(datas)
             clock = np.column_stack((log, stamp))
             timed.append((stamp, log, publish, positions[topic]))
         elif topic in stamped:
-            whole = np.array([len(data) == vectors.itemsize for data in datas], dtype=bool)
+            messages = column.messages if isinstance(datas, list) or datas.shape[1] != vectors.itemsize else None
+            whole = (np.ones(len(log), dtype=bool) if messages is None
+                     else np.array([len(data) == vectors.itemsize for data in messages], dtype=bool))
             if not whole.any():
                 continue
-            decoded = np.frombuffer(b"".join(d for d, ok in zip(datas, whole) if ok), dtype=vectors)
+            decoded = (datas.reshape(-1).view(vectors) if messages is None else
+                       np.frombuffer(b"".join(d for d, ok in zip(messages, whole) if ok), dtype=vectors))
             stamp = decoded["sec"].astype(np.int64) * 1_000_000_000 + decoded["nanosec"].astype(np.int64)
             first, second = stamped[topic]
             values[first], values[second] = (stamp, decoded["az"].copy()), (stamp, decoded["bz"].copy())
