@@ -244,10 +244,11 @@ def test_soft_torque_through_torque_commands_holds_the_speed_as_the_built_in_loo
         clock = client.subscribe("/clock", Clock)
         reference = client.publisher("/controller/rpm_reference", Float64)
         try:
-            client.wait_for(lambda: clock and clock[-1][1].clock.sec >= 30, 60.0, "t = 30 s")
+            client.wait_for(lambda: clock and clock[-1][1].clock.sec >= 30, 180.0, "t = 30 s")  # SCHED_IDLE: a fresh
+            # clone's loaded run took over 60 s
             client.wait_for_subscribers(reference)
             reference.publish(Float64(data=90.0))  # as drill_sim benchmark --external does
-            client.wait_for(lambda: clock[-1][1].clock.sec >= 55, 60.0, "t = 55 s")
+            client.wait_for(lambda: clock[-1][1].clock.sec >= 55, 180.0, "t = 55 s")
         finally:
             client.close()
     finally:

@@ -268,7 +268,7 @@ def test_ctrl_c_at_any_moment_of_every_executable_is_no_traceback(tmp_path, dela
     for process in started.values():
         process.send_signal(signal.SIGINT)
     for name, process in started.items():
-        out, err = process.communicate(timeout=30)
+        out, err = process.communicate(timeout=120)  # nine at once in SCHED_IDLE on a loaded machine: one took > 30 s
         assert process.returncode in STOPPED, (name, process.returncode, err[-500:])
         assert "Traceback" not in err and "KeyboardInterrupt" not in err, (name, err[-800:])
 

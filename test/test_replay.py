@@ -44,7 +44,8 @@ def play_to(name: str, topics: dict[str, type], *args: str,
             heard: Callable[[list[list]], bool]) -> tuple[subprocess.CompletedProcess, list[list]]:
     """``drill_sim_play ARGS`` to the end, heard by a client subscribed to ``topics`` (name: message class)
     from before it starts, until ``heard(received)`` says the last messages reached its callbacks; the
-    messages each subscription received."""
+    messages each subscription received. (The callers give --delay 4: a loaded fresh-clone run did not match
+    the player's publisher to the client within 1.5 s, and the first messages were lost.)"""
     client = Client(name)
     received = [client.subscribe(topic, kind) for topic, kind in topics.items()]
     try:
@@ -171,7 +172,7 @@ def test_play_topics_and_remap_select_and_rename(short_bag):
     mcap = next(short_bag.glob("*.mcap"))  # a single .mcap file plays as well as the bag directory
     result, (replayed, original, clock) = play_to(
         "play_remap", {"/replay/rpm": Float64, "/bit/rpm": Float64, "/clock": Clock},
-        str(mcap), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm", "--rate", "2", "--delay", "1.5",
+        str(mcap), "--topics", "/bit/rpm", "--remap", "/bit/rpm:=/replay/rpm", "--rate", "2", "--delay", "4",
         heard=lambda r: len(r[0]) == len(recorded["/bit/rpm"]))
     assert result.returncode == 0, result.stderr
     assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/rpm"]]
@@ -182,7 +183,7 @@ def test_play_topics_and_remap_select_and_rename(short_bag):
 def test_play_resolves_relative_topic_names_as_ros_does(short_bag):
     recorded = bag_messages(short_bag)
     result, (replayed,) = play_to("play_relative", {"/replay/torque": Float64}, str(short_bag), "--topics",
-                                  "bit/torque", "--remap", "bit/torque:=replay/torque", "--rate", "4", "--delay", "1.5",
+                                  "bit/torque", "--remap", "bit/torque:=replay/torque", "--rate", "4", "--delay", "4",
                                   heard=lambda r: len(r[0]) == len(recorded["/bit/torque"]))
     assert result.returncode == 0, result.stderr
     assert [m.data for _, m in replayed] == [float64_value(d) for _, d in recorded["/bit/torque"]]
@@ -231,7 +232,7 @@ def test_play_a_bag_written_by_another_tool(tmp_path):
                        angular_velocity=Vector3(x=0.0, y=0.0, z=float(i)), angular_velocity_covariance=np.zeros(9),
                        linear_acceleration=Vector3(x=0.0, y=0.0, z=9.81), linear_acceleration_covariance=np.zeros(9))
             writer.write(connection, i * 20_000_000, TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
-    result, (imu,) = play_to("imu_client", {"/imu": Imu}, str(bag), "--delay", "1.5", heard=lambda r: len(r[0]) == 50)
+    result, (imu,) = play_to("imu_client", {"/imu": Imu}, str(bag), "--delay", "4", heard=lambda r: len(r[0]) == 50)
     assert result.returncode == 0, result.stderr
     assert [m.angular_velocity.z for _, m in imu] == [float(i) for i in range(50)]
     assert imu[-1][1].header.frame_id == "imu"
@@ -427,7 +428,7 @@ def test_play_and_inspect_use_what_a_truncated_bag_holds(node_bag, tmp_path):
         readable = [float64_value(data) for info, _, data in reader.messages() if info.topic == "/bit/rpm"]
     assert 0 < len(readable) < len(full["/bit/rpm"])
     assert readable == [float64_value(d) for _, d in full["/bit/rpm"][:len(readable)]]  # the start of the bag
-    result, (rpm,) = play_to("truncated_client", {"/bit/rpm": Float64}, str(cut), "--rate", "8", "--delay", "3",
+    result, (rpm,) = play_to("truncated_client", {"/bit/rpm": Float64}, str(cut), "--rate", "8", "--delay", "4",
                              heard=lambda r: bool(r[0]) and r[0][-1][1].data == readable[-1])  # the newest is kept
     assert result.returncode == 0 and "incomplete" in result.stderr, result.stderr
     assert f"published {count} messages" in result.stderr  # all that inspect found readable, and no more
