@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import subprocess
-from pathlib import Path
 import time
 from types import SimpleNamespace
 
@@ -295,7 +294,8 @@ def test_the_columns_are_the_messages_a_topic_at_a_time(tmp_path):
     rng = np.random.default_rng(11)
     times = np.arange(3000) * 10_000_000 + rng.integers(0, 30, 3000) * 10_000_000  # many equal times
     with BagWriter(tmp_path / "overlap", chunk_size=700) as writer:
-        channels = [writer.add_topic(f"/x{k}", FLOAT64) for k in range(2)] + [writer.add_topic("/text", "std_msgs/msg/String")]
+        channels = [writer.add_topic(f"/x{k}", FLOAT64) for k in range(2)]
+        channels.append(writer.add_topic("/text", "std_msgs/msg/String"))
         for i, log_time in enumerate(times.tolist()):
             if i % 7 == 0:
                 writer.write(channels[2], log_time, cdr.string_cdr("a" * (i % 3)), publish_time=log_time + i)
@@ -333,17 +333,13 @@ def test_the_columns_are_the_messages_a_topic_at_a_time(tmp_path):
         with BagReader(tmp_path / name) as bag:
             columns = bag.columns()
             complete, problem = bag.complete, bag.problem
-        got = {topic: list(zip(c.log_time.tolist(), c.publish_time.tolist(), c.messages)) for topic, c in columns.items()}
+        got = {topic: list(zip(c.log_time.tolist(), c.publish_time.tolist(), c.messages))
+               for topic, c in columns.items()}
         assert got == expected and sum(map(len, got.values())) > 900, name
         assert (complete, bool(problem)) == (name != "cut", name == "cut")
         assert all(c.info.count == len(got[topic]) for topic, c in columns.items())
-    assert isinstance(columns_of(tmp_path / "overlap")["/x0"].data, np.ndarray)
-    assert isinstance(columns_of(tmp_path / "overlap")["/text"].data, list)  # two sizes
-
-
-def columns_of(path: Path) -> dict:
-    with BagReader(path) as bag:
-        return bag.columns()
+        if name == "overlap":
+            assert isinstance(columns["/x0"].data, np.ndarray) and isinstance(columns["/text"].data, list)  # two sizes
 
 
 def test_a_failure_in_the_chunk_thread_is_raised_in_the_writer(tmp_path):
@@ -435,7 +431,8 @@ def test_a_ramps_setpoints_go_in_with_their_samples_and_cost_no_packed_write_eac
 
     packed = []
     write_fixed = BagWriter.write_fixed
-    monkeypatch.setattr(BagWriter, "write_fixed", lambda self, *a: packed.append(self.path.name) or write_fixed(self, *a))
+    monkeypatch.setattr(BagWriter, "write_fixed",
+                        lambda self, *a: packed.append(self.path.name) or write_fixed(self, *a))
 
     def write(name: str, blocks: list, with_setpoints: bool = True) -> list[list[tuple[str, int, bytes]]]:
         """Each file's messages in mcap's log-time order."""

@@ -228,8 +228,9 @@ class SimulationBagWriter:
         """The samples, read-outs and setpoints of a batch, each kind in one go per file of a split bag: the
         samples first, then their read-outs, then the setpoints applied among them. A chunk need not be in
         log-time order: every reader here and rosbags sort it, equal times in file order, so a sample stamped
-        t and its read-outs still come before a setpoint applied at t. (Writing each setpoint between the samples around it
-        made a scenario's ramp, a setpoint a sample, ten times slower to write; cutting at every read-out, 14.)
+        t and its read-outs still come before a setpoint applied at t. (Writing each setpoint between the samples
+        around it made a scenario's ramp, a setpoint a sample, ten times slower to write; cutting at every
+        read-out, 14.)
         Each message goes into the file its log time falls in, as it would written on its own."""
         times, applied = samples["time"], list(applied)
         done, written, given = 0, 0, 0
