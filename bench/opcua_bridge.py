@@ -51,8 +51,8 @@ class Notified:
         every_write = ua.DataChangeFilter(Trigger=ua.DataChangeTrigger.StatusValueTimestamp)
         parameters = ua.MonitoringParameters(ClientHandle=handle, SamplingInterval=0.0, QueueSize=10,
                                              DiscardOldest=True, Filter=every_write)
-        item = ua.ReadValueId(NodeId_=node.nodeid, AttributeId=ua.AttributeIds.Value)
-        return ua.MonitoredItemCreateRequest(ItemToMonitor=item, MonitoringMode_=ua.MonitoringMode.Reporting,
+        item = ua.ReadValueId(NodeId=node.nodeid, AttributeId=ua.AttributeIds.Value)
+        return ua.MonitoredItemCreateRequest(ItemToMonitor=item, MonitoringMode=ua.MonitoringMode.Reporting,
                                              RequestedParameters=parameters)
 
 

@@ -63,11 +63,12 @@ async def connected(port: int, client: UaClient | None = None) -> UaClient:
 
 
 async def resolve(client: UaClient, sparql: str) -> list:
-    """The blackboard's ResolveQuery, found by browsing: Objects/DDHubServer at the dictionaries' index."""
+    """The blackboard's ResolveQuery, found by browsing: Objects/DDHubServer at the dictionaries' index; the
+    QueryResult's rows, each the NodeIdentifier of its first column."""
     index = await client.get_namespace_index(DICTIONARIES)
     hub = await client.nodes.objects.get_child([f"{index}:DDHubServer"])
-    answer = await hub.call_method(f"{index}:ResolveQuery", ua.Variant([sparql], ua.VariantType.String))
-    return json.loads(answer)
+    answer = json.loads(await hub.call_method(f"{index}:ResolveQuery", ua.Variant([sparql], ua.VariantType.String)))
+    return [row["Items"][0] for row in answer["Results"]]
 
 
 async def node_of(client: UaClient, row: dict):
@@ -86,7 +87,7 @@ class EverySample:
     def datachange_notification(self, node, value, data) -> None:
         """A good value is a read-out; before the first, a variable says BadWaitingForInitialData (kept apart:
         ``waiting``), and never after one (``bad``)."""
-        topic, status = self.topics[data.monitored_item.ClientHandle], data.monitored_item.Value.StatusCode_
+        topic, status = self.topics[data.monitored_item.ClientHandle], data.monitored_item.Value.StatusCode
         if status.is_good():
             self.values.setdefault(topic, []).append(value)
         else:
@@ -102,8 +103,8 @@ class EverySample:
                                                  DiscardOldest=True, Filter=ua.DataChangeFilter(
                                                      Trigger=ua.DataChangeTrigger.StatusValueTimestamp))
             requests.append(ua.MonitoredItemCreateRequest(ItemToMonitor=ua.ReadValueId(
-                NodeId_=variable.nodeid, AttributeId=ua.AttributeIds.Value),
-                MonitoringMode_=ua.MonitoringMode.Reporting, RequestedParameters=parameters))
+                NodeId=variable.nodeid, AttributeId=ua.AttributeIds.Value),
+                MonitoringMode=ua.MonitoringMode.Reporting, RequestedParameters=parameters))
         results = await subscription.create_monitored_items(requests)
         assert all(isinstance(result, int) for result in results), results
 
@@ -220,7 +221,7 @@ def test_the_adcs_sequence_and_a_watchdog_that_works(tmp_path):
             while True:
                 if state["beating"]:
                     beat = (beat + 1) % 255
-                    await inside("RotationHeartBeat").write_value(ua.Variant(float(beat), ua.VariantType.Double))
+                    await inside("RotationHeartBeat").write_value(ua.Variant(beat, ua.VariantType.Int16))
                     timings["last beat"] = time.monotonic()
                 await asyncio.sleep(0.1)
 
@@ -258,7 +259,8 @@ def test_the_adcs_sequence_and_a_watchdog_that_works(tmp_path):
             # a second client: refused on the machine the first holds, granted one nobody holds
             other = await connected(bridge.port)
             try:
-                for name, value in (("RequestControlRotation", True), ("RotationHeartBeat", 7.0),
+                for name, value in (("RequestControlRotation", True),
+                                    ("RotationHeartBeat", ua.Variant(7, ua.VariantType.Int16)),
                                     ("RequestedRotationSpeed", 1.0)):
                     with pytest.raises(ua.uaerrors.BadUserAccessDenied):
                         await other.get_node(inside(name).nodeid).write_value(value)
@@ -328,7 +330,7 @@ def test_topics_limits_what_the_bridge_serves_and_its_manifest(tmp_path):
             for row in rows:
                 variable = await node_of(client, row)
                 validity = client.get_node(ua.NodeId(row["ID"] + "_validitySignal", variable.nodeid.NamespaceIndex))
-                states.append(((await variable.read_data_value(raise_on_bad_status=False)).StatusCode_.name,
+                states.append(((await variable.read_data_value(raise_on_bad_status=False)).StatusCode.name,
                                await validity.read_value()))
             return rows, states
         finally:
@@ -386,3 +388,204 @@ def test_with_a_certificate_only_an_encrypted_session_gets_in(tmp_path):
     finally:
         assert bridge.stop() == 0
     assert len(rows) == 1, rows
+
+
+# --- the official D-WIS client, unchanged (dwis-client, the Python port of the C# DWIS.Client) -------------------
+# The classes each measurement has, typed here from docs/opcua.md's table (not read from the bridge's own table).
+DOCUMENTED_CLASSES = {"HookLoad": "HookLoad", "SurfaceTorque": "SurfaceTorque", "SurfaceRPM": "SurfaceRPM",
+                      "WOB": "WOB", "BitDepth": "BitDepth", "HoleDepth": "HoleDepth", "HookPosition": "HookPosition",
+                      "HookVelocity": "HookVelocity", "ROP": "ROP", "SPP": "SPP", "FlowRateIn": "FlowRateIn",
+                      "FlowRateOut": "FlowRateOut"}
+STYLES = {  # the D-WIS vocabulary's examples (rdf:type) and the ADCS demonstrator's manifests (BelongsToClass)
+    "rdf:type": "SELECT ?signal WHERE {{ ?dp rdf:type ddhub:{c} . ?dp rdf:type ddhub:Measurement . "
+                "?dp ddhub:HasDynamicValue ?signal . }}",
+    "BelongsToClass": "SELECT ?signal WHERE {{ ?dp ddhub:BelongsToClass ddhub:{c} . ?dp ddhub:BelongsToClass "
+                      "ddhub:Measurement . ?dp ddhub:HasDynamicValue ?signal . }}",
+}
+ADVISOR = {  # an advisory application's manifest: one provided variable, a recommended rpm, with its classes
+    "ManifestName": "Advisor", "Provider": {"Name": "drill_sim test", "Company": ""}, "InjectionInformation": {},
+    "ProvidedVariables": [{"VariableID": "RecommendedRPM", "DataType": "double", "InitialValue": "0"}],
+    "InjectedNodes": [{"BrowseName": "RecommendedRPM", "UniqueName": "RecommendedRPM",
+                       "TypeDictionaryURI": "http://ddhub.no/DrillingDataPoint"}],
+    "InjectedReferences": [
+        {"Subject": {"NameSpace": "Nodes", "ID": "RecommendedRPM"}, "VerbURI": "http://ddhub.no/HasDynamicValue",
+         "Object": {"NameSpace": "ProvidedVariables", "ID": "RecommendedRPM"}},
+        {"Subject": {"NameSpace": "Nodes", "ID": "RecommendedRPM"}, "VerbURI": "http://ddhub.no/BelongsToClass",
+         "Object": {"NameSpace": "http://ddhub.no/", "ID": "http://ddhub.no/SurfaceRPMSetPoint"}},
+        {"Subject": {"NameSpace": "Nodes", "ID": "RecommendedRPM"}, "VerbURI": "http://ddhub.no/BelongsToClass",
+         "Object": {"NameSpace": "http://ddhub.no/", "ID": "http://ddhub.no/Advice"}}],
+}
+
+
+def test_the_official_dwis_client_queries_reads_registers_injects_and_resolves(tmp_path):
+    """dwis-client against the bridge, as a D-WIS application calls it: get_query_result for every measurement in
+    both query styles resolves exactly one signal, which read_any_variables reads equal to one of the node's
+    samples; get_resources gives individuals and sentences; register_query gives its initial diff, and later the
+    diff of a manifest an application injected, whose variable is then found by query and written by its
+    provider; an acquisition file of two items resolves. A bad query is refused, not answered empty."""
+    from dwis_client import DwisClientConfiguration, DwisClientError, DwisNodeId, OpcUaDwisClient
+    from dwis_client import ProvidedVariableWrite
+
+    bag = tmp_path / "bag"
+    node = NodeProcess(tmp_path, *RIG, "sim.real_time_factor:=1.0", f"record.path:={bag}")
+    bridge = Bridge(tmp_path)
+    found: dict[str, dict[str, tuple[str, str]]] = {}
+    read: dict[str, float] = {}
+    state: dict[str, object] = {}
+
+    async def application() -> None:
+        await connected(bridge.port)  # up
+        config = DwisClientConfiguration(server_address=f"opc.tcp://127.0.0.1:{bridge.port}/")
+        async with OpcUaDwisClient(config) as client:
+            await asyncio.sleep(3.0)  # read-outs flowing
+            for style, template in STYLES.items():
+                for signal, dwis_class in DOCUMENTED_CLASSES.items():
+                    result = await client.get_query_result(PREFIX + template.format(c=dwis_class))
+                    found.setdefault(signal, {})[style] = tuple(
+                        (item.namespace, item.identifier) for row in result.results for item in row.items)
+            for signal, styles in found.items():
+                [(namespace, identifier)] = styles["rdf:type"]
+                values = await client.read_any_variables(
+                    [DwisNodeId(await client.get_namespace_index(namespace), identifier)])
+                read[signal] = values[0] if values else None
+            resources = await client.get_resources()
+            state["individuals"] = {(i.node_identifier.identifier, i.type_dictionary_uri)
+                                    for i in resources.ddhub_individuals}
+            state["sentences"] = {(s.subject.node_identifier.identifier, s.verb.rsplit("/", 1)[1],
+                                   s.object.node_identifier.identifier) for s in resources.ddhub_sentences}
+            diffs: list = []
+            registration = await client.register_query(
+                PREFIX + "SELECT ?signal WHERE { ?dp ddhub:BelongsToClass ddhub:SurfaceRPMSetPoint . "
+                "?dp ddhub:HasDynamicValue ?signal . }", diffs.append)
+            state["initial"] = [(i.namespace, i.identifier) for row in registration.initial_diff.added
+                                for i in row.items]
+            injected = await client.inject(json.dumps(ADVISOR))
+            state["injected"] = injected.success
+            state["written"] = await client.update_provided_variables([ProvidedVariableWrite("RecommendedRPM", 95.5)])
+            advice = await client.get_query_result(PREFIX + "SELECT ?signal WHERE { ?dp ddhub:BelongsToClass "
+                                                   "ddhub:Advice . ?dp ddhub:HasDynamicValue ?signal . }")
+            [[item]] = [row.items for row in advice.results]
+            state["advice"] = await client.read_any_variables(
+                [DwisNodeId(await client.get_namespace_index(item.namespace), item.identifier)])
+            for _ in range(100):  # the diff is notified on the registration's QueryResultID
+                if diffs:
+                    break
+                await asyncio.sleep(0.05)
+            state["later"] = [[(i.namespace, i.identifier) for i in row.items] for d in diffs for row in d.added]
+            acquisition = json.dumps([
+                {"Name": "hookload", "Criterias": [{"CriteriaIndex": 0, "Classes": ["HookLoad", "Measurement"]}]},
+                {"Name": "spp", "Criterias": [{"CriteriaIndex": 0, "SPARQL": PREFIX + STYLES["rdf:type"].format(
+                    c="SPP")}]}])
+            resolved = await client.resolve_acquisition_file(acquisition)
+            state["acquired"] = {r.name: [(c.signal_id.identifier, c.data_point_id.identifier, c.signal_defined)
+                                          for result in r.item_results for c in result.criteria_results]
+                                 for r in resolved.resolutions}
+            with pytest.raises(DwisClientError):
+                await client.get_query_result("SELECT ?x WHERE { this is not SPARQL")
+
+    try:
+        asyncio.run(application())
+    finally:
+        codes = bridge.stop(), node.stop()
+    assert codes == (0, 0), node.output
+    variables = "http://ddhub.no/drill_sim/Variables/"
+    for signal, styles in found.items():  # exactly one signal each way, the same one
+        assert styles["rdf:type"] == styles["BelongsToClass"] == ((variables, f"drill_sim.{signal}"),), (signal,
+                                                                                                         styles)
+    recorded = read_samples(bag)
+    to_si = {"HookLoad": ("measured/surface/hook_load", 1.0), "SurfaceTorque": ("measured/surface/torque", 1.0),
+             "SurfaceRPM": ("measured/surface/rpm", math.pi / 30.0), "SPP": ("measured/surface/standpipe_pressure",
+                                                                            1.0)}
+    for signal, (topic, factor) in to_si.items():
+        assert read[signal] is not None and np.any(np.isclose(recorded.measured[topic][1] * factor, read[signal],
+                                                              rtol=1e-12, atol=0.0)), (signal, read[signal])
+    assert ("HookLoad", "http://ddhub.no/DrillingDataPoint") in state["individuals"]
+    assert ("HookLoad", "BelongsToClass", "HookLoad") in state["sentences"]
+    assert ("HookLoad", "HasDynamicValue", "drill_sim.HookLoad") in state["sentences"]
+    assert state["initial"] == [(variables, "drill_sim.SurfaceRPMSetPoint")]
+    assert state["injected"] is True and state["written"] is True and state["advice"] == [95.5]
+    assert state["later"] == [[("http://ddhub.no/Advisor/ProvidedVariables/", "RecommendedRPM")]], state["later"]
+    assert state["acquired"] == {"hookload": [("drill_sim.HookLoad", "HookLoad", True)],
+                                 "spp": [("drill_sim.SPP", "SPP", True)]}
+
+
+def test_dwis_setpoints_obey_the_grants_and_the_watchdog(tmp_path):
+    """Session A holds rotation (Int16 heartbeats, as the demonstrator's client writes them) at 2 rad/s; session B's
+    SurfaceRPMSetPoint = 15 is refused with BadUserAccessDenied and counted, ActualRotationSpeedSetPoint and the
+    drive unmoved. A's heartbeat stops: the watchdog takes the grant, and then any session's SurfaceRPMSetPoint and
+    A's speed are refused too. A Double heartbeat is refused (BadTypeMismatch), as the demonstrator declares it."""
+    bag = tmp_path / "bag"
+    node = NodeProcess(tmp_path, *RIG, "sim.real_time_factor:=1.0", f"record.path:={bag}")
+    bridge = Bridge(tmp_path)
+    watcher = Client("opcua_grants")
+    status: list = []
+    watcher.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: status.extend(
+        {v.key: v.value for v in s.values} for s in m.status if s.name == "drill_sim: opcua bridge"), 10)
+    seen: dict[str, object] = {}
+
+    async def sessions() -> None:
+        a, b = await connected(bridge.port), await connected(bridge.port)
+        inputs = await a.get_namespace_index("http://ddhub.no/LowLevelInterfaceInSignals/Variables/")
+        outputs = await a.get_namespace_index("http://ddhub.no/LowLevelInterfaceOutSignals/Variables/")
+
+        def inside(client, name):
+            return client.get_node(ua.NodeId(f"LowLevelInterfaceInSignals.{name}", inputs))
+
+        actual = a.get_node(ua.NodeId("LowLevelInterfaceOutSignals.ActualRotationSpeedSetPoint", outputs))
+        beating = {"on": True}
+
+        async def heartbeat() -> None:
+            beat = 0
+            while beating["on"]:
+                beat = (beat + 1) % 255
+                await inside(a, "RotationHeartBeat").write_value(ua.Variant(beat, ua.VariantType.Int16))
+                await asyncio.sleep(0.1)
+
+        try:
+            await asyncio.sleep(2.0)
+            with pytest.raises(ua.uaerrors.BadTypeMismatch):
+                await inside(a, "RotationHeartBeat").write_value(ua.Variant(3.0, ua.VariantType.Double))
+            beats = asyncio.create_task(heartbeat())
+            await inside(a, "RequestControlRotation").write_value(True)
+            await inside(a, "RequestedRotationAccelerationLimit").write_value(ua.Variant(4.0, ua.VariantType.Double))
+            await inside(a, "RequestedRotationSpeed").write_value(ua.Variant(2.0, ua.VariantType.Double))
+            await asyncio.sleep(2.0)
+            [row] = await resolve(b, PREFIX + "SELECT ?s WHERE { ?dp a ddhub:SurfaceRPMSetPoint ; "
+                                  "ddhub:HasDynamicValue ?s . }")
+            setpoint_b = await node_of(b, row)
+            with pytest.raises(ua.uaerrors.BadUserAccessDenied):
+                await setpoint_b.write_value(ua.Variant(15.0, ua.VariantType.Double))
+            await asyncio.sleep(1.5)
+            seen["held"] = await actual.read_value()
+            beating["on"] = False
+            await beats
+            while await a.get_node(ua.NodeId("LowLevelInterfaceOutSignals.RotationControlGranted",
+                                             outputs)).read_value():
+                await asyncio.sleep(0.05)
+            for client in (a, b):
+                with pytest.raises(ua.uaerrors.BadUserAccessDenied):
+                    await (await node_of(client, row)).write_value(ua.Variant(6.0, ua.VariantType.Double))
+            with pytest.raises(ua.uaerrors.BadUserAccessDenied):
+                await inside(a, "RequestedRotationSpeed").write_value(ua.Variant(3.0, ua.VariantType.Double))
+            await asyncio.sleep(2.0)
+            seen["after trip"] = await actual.read_value()
+        finally:
+            await a.disconnect()
+            await b.disconnect()
+
+    try:
+        asyncio.run(sessions())
+        watcher.wait_for(lambda: status and status[-1].get("foreign_writes") == "1"
+                         and status[-1].get("ungranted_writes") == "3", 10.0, "the bridge's counts")
+    finally:
+        watcher.close()
+        codes = bridge.stop(), node.stop()
+    assert codes == (0, 0), node.output
+    assert seen == {"held": 2.0, "after trip": 0.0}, seen  # the session's speed, then the safe state
+    from drill_sim.bags.simulation_bag import read_run
+
+    rpms = [s.value for s in read_run(bag).setpoints if s.kind == "rpm"]
+    assert rpms and max(rpms) == pytest.approx(2.0 * 30.0 / math.pi, rel=1e-12), rpms  # 15 or 6 rad/s never came
+    speed = read_samples(bag).rows["surface_speed"]
+    assert speed.max() == pytest.approx(2 * math.pi, rel=1e-12)  # the start's 60 rpm; never towards 15 rad/s
+    assert np.any(np.isclose(speed, 2.0, rtol=1e-12)) and speed[-1] == 0.0  # held at A's speed, then stopped

@@ -1,13 +1,12 @@
 """drill_sim's signals as D-WIS sees them (docs/opcua.md): one ``DrillingDataPoint`` per signal, typed with the
 vocabulary's classes, its quantity and SI unit, and the provider variable that holds its value; SPARQL over them
-through rdflib, as the D-WIS blackboard answers ``ResolveQuery``.
+through rdflib (drill_sim.live.blackboard answers the blackboard's methods over it).
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
-from rdflib import RDF, Graph, Namespace, URIRef
+from rdflib import RDF, Graph, Namespace
 
 from drill_sim.model.lumped import RPM_TO_RAD_S
 from drill_sim.model.rig import M3_S_PER_L_MIN as L_MIN_TO_M3_S
@@ -53,6 +52,11 @@ class Signal:
     def setpoint(self) -> bool:
         return bool(self.recommendation_for)
 
+    @property
+    def classes(self) -> tuple[str, ...]:
+        """Its D-WIS classes: the quantity's, then Measurement, or SetPoint and Command for a set-point."""
+        return (self.dwis_class, "SetPoint", "Command") if self.setpoint else (self.dwis_class, "Measurement")
+
 
 # The measurements a rig gives (the sensors' read-outs where drill_sim has a sensor, else the model's value) and the
 # three set-points; SI units: N, N*m, rad/s, m, m/s, Pa, m^3/s.
@@ -92,48 +96,22 @@ def signals(machines: set[str]) -> tuple[Signal, ...]:
 
 
 def manifest(served: tuple[Signal, ...]) -> Graph:
-    """The D-WIS manifest of the served signals."""
+    """The D-WIS manifest of the served signals. Each data point's classes are given both ways D-WIS software
+    asks for them: ``rdf:type`` (the vocabulary's examples) and ``ddhub:BelongsToClass`` (the ADCS demonstrator's
+    manifests), so that a query in either style finds it."""
     graph = Graph()
     graph.bind("ddhub", DDHUB)
     graph.bind("quantity", QUANTITY)
     for signal in served:
         point = DATA_POINTS[signal.id]
         graph.add((point, RDF.type, DDHUB.DrillingDataPoint))
-        graph.add((point, RDF.type, DDHUB[signal.dwis_class]))
-        graph.add((point, RDF.type, DDHUB.SetPoint if signal.setpoint else DDHUB.Measurement))
+        for dwis_class in signal.classes:
+            graph.add((point, RDF.type, DDHUB[dwis_class]))
+            graph.add((point, DDHUB.BelongsToClass, DDHUB[dwis_class]))
         graph.add((point, DDHUB.HasDynamicValue, SIGNALS[signal.node_id]))
+        graph.add((SIGNALS[signal.node_id], RDF.type, DDHUB.DynamicDrillingSignal))
         graph.add((point, DDHUB.IsOfMeasurableQuantity, QUANTITY[signal.quantity]))
         graph.add((point, DDHUB.HasUnitOfMeasure, QUANTITY[signal.unit]))
         if signal.setpoint:
             graph.add((point, DDHUB.IsSetPointRecommendationFor, DDHUB[signal.recommendation_for]))
     return graph
-
-
-class QueryError(ValueError):
-    """A SPARQL query rdflib cannot parse or run; the message says why in one line."""
-
-
-def resolve_query(graph: Graph, sparql: str) -> list[dict[str, str]]:
-    """The provider variables a query's rows name, as the blackboard's ``ResolveQuery`` answers:
-    ``{"NameSpace": ..., "ID": ...}`` per variable found in a row, in row order, each once."""
-    try:
-        rows = graph.query(sparql)
-    except Exception as error:  # rdflib raises pyparsing's and its own errors alike
-        raise QueryError(" ".join(str(error).split())[:200]) from None
-    found: list[dict[str, str]] = []
-    for row in rows:
-        for value in (row if isinstance(row, tuple) else (row,)):
-            if isinstance(value, URIRef) and str(value).startswith(VARIABLES):
-                entry = {"NameSpace": VARIABLES, "ID": str(value)[len(VARIABLES):]}
-                if entry not in found:
-                    found.append(entry)
-    return found
-
-
-def resources(graph: Graph) -> str:
-    """The manifest as JSON-LD, for ``GetResources``."""
-    return graph.serialize(format="json-ld")
-
-
-def as_json(value: object) -> str:
-    return json.dumps(value)

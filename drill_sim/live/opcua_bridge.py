@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import ipaddress
+import json
 import math
 import socket
 import sys
@@ -38,19 +39,17 @@ from std_msgs.msg import Empty, Float64
 from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.config import ConfigError
 from drill_sim.lifecycle import StopRequest, split_ros_args
+from drill_sim.live.blackboard import Blackboard, BlackboardError
 from drill_sim.live.manifest import (
+    DATA_POINTS,
     DICTIONARIES,
     MEASUREMENTS,
     RPM_TO_RAD_S,
     SETPOINTS,
     VARIABLES,
     L_MIN_TO_M3_S,
-    QueryError,
     Signal,
-    as_json,
     manifest,
-    resolve_query,
-    resources,
 )
 from drill_sim.model.scenario import BLOCK_VELOCITY, FLOW, RPM, SetpointError, check_machine_setpoint, check_setpoint
 from drill_sim.model.parameters import defaults
@@ -70,9 +69,67 @@ IN_SIGNALS = "http://ddhub.no/LowLevelInterfaceInSignals/Variables/"
 OUT_SIGNALS = "http://ddhub.no/LowLevelInterfaceOutSignals/Variables/"
 HEARTBEAT_PERIOD = 0.05   # s: the out-heartbeats advance this often
 DEFAULT_REFRESH_DELAY = 1.0  # s: MaxRefreshDelayXHeartbeat until a client writes one
+IBOP_SPEED = 0.1  # of the IBOP's travel a second, as the demonstrator opens and closes it
 TRUTH_EVERY = 10  # of the model's samples on a truth topic (bit depth, ROP, ...), the bridge serves one in this many
 READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=QOS.reliability,
                         durability=QOS.durability)
+BOOLEAN, DOUBLE, INT16 = ua.VariantType.Boolean, ua.VariantType.Double, ua.VariantType.Int16
+
+# The OpenLab ADCS demonstrator's LowLevelInterfaceInSignals, each with its type there (heartbeats are C# shorts),
+# by the machine whose grant guards it (docs/opcua.md says what each does here).
+IN_SIGNAL_TYPES: dict[str, tuple[tuple[str, ua.VariantType], ...]] = {
+    "Hoisting": (("RequestControlHoisting", BOOLEAN), ("RequestedHoistingSpeed", DOUBLE),
+                 ("RequestedHoistingAccelerationLimit", DOUBLE), ("RequestedZeroWOB", BOOLEAN),
+                 ("HoistingHeartBeat", INT16), ("MaxRefreshDelayHoistingHeartbeat", DOUBLE),
+                 ("HoistingSMMDelay", DOUBLE), ("HoistingSMMAccelerationLimit", DOUBLE),
+                 ("HoistingSMMVelocityLimit", DOUBLE), ("HoistingSMMDisplacementRequest", DOUBLE)),
+    "Rotation": (("RequestControlRotation", BOOLEAN), ("RequestedRotationSpeed", DOUBLE),
+                 ("RequestedRotationAccelerationLimit", DOUBLE), ("RequestedMaxTorqueLimit", DOUBLE),
+                 ("RequestedZeroTorque", BOOLEAN), ("RotationHeartBeat", INT16),
+                 ("MaxRefreshDelayRotationHeartbeat", DOUBLE), ("RotationSMMDelay", DOUBLE),
+                 ("RotationSMMAccelerationLimit", DOUBLE), ("RotationSMMSpeedRequest", DOUBLE)),
+    "Circulation": (("RequestControlCirculation", BOOLEAN), ("RequestedCirculationFlowRate", DOUBLE),
+                    ("RequestedCirculationAccelerationLimit", DOUBLE), ("RequestedOpenIBOP", BOOLEAN),
+                    ("CirculationHeartBeat", INT16), ("MaxRefreshDelayCirculationHeartbeat", DOUBLE),
+                    ("CirculationSMMDelay", DOUBLE), ("CirculationSMMAccelerationLimit", DOUBLE),
+                    ("CirculationSMMSpeedRequest", DOUBLE)),
+}
+# Its LowLevelInterfaceOutSignals with their types; UNSUPPORTED are those of parts drill_sim does not model (tool
+# joints, elevation alarms, the message channel): there with their type, their status UncertainInitialValue.
+OUT_SIGNAL_TYPES: tuple[tuple[str, ua.VariantType], ...] = (
+    ("HoistingControlGranted", BOOLEAN), ("ActualHoistingSpeedSetPoint", DOUBLE),
+    ("ActualHoistingSpeedMeasured", DOUBLE), ("MeasuredHookload", DOUBLE), ("MeasuredSWOB", DOUBLE),
+    ("SWOBTaring", BOOLEAN), ("ToolJoint1Elevation", DOUBLE), ("ToolJoint2Elevation", DOUBLE),
+    ("ToolJoint3Elevation", DOUBLE), ("ToolJoint4Elevation", DOUBLE), ("ToolJoint1AtMaxDrillElevation", DOUBLE),
+    ("TooLowElevationAlarm", BOOLEAN), ("TooHighElevationAlarm", BOOLEAN), ("HoistingHeartBeat", INT16),
+    ("MaxHoistingRefreshDelay", DOUBLE),
+    ("RotationControlGranted", BOOLEAN), ("RotationSystemConnected", BOOLEAN),
+    ("ActualRotationSpeedSetPoint", DOUBLE), ("ActualRotationSpeedMeasured", DOUBLE),
+    ("MeasuredRotationTorque", DOUBLE), ("ActualMaxRotationTorqueLimit", DOUBLE), ("ZeroTorqueInProgress", BOOLEAN),
+    ("RotationHeartBeat", INT16), ("MaxRotationRefreshDelay", DOUBLE),
+    ("CirculationControlGranted", BOOLEAN), ("ActualCirculationSpeedSetPoint", DOUBLE),
+    ("ActualCirculationSpeedMeasured", DOUBLE), ("MeasuredStandPipePressure", DOUBLE),
+    ("OpeniBOPCommand", BOOLEAN), ("OpeniBOPStatus", DOUBLE), ("CirculationHeartBeat", INT16),
+    ("MaxCirculationRefreshDelay", DOUBLE),
+    ("SlipsControlGranted", BOOLEAN), ("ActualSlipsState", BOOLEAN), ("SlipsHeartBeat", INT16),
+    ("MaxSlipsRefreshDelay", DOUBLE),
+    ("RequestedMessageAccepted", BOOLEAN), ("MaxMessageLength", ua.VariantType.UInt32), ("FixedMessage", BOOLEAN),
+    ("TextFieldSeparator", ua.VariantType.UInt16), ("MessageHeartBeat", INT16), ("MaxMessageRefreshDelay", DOUBLE),
+)
+UNSUPPORTED = frozenset(("ToolJoint1Elevation", "ToolJoint2Elevation", "ToolJoint3Elevation", "ToolJoint4Elevation",
+                         "ToolJoint1AtMaxDrillElevation", "TooLowElevationAlarm", "TooHighElevationAlarm",
+                         "RequestedMessageAccepted", "MaxMessageLength", "FixedMessage", "TextFieldSeparator",
+                         "MaxMessageRefreshDelay"))
+HEARTBEATS = ("Hoisting", "Rotation", "Circulation", "Slips", "Message")  # the out-heartbeats that advance
+START_VALUES = {"MaxRefreshDelay": DEFAULT_REFRESH_DELAY, "TextFieldSeparator": ord(";")}
+
+
+def start_value(name: str, kind: ua.VariantType) -> Any:
+    """What a signal reads before anything is written: False, 0, or its default refresh delay."""
+    for prefix, value in START_VALUES.items():
+        if name.startswith(prefix):
+            return value
+    return False if kind == BOOLEAN else 0.0 if kind in (DOUBLE, ua.VariantType.Float) else 0
 
 
 @dataclass
@@ -92,6 +149,7 @@ class Machine:
     stops: bool
     granted: bool = False
     owner: str | None = None  # the session the grant belongs to
+    tripped: bool = False     # the watchdog took the grant, and nobody has been granted it since
     heartbeat: int | None = None
     heartbeat_at: float = 0.0
     limit: float = math.nan
@@ -99,17 +157,14 @@ class Machine:
     trips: int = 0
 
     @property
-    def in_signal_defaults(self) -> tuple[tuple[str, Any], ...]:
-        """Its in-signals, each with the value it starts at."""
-        x = self.name
-        return ((f"RequestControl{x}", False), (f"{x}HeartBeat", 0.0),
-                (f"MaxRefreshDelay{x}Heartbeat", DEFAULT_REFRESH_DELAY), (self.speed, 0.0),
-                (f"Requested{x}AccelerationLimit", 0.0))
-
-    @property
     def in_signals(self) -> set[str]:
         """Its in-signals' keys (in.X), the ones its grant's session alone may write."""
-        return {f"in.{name}" for name, _ in self.in_signal_defaults}
+        return {f"in.{name}" for name, _ in IN_SIGNAL_TYPES[self.name]}
+
+    @property
+    def setpoint_signal(self) -> str:
+        """The key of the D-WIS set-point that recommends its speed."""
+        return next(s.node_id for s in SETPOINTS if s.recommendation_for == f"{self.name}ControlSystem")
 
 
 def machines() -> list[Machine]:
@@ -170,6 +225,7 @@ class RosSide(Node):
         for status in msg.status:
             if status.name.startswith("drill_sim: simulator"):
                 values = {value.key: value.value for value in status.values}
+                self.deliver("out.RotationSystemConnected", 1.0)  # the simulator's drive is there
                 if "slips" in values:
                     self.deliver("out.ActualSlipsState", 1.0 if values["slips"] == "True" else 0.0)
 
@@ -192,6 +248,9 @@ class Counts:
     watchdog_trips: int = 0
     ignored_speeds: int = 0  # a speed written without its acceleration limit
     foreign_writes: int = 0  # writes to a machine's in-signals from a session other than the one it is granted to
+    ungranted_writes: int = 0  # a speed or a D-WIS set-point for a machine the watchdog took, or not granted to it
+    unsupported_requests: int = 0  # RequestedZeroTorque: drill_sim's torque reading has no tare
+    refused_calls: int = 0  # blackboard method calls refused (bad JSON or SPARQL)
 
 
 class SessionUsers:
@@ -217,17 +276,19 @@ class OpcUaBridge:
         self.certificate, self.private_key = certificate, private_key
         self.server = Server(user_manager=SessionUsers())
         self.measurements = tuple(measurements)
-        self.graph = manifest((*self.measurements, *SETPOINTS))
+        self.blackboard = Blackboard(manifest((*self.measurements, *SETPOINTS)))
+        self.namespaces: dict[str, int] = {}
         self.variables: dict[str, ua.NodeId] = {}   # key -> node id ("drill_sim.X", "out.X", "in.X")
+        self.types: dict[str, ua.VariantType] = {}  # key -> its OPC UA type
         self.validity: dict[str, ua.NodeId] = {}
         self.machines = machines()
         self.counts = Counts()
-        self.queries: dict[str, str] = {}
         self.ros: RosSide | None = None
         self.loop: asyncio.AbstractEventLoop | None = None
         self.limits = defaults()
         self.in_values: dict[str, Any] = {}
         self.writable: set[ua.NodeId] = set()
+        self.hub: Any = None
         self._pending: list[tuple[str, float, datetime]] = []  # every value delivered, in order, none coalesced
         self._ready = asyncio.Event()  # bound to no loop until first awaited (Python >= 3.10)
 
@@ -245,26 +306,27 @@ class OpcUaBridge:
         else:
             server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
             server.set_identity_tokens([ua.AnonymousIdentityToken])
-        dictionaries = await server.register_namespace(DICTIONARIES)
+        dictionaries = await self._namespace(DICTIONARIES)
         assert dictionaries == 2, dictionaries
-        variables = await server.register_namespace(VARIABLES)
-        inputs = await server.register_namespace(IN_SIGNALS)
-        outputs = await server.register_namespace(OUT_SIGNALS)
+        variables = await self._namespace(VARIABLES)
+        await self._namespace(str(DATA_POINTS))
+        inputs, outputs = await self._namespace(IN_SIGNALS), await self._namespace(OUT_SIGNALS)
         objects = server.nodes.objects
-        hub = await objects.add_object(ua.NodeId("DDHubServer", dictionaries), ua.QualifiedName("DDHubServer",
-                                                                                                 dictionaries))
-        for name, method in (("Inject", self._inject), ("Resolve", self._resolve),
-                             ("RegisterQuery", self._register_query), ("UnregisterQuery", self._unregister_query),
-                             ("ResolveQuery", self._resolve_query), ("GetResources", self._get_resources)):
+        self.hub = hub = await objects.add_object(ua.NodeId("DDHubServer", dictionaries),
+                                                  ua.QualifiedName("DDHubServer", dictionaries))
+        for name, method, outs in (("Inject", self._inject, 1), ("Resolve", self._resolve, 1),
+                                   ("RegisterQuery", self._register_query, 2),
+                                   ("UnregisterQuery", self._unregister_query, 1),
+                                   ("ResolveQuery", self._resolve_query, 1), ("GetResources", self._get_resources, 1)):
             await hub.add_method(ua.NodeId(name, dictionaries), ua.QualifiedName(name, dictionaries),
-                                 self._method(method), [_string_array("input")], [_string("output")])
+                                 self._method(name, method), [_string_array("input")],
+                                 [_string(f"output{i}") for i in range(outs)])
         folder = await objects.add_folder(ua.NodeId("drill_sim", variables), ua.QualifiedName("drill_sim", variables))
         for signal in (*self.measurements, *SETPOINTS):
-            await self._variable(folder, variables, signal.node_id, signal.id, 0.0, signal.setpoint, signal.node_id)
+            await self._variable(folder, variables, signal.node_id, signal.id, 0.0, DOUBLE, signal.setpoint,
+                                 signal.node_id)
             if not signal.setpoint:  # no read-out yet: OPC UA's status for that, not a good 0.0 a client would take
-                await server.write_attribute_value(self.variables[signal.node_id], ua.DataValue(
-                    ua.Variant(0.0, ua.VariantType.Double),
-                    StatusCode_=ua.StatusCode(ua.StatusCodes.BadWaitingForInitialData)))
+                await self._status(signal.node_id, ua.StatusCodes.BadWaitingForInitialData)
             valid = await folder.add_variable(ua.NodeId(f"{signal.node_id}_validitySignal", variables),
                                               ua.QualifiedName(f"{signal.id}_validitySignal", variables), False)
             self.validity[signal.node_id] = valid.nodeid
@@ -272,71 +334,109 @@ class OpcUaBridge:
                                              ua.QualifiedName("LowLevelInterfaceInSignals", inputs))
         out_folder = await objects.add_folder(ua.NodeId("LowLevelInterfaceOutSignals", outputs),
                                               ua.QualifiedName("LowLevelInterfaceOutSignals", outputs))
-        for machine in self.machines:
-            x = machine.name
-            for name, value in machine.in_signal_defaults:
-                await self._variable(in_folder, inputs, f"LowLevelInterfaceInSignals.{name}", name, value, True,
-                                     f"in.{name}")
-            for name, value in ((f"{x}ControlGranted", False), (f"{x}HeartBeat", 0.0),
-                                (f"Actual{x}SpeedSetPoint", 0.0), (f"Actual{x}SpeedMeasured", 0.0)):
-                await self._variable(out_folder, outputs, f"LowLevelInterfaceOutSignals.{name}", name, value, False,
-                                     f"out.{name}")
-        for name, value in (("RequestedMaxTorqueLimit", 0.0), ("RequestedZeroWOB", False)):
-            await self._variable(in_folder, inputs, f"LowLevelInterfaceInSignals.{name}", name, value, True,
-                                 f"in.{name}")
-        for name in (*MEASURED_OUT, "ActualSlipsState"):
-            await self._variable(out_folder, outputs, f"LowLevelInterfaceOutSignals.{name}", name,
-                                 False if name == "ActualSlipsState" else 0.0, False, f"out.{name}")
+        for name, kind in (signal for machine in self.machines for signal in IN_SIGNAL_TYPES[machine.name]):
+            await self._variable(in_folder, inputs, f"LowLevelInterfaceInSignals.{name}", name,
+                                 start_value(name, kind), kind, True, f"in.{name}")
+        for name, kind in OUT_SIGNAL_TYPES:
+            value = float(self.limits["top_drive.max_torque"]) if name == "ActualMaxRotationTorqueLimit" else \
+                start_value(name, kind)
+            await self._variable(out_folder, outputs, f"LowLevelInterfaceOutSignals.{name}", name, value, kind,
+                                 False, f"out.{name}")
+            if name in UNSUPPORTED:
+                await self._status(f"out.{name}", ua.StatusCodes.UncertainInitialValue)
         self._guard_writes()
         await server.start()
 
-    async def _variable(self, folder: Any, namespace: int, node_id: str, browse: str, value: Any, writable: bool,
-                        key: str) -> None:
-        variant = ua.VariantType.Boolean if isinstance(value, bool) else ua.VariantType.Double
+    async def _namespace(self, uri: str) -> int:
+        if uri not in self.namespaces:
+            self.namespaces[uri] = await self.server.register_namespace(uri)
+        return self.namespaces[uri]
+
+    async def _variable(self, folder: Any, namespace: int, node_id: str, browse: str, value: Any,
+                        kind: ua.VariantType, writable: bool, key: str) -> None:
         node = await folder.add_variable(ua.NodeId(node_id, namespace), ua.QualifiedName(browse, namespace),
-                                         ua.Variant(value, variant))
+                                         ua.Variant(value, kind))
         if writable:
             await node.set_writable()
             self.writable.add(node.nodeid)
-        self.variables[key] = node.nodeid
+        self.variables[key], self.types[key] = node.nodeid, kind
         if key.startswith("in."):
             self.in_values[key] = value
 
-    def _method(self, method: Callable[[list[str]], str]) -> Callable[..., Any]:
-        def call(parent: ua.NodeId, argument: ua.Variant) -> list[ua.Variant]:
+    async def _status(self, key: str, code: int) -> None:
+        await self.server.write_attribute_value(self.variables[key], ua.DataValue(
+            ua.Variant(start_value(key, self.types[key]), self.types[key]), StatusCode=ua.StatusCode(code)))
+
+    def _method(self, name: str, method: Callable[[list[str]], Any]) -> Callable[..., Any]:
+        """A blackboard method as asyncua calls it: its String[] (none for GetResources) in, its Strings out; a
+        request it cannot answer is BadInvalidArgument (counted, and logged in one line), never an empty answer."""
+        async def call(parent: ua.NodeId, *arguments: Any) -> Any:
+            argument = arguments[0] if arguments else None
             items = argument.Value if isinstance(argument, ua.Variant) else argument
-            return [ua.Variant(method(list(items or [])), ua.VariantType.String)]
+            try:
+                outputs = await method([str(item) for item in (items or [])])
+            except BlackboardError as error:
+                self.counts.refused_calls += 1
+                if self.ros is not None:
+                    self.ros.get_logger().warning(f"{name}: {error}")
+                return ua.StatusCode(ua.StatusCodes.BadInvalidArgument)
+            return [ua.Variant(output, ua.VariantType.String) for output in outputs]
         return call
 
-    # --- the blackboard's methods: String[] in, JSON out ------------------------------------------
-    def _resolve_query(self, items: list[str]) -> str:
-        try:
-            return as_json([resolve_query(self.graph, item) for item in items] if len(items) > 1
-                           else resolve_query(self.graph, items[0]) if items else [])
-        except QueryError as error:
-            return as_json({"error": str(error)})
+    # --- the blackboard's methods: String[] in, the DTOs' JSON out ------------------------------------------
+    @staticmethod
+    def _one(items: list[str], what: str) -> str:
+        if len(items) != 1:
+            raise BlackboardError(f"expected one {what}, got {len(items)}")
+        return items[0]
 
-    def _register_query(self, items: list[str]) -> str:
-        ids = []
-        for item in items:
-            key = f"query{len(self.queries) + 1}"
-            self.queries[key] = item
-            ids.append(key)
-        return as_json(ids)
+    async def _resolve_query(self, items: list[str]) -> list[str]:
+        return [json.dumps(self.blackboard.resolve_query(self._one(items, "SPARQL query")))]
 
-    def _unregister_query(self, items: list[str]) -> str:
-        return as_json([self.queries.pop(item, None) is not None for item in items])
+    async def _register_query(self, items: list[str]) -> list[str]:
+        """The initial diff and the registration's node; later diffs are written to the diff's QueryResultID."""
+        sparql = self._one(items, "SPARQL query")
+        query_id, diff = self.blackboard.register_query(sparql, lambda q: f"ns=2;s=QueryResults.{q}")
+        dictionaries = self.namespaces[DICTIONARIES]
+        result = await self.hub.add_variable(ua.NodeId(f"QueryResults.{query_id}", dictionaries),
+                                             ua.QualifiedName(f"QueryResults.{query_id}", dictionaries),
+                                             ua.Variant("null", ua.VariantType.String))
+        self.variables[f"query.{query_id}"], self.types[f"query.{query_id}"] = result.nodeid, ua.VariantType.String
+        await self.hub.add_object(ua.NodeId(f"Queries.{query_id}", dictionaries),
+                                  ua.QualifiedName(f"Queries.{query_id}", dictionaries))
+        return [json.dumps(diff), f"ns={dictionaries};s=Queries.{query_id}"]
 
-    def _resolve(self, items: list[str]) -> str:
-        """Registered queries by their id, answered as ResolveQuery answers."""
-        return as_json({item: resolve_query(self.graph, self.queries[item]) if item in self.queries else None
-                        for item in items})
+    async def _unregister_query(self, items: list[str]) -> list[str]:
+        return [json.dumps(self.blackboard.unregister_query(self._one(items, "query id")))]
 
-    def _inject(self, items: list[str]) -> str:
-        return as_json({"error": "drill_sim's manifest is its own: nothing can be injected"})
+    async def _resolve(self, items: list[str]) -> list[str]:
+        return [json.dumps(self.blackboard.resolve_acquisition(self._one(items, "acquisition file"),
+                                                               self._index))]
 
-    def _get_resources(self, items: list[str]) -> str:
-        return resources(self.graph)
+    async def _get_resources(self, items: list[str]) -> list[str]:
+        return [json.dumps(self.blackboard.resources())]
+
+    async def _inject(self, items: list[str]) -> list[str]:
+        """A client's manifest: its namespaces registered, its provided variables created (writable), and every
+        registered query whose rows it changed notified on its QueryResultID."""
+        injection = self.blackboard.inject(self._one(items, "manifest"))
+        await self._namespace(injection.nodes_namespace)
+        index = await self._namespace(injection.variables_namespace)
+        folder = await self.server.nodes.objects.add_folder(ua.NodeId(injection.variables_namespace, index),
+                                                            ua.QualifiedName(injection.variables_namespace, index))
+        for variable in injection.variables:
+            kind = getattr(ua.VariantType, variable.data_type)
+            await self._variable(folder, index, variable.identifier, variable.identifier,
+                                 _initial(variable.initial, kind), kind, True, f"injected.{variable.identifier}")
+        for node_id, diff in self.blackboard.changed_queries():
+            await self.server.write_attribute_value(ua.NodeId.from_string(node_id), ua.DataValue(
+                ua.Variant(diff, ua.VariantType.String), SourceTimestamp=datetime.now(timezone.utc)))
+        return [json.dumps(injection.result(self._index))]
+
+    def _index(self, namespace: str) -> int:
+        if namespace not in self.namespaces:
+            raise BlackboardError(f"{namespace}: not a namespace of this server")
+        return self.namespaces[namespace]
 
     # --- values from ROS ---------------------------------------------------------------------------
     def deliver(self, key: str, value: float) -> None:
@@ -364,32 +464,33 @@ class OpcUaBridge:
             for key, value, stamp in pending:
                 if key not in self.variables:
                     continue
-                variant = ua.Variant(bool(value), ua.VariantType.Boolean) if key == "out.ActualSlipsState" \
-                    else ua.Variant(float(value), ua.VariantType.Double)
-                await self.server.write_attribute_value(self.variables[key], ua.DataValue(
-                    variant, SourceTimestamp=stamp, ServerTimestamp=datetime.now(timezone.utc)))
+                await self._set(key, value, stamp)
                 if key in self.validity:
                     await self.server.write_attribute_value(self.validity[key], ua.DataValue(
                         ua.Variant(math.isfinite(value), ua.VariantType.Boolean), SourceTimestamp=stamp))
 
-    async def _set(self, key: str, value: Any) -> None:
-        variant = ua.Variant(value, ua.VariantType.Boolean if isinstance(value, bool) else ua.VariantType.Double)
+    async def _set(self, key: str, value: Any, stamp: datetime | None = None) -> None:
+        """A variable's new value, as its type (a heartbeat's Int16, a flag's Boolean, a Double)."""
+        kind = self.types[key]
+        typed = bool(value) if kind == BOOLEAN else float(value) if kind == DOUBLE else int(value)
         await self.server.write_attribute_value(self.variables[key], ua.DataValue(
-            variant, SourceTimestamp=datetime.now(timezone.utc)))
+            ua.Variant(typed, kind), SourceTimestamp=stamp or datetime.now(timezone.utc),
+            ServerTimestamp=datetime.now(timezone.utc)))
         if key.startswith("in."):
-            self.in_values[key] = value
+            self.in_values[key] = typed
 
     # --- writes from clients ---------------------------------------------------------------------------
     def _guard_writes(self) -> None:
-        """Every client write passes here first: one to a measurement or an out-signal is BadNotWritable; a
-        set-point or speed that is NaN or out of range is refused with BadOutOfRange (and counted) before it
-        reaches the address space; an accepted in-signal then drives the ADCS logic."""
+        """Every client write passes here first: one to a measurement or an out-signal is BadNotWritable; one to
+        a machine another session holds, or a speed for a machine the writer does not hold, BadUserAccessDenied
+        (counted); a set-point or speed that is NaN or out of range BadOutOfRange (counted), all before it
+        reaches the address space; a value of the wrong type is asyncua's BadTypeMismatch; an accepted in-signal
+        then drives the ADCS logic."""
         service = self.server.iserver.attribute_service
         original = service.write
-        keys = {node_id: key for key, node_id in self.variables.items()}
-        keys.update({node_id: f"valid.{key}" for key, node_id in self.validity.items()})
 
         async def write(params: ua.WriteParameters, user: Any = None) -> list[ua.StatusCode]:
+            keys = {node_id: key for key, node_id in self.variables.items()}
             session = getattr(user, "name", None)
             results: list[ua.StatusCode | None] = [None] * len(params.NodesToWrite)
             accepted = []
@@ -401,6 +502,9 @@ class OpcUaBridge:
                     results[index] = ua.StatusCode(ua.StatusCodes.BadNotWritable)  # a measurement, an out-signal
                 elif ours and self._held_by_another(key, session):
                     self.counts.foreign_writes += 1
+                    results[index] = ua.StatusCode(ua.StatusCodes.BadUserAccessDenied)
+                elif ours and self._not_granted(key, session):
+                    self.counts.ungranted_writes += 1
                     results[index] = ua.StatusCode(ua.StatusCodes.BadUserAccessDenied)
                 elif ours and not self._acceptable(key, value):
                     self.counts.refused[key] = self.counts.refused.get(key, 0) + 1
@@ -421,10 +525,25 @@ class OpcUaBridge:
 
         service.write = write
 
+    def _machine_of(self, key: str) -> Machine | None:
+        """The machine whose grant guards ``key``: one of its in-signals or its D-WIS set-point."""
+        return next((m for m in self.machines if key in m.in_signals or key == m.setpoint_signal), None)
+
     def _held_by_another(self, key: str, session: str | None) -> bool:
-        """Whether ``key`` is an in-signal of a machine granted to a session other than ``session``."""
-        return any(machine.granted and machine.owner != session and key in machine.in_signals
-                   for machine in self.machines)
+        """Whether ``key`` is an in-signal or the set-point of a machine granted to a session other than
+        ``session``."""
+        machine = self._machine_of(key)
+        return machine is not None and machine.granted and machine.owner != session
+
+    def _not_granted(self, key: str, session: str | None) -> bool:
+        """A speed for a machine not granted to ``session``, or a D-WIS set-point for one the watchdog took (until
+        it is granted again): refused, where the demonstrator takes it and ignores it without a word."""
+        machine = self._machine_of(key)
+        if machine is None:
+            return False
+        if key == f"in.{machine.speed}":
+            return not (machine.granted and machine.owner == session)
+        return key == machine.setpoint_signal and machine.tripped
 
     def _acceptable(self, key: str, value: Any) -> bool:
         """What a client may write: finite numbers, set-points within the rig's ranges (as the topics check)."""
@@ -441,67 +560,101 @@ class OpcUaBridge:
                 _check(machine.topic, value * machine.to_topic, self.limits)
         except SetpointError:
             return False
-        return not key.endswith("AccelerationLimit") or value >= 0.0
+        return not key.endswith(("AccelerationLimit", "Delay")) or value >= 0.0
 
     async def _on_write(self, key: str, value: Any, session: str | None = None) -> None:
         ros = self.ros
         if ros is None:
             return
         self.in_values[key] = value
-        signal = next((s for s in SETPOINTS if s.node_id == key), None)
-        if signal is not None:  # a D-WIS set-point recommendation, to its topic
-            ros.publish(signal.topic.name, float(value) / signal.to_si)
+        machine = self._machine_of(key)
+        if machine is None:
             return
-        now = time.monotonic()
-        for machine in self.machines:
-            x = machine.name
-            if key == f"in.RequestControl{x}":
-                if value and not machine.granted:
-                    machine.granted, machine.owner, machine.heartbeat, machine.heartbeat_at = True, session, None, now
-                    await self._set(f"out.{x}ControlGranted", True)
-                elif not value and machine.granted:
-                    await self._drop(machine, trip=False)
-            elif key == f"in.{x}HeartBeat":
-                if value != machine.heartbeat:
-                    machine.heartbeat, machine.heartbeat_at = value, now
-            elif key == f"in.Requested{x}AccelerationLimit":
-                machine.limit = float(value)
-            elif key == f"in.{machine.speed}" and machine.granted:
-                if not machine.limit > 0.0:  # as the demonstrator: a speed without its acceleration limit is ignored
-                    self.counts.ignored_speeds += 1
-                    continue
-                self._command(machine, float(value))
-        if key == "in.RequestedZeroWOB" and value:
-            ros.zero_wob.publish(Empty())
+        x = machine.name
+        if key == machine.setpoint_signal:  # a D-WIS set-point recommendation: what the machine now follows
+            signal = next(s for s in SETPOINTS if s.node_id == key)
+            machine.setpoint = float(value) / signal.to_si * machine.measured_to_si
+            self.deliver(f"out.Actual{x}SpeedSetPoint", machine.setpoint)
+            ros.publish(signal.topic.name, float(value) / signal.to_si)
+        elif key == f"in.RequestControl{x}":
+            if value and not machine.granted:
+                machine.granted, machine.owner, machine.heartbeat = True, session, None
+                machine.heartbeat_at, machine.tripped = time.monotonic(), False
+                await self._set(f"out.{x}ControlGranted", True)
+            elif not value and machine.granted:
+                await self._drop(machine, trip=False)
+        elif key == f"in.{x}HeartBeat":
+            if value != machine.heartbeat:
+                machine.heartbeat, machine.heartbeat_at = value, time.monotonic()
+        elif key == f"in.MaxRefreshDelay{x}Heartbeat":
+            await self._set(f"out.Max{x}RefreshDelay", float(value))
+        elif key == f"in.Requested{x}AccelerationLimit":
+            machine.limit = float(value)
+        elif key == f"in.{machine.speed}":
+            if not machine.limit > 0.0:  # as the demonstrator: a speed without its acceleration limit is ignored
+                self.counts.ignored_speeds += 1
+                return
+            self._command(machine, float(value), machine.limit)
+        elif key == "in.RequestedZeroWOB":
+            await self._set("out.SWOBTaring", bool(value))
+            if value:
+                ros.zero_wob.publish(Empty())
+        elif key == "in.RequestedZeroTorque" and value:
+            self.counts.unsupported_requests += 1
         elif key == "in.RequestedMaxTorqueLimit" and value:
             ros.set_parameter("top_drive.max_torque", float(value), lambda: None)
+            await self._set("out.ActualMaxRotationTorqueLimit", float(value))
+        elif key == "in.RequestedOpenIBOP":
+            await self._set("out.OpeniBOPCommand", bool(value))
 
-    def _command(self, machine: Machine, speed: float) -> None:
+    def _command(self, machine: Machine, speed: float, limit: float) -> None:
         """The machine's acceleration limit into the simulator's parameter, then its speed onto its topic."""
         assert self.ros is not None
         ros = self.ros
         machine.setpoint = speed
         self.deliver(f"out.Actual{machine.name}SpeedSetPoint", speed)
-        ros.set_parameter(machine.limit_parameter, machine.limit * machine.limit_to_parameter,
+        ros.set_parameter(machine.limit_parameter, limit * machine.limit_to_parameter,
                           lambda: ros.publish(machine.topic, speed * machine.to_topic))
 
     async def _drop(self, machine: Machine, trip: bool) -> None:
-        """The grant gone (released, or its heartbeat silent): the machine to its safe state, the request reset so
-        that control comes back only when asked for again."""
+        """The grant gone (released, or its heartbeat silent): the request reset so that control comes back only
+        when asked for again; after a trip, the machine to its safe state (the SMM) after its SMM delay."""
         machine.granted, machine.owner = False, None
-        if trip:
-            machine.trips += 1
-            self.counts.watchdog_trips += 1
         await self._set(f"out.{machine.name}ControlGranted", False)
         await self._set(f"in.RequestControl{machine.name}", False)
-        if machine.stops and self.ros is not None:
-            machine.setpoint = 0.0
-            self.deliver(f"out.Actual{machine.name}SpeedSetPoint", 0.0)
-            self.ros.publish(machine.topic, 0.0)
+        if trip:
+            machine.trips += 1
+            machine.tripped = True
+            self.counts.watchdog_trips += 1
+        if self.ros is None or not (trip or machine.stops):
+            return
+        x = machine.name
+        delay = float(self.in_values.get(f"in.{x}SMMDelay", 0.0)) if trip else 0.0
+        asyncio.get_running_loop().call_later(delay, self._safe_state, machine)
+
+    def _safe_state(self, machine: Machine) -> None:
+        """The safe-mode manoeuvre: hoisting stops; rotation goes to its SMM speed request (0 unless written);
+        the pumps go to theirs if one was written, else hold. At the SMM acceleration limit where one is
+        written, else the client's last. Not while the machine is granted again."""
+        if machine.granted or self.ros is None:
+            return
+        x = machine.name
+        request = self.in_values.get(f"in.{x}SMMSpeedRequest", 0.0)
+        if not machine.stops and not request:
+            return  # the pumps hold
+        smm_limit = float(self.in_values.get(f"in.{x}SMMAccelerationLimit", 0.0))
+        limit = smm_limit if smm_limit > 0.0 else machine.limit
+        target = float(request) if x != "Hoisting" else 0.0
+        if limit > 0.0:
+            self._command(machine, target, limit)
+        else:  # no limit was ever given: the simulator's own acceleration limit
+            machine.setpoint = target
+            self.deliver(f"out.Actual{x}SpeedSetPoint", target)
+            self.ros.publish(machine.topic, target * machine.to_topic)
 
     async def heartbeats(self) -> None:
-        """The out-heartbeats every HEARTBEAT_PERIOD, and the watchdog: a granted machine whose last in-heartbeat
-        is its MaxRefreshDelay old is dropped then, woken for it, not at the next out-beat."""
+        """The out-heartbeats every HEARTBEAT_PERIOD, the IBOP's travel, and the watchdog: a granted machine whose
+        last in-heartbeat is its MaxRefreshDelay old is dropped then, woken for it, not at the next out-beat."""
         beat, next_beat = 0, time.monotonic() + HEARTBEAT_PERIOD
         while True:
             deadlines = [machine.heartbeat_at + self._refresh_delay(machine) for machine in self.machines
@@ -513,8 +666,14 @@ class OpcUaBridge:
             if now >= next_beat:
                 beat = (beat + 1) % 255
                 next_beat = max(next_beat + HEARTBEAT_PERIOD, now)
-                for machine in self.machines:
-                    await self._set(f"out.{machine.name}HeartBeat", float(beat))
+                for name in HEARTBEATS:
+                    await self._set(f"out.{name}HeartBeat", beat)
+                opening = 1.0 if self.in_values.get("in.RequestedOpenIBOP") else -1.0
+                status = float(self.in_values.get("out.OpeniBOPStatus", 0.0))
+                travel = min(1.0, max(0.0, status + opening * IBOP_SPEED * HEARTBEAT_PERIOD))
+                if travel != status:
+                    self.in_values["out.OpeniBOPStatus"] = travel
+                    await self._set("out.OpeniBOPStatus", travel)
             for machine in self.machines:
                 if machine.granted and now - machine.heartbeat_at >= self._refresh_delay(machine):
                     await self._drop(machine, trip=True)
@@ -524,9 +683,24 @@ class OpcUaBridge:
 
     def status(self) -> dict[str, Any]:
         return {"watchdog_trips": self.counts.watchdog_trips, "ignored_speeds": self.counts.ignored_speeds,
-                "foreign_writes": self.counts.foreign_writes,
+                "foreign_writes": self.counts.foreign_writes, "ungranted_writes": self.counts.ungranted_writes,
+                "unsupported_requests": self.counts.unsupported_requests,
+                "refused_calls": self.counts.refused_calls,
                 "rejected_writes": sum(self.counts.refused.values()),
                 **{f"{m.name.lower()}_granted": m.granted for m in self.machines}}
+
+
+def _initial(text: str, kind: ua.VariantType) -> Any:
+    """A provided variable's InitialValue as its type ("" is the type's zero)."""
+    if kind == ua.VariantType.String:
+        return text
+    if kind == BOOLEAN:
+        return text.strip().lower() == "true"
+    try:
+        number = float(text) if text.strip() else 0.0
+    except ValueError:
+        raise BlackboardError(f"InitialValue {text!r}: not a number") from None
+    return number if kind in (DOUBLE, ua.VariantType.Float) else int(number)
 
 
 def _check(topic: str, value: float, params: dict) -> None:
