@@ -15,7 +15,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export PYTHONUNBUFFERED := 1
 
-.PHONY: install demo demo-offline controller-demo live opcua run test bench figures clean
+.PHONY: install demo demo-offline controller-demo live opcua wits run test bench figures clean
 
 install: $(STAMP)
 
@@ -73,6 +73,15 @@ opcua: install
 	trap 'kill -INT $$node 2>/dev/null; wait $$node' EXIT; \
 	echo "OPC UA on opc.tcp://127.0.0.1:48030 (DDHubServer at namespace 2; docs/opcua.md); Ctrl-C stops both"; \
 	$(VENV)/bin/drill_sim_opcua --port 48030
+
+# The node with the rig's machines and the telemetry, and the WITS0 feed (tcp 127.0.0.1:5000), until Ctrl-C.
+wits: install
+	@$(VENV)/bin/drill_sim_node --ros-args --params-file $(or $(PARAMS),config/default.yaml) \
+		-p hoist.model:=drawworks -p pumps.model:=hydraulics -p surface.flow_rate:=2000.0 \
+		-p telemetry.model:=mud_pulse & node=$$!; \
+	trap 'kill -INT $$node 2>/dev/null; wait $$node' EXIT; \
+	echo "WITS0 on tcp 127.0.0.1:5000 (records 01 and 09 every second, metric; docs/wits.md); Ctrl-C stops both"; \
+	$(VENV)/bin/drill_sim_wits --port 5000
 
 # The node on the default config, recording into runs/<timestamp>/, until Ctrl-C.
 run: install

@@ -34,6 +34,7 @@ setup(
             "drill_sim_controller = drill_sim.entry:drill_sim_controller",
             "drill_sim_foxglove = drill_sim.entry:drill_sim_foxglove",
             "drill_sim_opcua = drill_sim.entry:drill_sim_opcua",
+            "drill_sim_wits = drill_sim.entry:drill_sim_wits",
             "drill_sim_param = drill_sim.entry:drill_sim_param",
         ],
     },

@@ -1,4 +1,4 @@
-"""The OPC UA bridge under a client that watches everything (prints, never asserts).
+"""The OPC UA and WITS0 bridges under a client each (prints, never asserts).
 
     .venv/bin/python bench/opcua_bridge.py [--seconds 60]
 
@@ -6,8 +6,9 @@ The node at real-time factor 1 with the drawworks and the pumps, recording; dril
 client in this process subscribed to every measurement at a 100 ms publishing interval (queues of 10) with OPC UA's
 StatusValueTimestamp trigger, a notification for every value written, one equal to the last one too. Prints, per
 variable, the values the client was notified of and how many of the node's read-outs (or served samples) between
-its first and last it missed, found by matching the notified values to the node's bag; the bridge's CPU; and the
-node's achieved factor (/diagnostics) with the bridge and, in a second run, without it.
+its first and last it missed, found by matching the notified values to the node's bag; drill_sim_wits beside it
+with witskit's TCP reader and decoder taking every frame; each bridge's CPU; and the node's achieved factor
+(/diagnostics) with both bridges and, in a second run, without them.
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import json
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -35,6 +37,25 @@ from drill_sim.live.opcua_bridge import TRUTH_EVERY  # noqa: E402
 
 RIG = ("hoist.model:=drawworks", "pumps.model:=hydraulics", "surface.flow_rate:=2000.0", "hoist.controller:=wob")
 PORT = 48091
+WITS_PORT = 5091
+
+
+def read_wits(frames: list, errors: list, stop) -> None:
+    """witskit's reader and decoder, every frame until ``stop`` is set."""
+    from loguru import logger
+    from witskit.decoder.wits_decoder import WITSDecoder
+    from witskit.transport.tcp_reader import TCPReader
+
+    decoder = WITSDecoder(use_metric_units=True)
+    logger.remove()  # witskit logs every line it decodes at DEBUG
+    reader = TCPReader("127.0.0.1", WITS_PORT)
+    for raw in reader.stream():
+        decoded = decoder.decode_frame(raw)
+        frames.append(time.monotonic())
+        errors.extend(decoded.errors)
+        if stop.is_set():
+            break
+    reader.close()
 
 
 class Notified:
@@ -92,7 +113,9 @@ async def watch(seconds: float) -> tuple[Notified, float, float]:
     for signal in MEASUREMENTS:
         query = ("PREFIX ddhub: <http://ddhub.no/>\nSELECT ?s WHERE { ?dp a ddhub:" + signal.dwis_class +
                  " ; ddhub:HasDynamicValue ?s . }")
-        [row] = json.loads(await hub.call_method(f"{index}:ResolveQuery", ua.Variant([query], ua.VariantType.String)))
+        answer = json.loads(await hub.call_method(f"{index}:ResolveQuery", ua.Variant([query],
+                                                                                       ua.VariantType.String)))
+        [row] = [result["Items"][0] for result in answer["Results"]]
         node = client.get_node(ua.NodeId(row["ID"], await client.get_namespace_index(row["NameSpace"])))
         requests.append(notified.request(signal.topic.name, node))
     await asyncio.sleep(3.0)
@@ -131,31 +154,45 @@ def main() -> None:
         for with_bridge in (True, False):
             bag = Path(directory) / ("bridged" if with_bridge else "alone")
             node = start_node(1.0, record=str(bag), overrides=RIG)
-            bridge = None
+            bridge = wits = None
             try:
                 time.sleep(5.0)
                 wall = time.time()
                 if with_bridge:
                     bridge = subprocess.Popen([str(executable / "drill_sim_opcua"), "--port", str(PORT)],
                                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-                    cpu = cpu_seconds(bridge.pid)
+                    wits = subprocess.Popen([str(executable / "drill_sim_wits"), "--port", str(WITS_PORT)],
+                                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                    cpu, wits_cpu = cpu_seconds(bridge.pid), cpu_seconds(wits.pid)
+                    frames, errors, done = [], [], threading.Event()
+                    time.sleep(3.0)
+                    reading = threading.Thread(target=read_wits, args=(frames, errors, done))
+                    reading.start()
                     notified, started, stopped = asyncio.run(watch(args.seconds))
+                    done.set()
+                    reading.join(timeout=10)
                     bridge_cpu = (cpu_seconds(bridge.pid) - cpu) / (stopped - wall)
+                    wits_cpu = (cpu_seconds(wits.pid) - wits_cpu) / (stopped - wall)
                 else:
                     time.sleep(args.seconds + 3.0)
             finally:
-                if bridge is not None:
-                    bridge.terminate()
-                    bridge.wait(timeout=30)
+                for process in (bridge, wits):
+                    if process is not None:
+                        process.terminate()
+                        process.wait(timeout=30)
                 node.terminate()
                 node.wait(timeout=30)
             recorded = read_samples(bag)
             span = recorded.rows["time"][-1] - recorded.rows["time"][0]
-            label = "with the bridge and a client" if with_bridge else "without the bridge"
+            label = "with both bridges and a client each" if with_bridge else "without the bridges"
             print(f"node at factor 1 {label}: achieved factor {achieved(bag):.3f} (median of its /diagnostics), "
                   f"{span:.1f} simulated s in the bag")
             if with_bridge:
-                print(f"bridge CPU: {bridge_cpu:.1%} of one core while the client watched for {args.seconds:g} s")
+                print(f"OPC UA bridge CPU: {bridge_cpu:.1%} of one core while the client watched for "
+                      f"{args.seconds:g} s; WITS0 bridge CPU: {wits_cpu:.1%}")
+                gaps = np.diff(frames)
+                print(f"WITS0: {len(frames)} frames read by witskit, {len(errors)} decoding errors, median gap "
+                      f"{np.median(gaps):.3f} s, longest {gaps.max():.3f} s")
                 fields = {"bit/depth": "depth", "bit/rate_of_penetration": "rate_of_penetration",
                           "hole/depth": "hole_depth", "surface/flow_rate": "flow_rate"}
                 for signal in MEASUREMENTS:

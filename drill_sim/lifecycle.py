@@ -5,13 +5,15 @@ message, converting it) and come out as an unrelated RuntimeError; a flag cannot
 """
 from __future__ import annotations
 
+import asyncio
 import os
 import signal
 import threading
 import time
+from collections.abc import Awaitable, Callable
 
 import rclpy
-from rclpy.executors import Executor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -62,3 +64,30 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
         index = argv.index("--ros-args")
         return argv[:index], argv[index:]
     return argv, []
+
+
+def serve_beside_ros(node: Node, serve: Callable[[], Awaitable[int]]) -> int:
+    """Run the asyncio server ``serve`` in this thread and ``node``'s executor in a thread beside it, until
+    ``serve`` returns (its status), then stop both and shut rclpy down: the bridges' shape (OPC UA, WITS0), whose
+    protocol servers are asyncio and whose ROS half is rclpy. An OSError out of ``serve`` (a port in use) is left
+    to the caller, which says it in one line."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    finished = threading.Event()
+
+    def spin() -> None:
+        while not finished.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+
+    spinning = threading.Thread(target=spin, name=f"{node.get_name()}_ros")
+    spinning.start()
+    try:
+        return asyncio.run(serve())
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        finished.set()
+        spinning.join(timeout=5.0)
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -493,12 +493,19 @@ def test_the_official_dwis_client_queries_reads_registers_injects_and_resolves(t
         assert styles["rdf:type"] == styles["BelongsToClass"] == ((variables, f"drill_sim.{signal}"),), (signal,
                                                                                                          styles)
     recorded = read_samples(bag)
-    to_si = {"HookLoad": ("measured/surface/hook_load", 1.0), "SurfaceTorque": ("measured/surface/torque", 1.0),
-             "SurfaceRPM": ("measured/surface/rpm", math.pi / 30.0), "SPP": ("measured/surface/standpipe_pressure",
-                                                                            1.0)}
-    for signal, (topic, factor) in to_si.items():
-        assert read[signal] is not None and np.any(np.isclose(recorded.measured[topic][1] * factor, read[signal],
-                                                              rtol=1e-12, atol=0.0)), (signal, read[signal])
+    # each measurement's source and SI factor, typed from docs/opcua.md's table
+    measured = {"HookLoad": ("surface/hook_load", 1.0), "SurfaceTorque": ("surface/torque", 1.0),
+                "SurfaceRPM": ("surface/rpm", math.pi / 30.0), "WOB": ("surface/wob", 1.0),
+                "HookPosition": ("surface/block_position", 1.0), "HookVelocity": ("surface/block_velocity", 1.0),
+                "SPP": ("surface/standpipe_pressure", 1.0), "FlowRateOut": ("surface/flow_out", 1e-3 / 60.0)}
+    model = {"BitDepth": ("depth", 1.0), "HoleDepth": ("hole_depth", 1.0), "ROP": ("rate_of_penetration", 1.0),
+             "FlowRateIn": ("flow_rate", 1.0)}  # the reader's rows are SI already
+    assert set(measured) | set(model) == set(DOCUMENTED_CLASSES)
+    for signal in DOCUMENTED_CLASSES:
+        made = recorded.measured["measured/" + measured[signal][0]][1] * measured[signal][1] if signal in measured \
+            else recorded.rows[model[signal][0]] * model[signal][1]
+        assert read[signal] is not None and np.any(np.isclose(made, read[signal], rtol=1e-12, atol=0.0)), (
+            signal, read[signal])
     assert ("HookLoad", "http://ddhub.no/DrillingDataPoint") in state["individuals"]
     assert ("HookLoad", "BelongsToClass", "HookLoad") in state["sentences"]
     assert ("HookLoad", "HasDynamicValue", "drill_sim.HookLoad") in state["sentences"]

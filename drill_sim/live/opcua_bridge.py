@@ -17,7 +17,6 @@ import json
 import math
 import socket
 import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -31,14 +30,13 @@ from asyncua.crypto.permission_rules import User, UserRole
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from std_msgs.msg import Empty, Float64
 
 from drill_sim.arguments import OneLineParser, say_error
 from drill_sim.config import ConfigError
-from drill_sim.lifecycle import StopRequest, split_ros_args
+from drill_sim.lifecycle import StopRequest, serve_beside_ros, split_ros_args
 from drill_sim.live.blackboard import Blackboard, BlackboardError
 from drill_sim.live.manifest import (
     DATA_POINTS,
@@ -726,9 +724,12 @@ def _string_array(name: str) -> ua.Argument:
     return argument
 
 
-def check_address(host: str, port: int, certificate: str | None, private_key: str | None) -> None:
+def check_address(host: str, port: int, certificate: str | None, private_key: str | None,
+                  beyond_loopback: str = "the bridge needs --certificate and --private-key (Basic256Sha256, no "
+                                         "anonymous sessions)") -> None:
     """One line for what cannot serve: a port out of range, a key without its certificate or a file missing, a
-    bind beyond loopback without a certificate (anonymous sessions stay on this machine)."""
+    bind beyond loopback without a certificate (anonymous sessions stay on this machine; ``beyond_loopback`` says
+    why)."""
     if not 1 <= port <= 65535:
         raise ConfigError(f"--port {port}: expected a port in [1, 65535]")
     if (certificate is None) != (private_key is None):
@@ -741,8 +742,7 @@ def check_address(host: str, port: int, certificate: str | None, private_key: st
     except (OSError, ValueError):
         raise ConfigError(f"--host {host}: not an address of this machine") from None
     if not loopback and certificate is None:
-        raise ConfigError(f"--host {host}: beyond loopback the bridge needs --certificate and --private-key "
-                          "(Basic256Sha256, no anonymous sessions)")
+        raise ConfigError(f"--host {host}: beyond loopback {beyond_loopback}")
 
 
 def chosen_measurements(topics: Sequence[str] | None) -> tuple[Signal, ...]:
@@ -779,37 +779,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                          Path(args.private_key) if args.private_key else None, measurements)
     node = RosSide(bridge.deliver, measurements)
     bridge.ros = node
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    finished = threading.Event()
-
-    def spin() -> None:  # rclpy's half, in its own thread until the server has stopped
-        while not finished.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-
-    spinning = threading.Thread(target=spin, name="drill_sim_opcua_ros")
-    status = 0
     try:
-        status = asyncio.run(_serve(bridge, node, spinning, stop))
-    except KeyboardInterrupt:
-        pass
+        return serve_beside_ros(node, lambda: _serve(bridge, node, stop))
     except OSError as error:
         say_error("drill_sim_opcua", ConfigError(f"{bridge.url}: {error.strerror or error}"))
-        status = 2
-    finally:
-        finished.set()
-        if spinning.is_alive():
-            spinning.join(timeout=5.0)
-        executor.remove_node(node)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+        return 2
 
 
-async def _serve(bridge: OpcUaBridge, node: RosSide, spinning: threading.Thread, stop: StopRequest) -> int:
+async def _serve(bridge: OpcUaBridge, node: RosSide, stop: StopRequest) -> int:
     bridge.loop = asyncio.get_running_loop()
     await bridge.start()
-    spinning.start()
     node.get_logger().info(f"serving {bridge.url} (DDHubServer at namespace 2; "
                            f"{'Basic256Sha256 Sign&Encrypt' if bridge.certificate else 'anonymous, loopback only'})")
     tasks = [asyncio.create_task(bridge.write_values()), asyncio.create_task(bridge.heartbeats())]
