@@ -231,6 +231,7 @@ RUNNING = {
     "drill_sim_controller": ["drill_sim_controller", "--mode", "torque_feedback"],
     "drill_sim_foxglove": ["drill_sim_foxglove", "--port", "0"],
     "drill_sim_opcua": ["drill_sim_opcua", "--port", "48777"],
+    "drill_sim_wits": ["drill_sim_wits", "--port", "48778"],
     "drill_sim_param": ["drill_sim_param", "get", "surface.rpm"],
 }
 # what a Ctrl-C ends each with: 0 (a clean stop), 130 (interrupted), 2 for a recorder that recorded nothing
@@ -251,7 +252,7 @@ def past_pythons_own_start(process: subprocess.Popen) -> bool:
 @pytest.mark.live(alone=False)  # order, values and exits: the same on a busy machine (conftest.py)
 @pytest.mark.parametrize("delay", [0.0, 0.3, 1.2, 3.0])
 def test_ctrl_c_at_any_moment_of_every_executable_is_no_traceback(tmp_path, delay):
-    """All nine started together (in one DDS domain: they see each other, as on a rig) and interrupted
+    """All ten started together (in one DDS domain: they see each other, as on a rig) and interrupted
     while importing, while starting ROS, and running: each ends with its status and no traceback. The
     moment counts from when the last of them is past Python's own start (a tenth of a second on an idle
     machine, 0.3 s and more with nine starting on two busy cores): a Ctrl-C before drill_sim.entry is
@@ -263,12 +264,12 @@ def test_ctrl_c_at_any_moment_of_every_executable_is_no_traceback(tmp_path, dela
                                       stderr=subprocess.PIPE, text=True, env=env)
                for name, command in RUNNING.items()}
     wait_until(lambda: all(past_pythons_own_start(p) for p in started.values()), 60.0,
-               "the nine to be past Python's own start", interval=0.002)
+               "the ten to be past Python's own start", interval=0.002)
     time.sleep(delay)  # the moment of the Ctrl-C, not a wait for anything
     for process in started.values():
         process.send_signal(signal.SIGINT)
     for name, process in started.items():
-        out, err = process.communicate(timeout=120)  # nine at once in SCHED_IDLE on a loaded machine: one took > 30 s
+        out, err = process.communicate(timeout=120)  # ten at once in SCHED_IDLE on a loaded machine: one took > 30 s
         assert process.returncode in STOPPED, (name, process.returncode, err[-500:])
         assert "Traceback" not in err and "KeyboardInterrupt" not in err, (name, err[-800:])
 
@@ -276,7 +277,8 @@ def test_ctrl_c_at_any_moment_of_every_executable_is_no_traceback(tmp_path, dela
 @pytest.mark.parametrize("command", [
     "drill_sim --help", "drill_sim info", "drill_sim inspect {bag}", "drill_sim summary {bag}",
     "drill_sim_node --help", "drill_sim_scenario --help", "drill_sim_play --help", "drill_sim_record --help",
-    "drill_sim_controller --help", "drill_sim_foxglove --help", "drill_sim_opcua --help", "drill_sim_param --help",
+    "drill_sim_controller --help", "drill_sim_foxglove --help", "drill_sim_opcua --help", "drill_sim_wits --help",
+    "drill_sim_param --help",
     "drill_sim info --params {config}/well_a.yaml",
 ])
 def test_a_closed_pipe_is_silence_from_every_executable(tmp_path, command):
