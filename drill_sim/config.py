@@ -103,6 +103,19 @@ def params_from_file(path: str | Path) -> dict[str, Any]:
     return flat
 
 
+def write_params(path: str | Path, values: Mapping[str, Value]) -> None:
+    """A params fragment in the ROS form (``/**:``, ``ros__parameters:``, the groups nested), to give after
+    another params file (a later file wins)."""
+    tree: dict[str, Any] = {}
+    for name, value in values.items():
+        node = tree
+        *groups, leaf = name.split(".")
+        for group in groups:
+            node = node.setdefault(group, {})
+        node[leaf] = list(value) if isinstance(value, tuple) else value
+    Path(path).write_text(yaml.safe_dump({"/**": {"ros__parameters": tree}}, sort_keys=True))
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """'name=value' (or ROS's 'name:=value') with the value read as YAML (so numbers are numbers)."""
     name, sep, raw = text.partition("=")

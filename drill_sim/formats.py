@@ -300,21 +300,38 @@ def _columns_of_las(path: str) -> tuple[list[tuple[str, str]], list[list[str]], 
 
 TIME_NAMES = ("TIME", "TIME_UTC", "SIM_TIME", "DATETIME", "DATE_TIME", "TIMESTAMP")
 MAPPABLE = {"TIME": "time", **{channel.mnemonic: channel.field for channel in CHANNELS if channel.field in ALIASES}}
+# drill_sim's topic names as a log's channels (``--map surface/rpm=COLUMN``; ``drill_sim fit``'s channels): the
+# field each reads. A surface WOB and the bit's weight are both the log's WOB.
+TOPIC_FIELDS = {"surface/rpm": "surface_speed", "surface/torque": "surface_torque", "surface/hook_load": "hook_load",
+                "surface/wob": "weight", "bit/rpm": "angular_velocity", "bit/torque": "torque",
+                "bit/weight": "weight"}
 
 
-def column_map(pairs: Sequence[str]) -> dict[str, str]:
-    """``--map MNEMONIC=COLUMN`` pairs (SRPM='Rotary RPM', TIME='Date Time'): which of a log's columns is which of
-    drill_sim's channels, for logs whose names it does not know."""
-    mapping = {}
+class ColumnMap(dict):
+    """mnemonic -> column, and how the user named each channel (``spelled``), for the messages."""
+
+    spelled: dict[str, str]
+
+
+def column_map(pairs: Sequence[str]) -> ColumnMap:
+    """``--map CHANNEL=COLUMN`` pairs (SRPM='Rotary RPM', surface/rpm='Rotary RPM', TIME='Date Time'): which of a
+    log's columns is which of drill_sim's channels, named by mnemonic or topic, for logs whose names it does not
+    know."""
+    by_field = {field: mnemonic for mnemonic, field in MAPPABLE.items()}
+    mapping = ColumnMap()
+    mapping.spelled = {}
     for pair in pairs:
-        mnemonic, sep, column = pair.partition("=")
-        mnemonic = mnemonic.strip().upper()
+        channel, sep, column = pair.partition("=")
+        channel = channel.strip().lstrip("/")
+        mnemonic = by_field[TOPIC_FIELDS[channel]] if channel in TOPIC_FIELDS else channel.upper()
         if not sep or not column.strip():
-            raise ConfigError(f"--map {pair}: expected MNEMONIC=COLUMN, e.g. SRPM='Rotary RPM'")
+            raise ConfigError(f"--map {pair}: expected CHANNEL=COLUMN, e.g. surface/rpm='Rotary RPM' or "
+                              "SRPM='Rotary RPM'")
         if mnemonic not in MAPPABLE:
-            raise ConfigError(f"--map {pair}: {mnemonic} is not a channel drill_sim reads (one of "
-                              f"{', '.join(MAPPABLE)})")
+            raise ConfigError(f"--map {pair}: {channel} is not a channel drill_sim reads (one of "
+                              f"{', '.join(TOPIC_FIELDS)}, or a mnemonic: {', '.join(MAPPABLE)})")
         mapping[mnemonic] = column.strip()
+        mapping.spelled[mnemonic] = channel
     return mapping
 
 
@@ -332,9 +349,10 @@ def read_log(path: str | Path, wanted: Sequence[str] | None = None, mapping: Map
     header, rows, dated = _columns_of_las(path) if path.lower().endswith(".las") else _columns_of_csv(path)
     upper = [_normal(name) for name, _ in header]
     mapped: dict[str, int] = {}
+    spelled = getattr(mapping, "spelled", {})
     for mnemonic, column in (mapping or {}).items():
         if _normal(column) not in upper:
-            raise ConfigError(f"{path}: --map {mnemonic}={column}: no such column (the header has "
+            raise ConfigError(f"{path}: --map {spelled.get(mnemonic, mnemonic)}={column}: no such column (the header has "
                               f"{', '.join(name for name, _ in header)})")
         mapped[MAPPABLE[mnemonic]] = upper.index(_normal(column))
     time_column = mapped.get("time", next((upper.index(n) for n in TIME_NAMES if n in upper), None))

@@ -9,3 +9,6 @@ if __name__ == "__main__":
     params = load_params(None, [])
     Simulation(params).run(50)
     Ensemble([params, params]).statistics(50, 0)
+    from drill_sim.tools.fit import compile_ensemble_samples
+
+    compile_ensemble_samples(params)

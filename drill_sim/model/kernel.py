@@ -107,7 +107,15 @@ P_NOZZLE = 70           # rho_m / (2 C_d^2 A_n^2): the bit's pressure drop per Q
 P_CAPACITANCE = 71      # V c: the string's mud volume times its compressibility, m^3/Pa
 P_BIT_TVD = 72          # true vertical depth of the bit, m (ECD)
 P_IMPEDANCE_LIMIT = 73  # L, top_drive.impedance_limit: z_torque slows the drive by at most L omega_sp
-P_SECTIONS = 74         # HYDRAULIC_SECTIONS flow sections of SECTION_SIZE values each (length, diameter, area, annulus)
+# A bit that only rubs (bit.model: friction): T_b = r_f mu(Omega) W, no cutting, no advance (docs/validation.md)
+P_RUBBING = 74          # 1: bit.model friction, 0: the RGD bit
+P_FRICTION_RADIUS = 75  # r_f, m
+P_FRICTION_LAW = 76     # FRICTION_COULOMB, FRICTION_EXPONENTIAL or FRICTION_STRIBECK
+P_STATIC_FRICTION = 77  # mu_s
+P_KINETIC_FRICTION = 78  # mu_k
+P_FRICTION_VELOCITY = 79  # omega_c, rad/s
+P_INTERNAL_DAMPING = 80  # c_i, the lumped spring's own (Kelvin-Voigt) damping, N m s/rad
+P_SECTIONS = 81         # HYDRAULIC_SECTIONS flow sections of SECTION_SIZE values each (length, diameter, area, annulus)
 HYDRAULIC_SECTIONS = 6  # surface lines, pipe bore, BHA bore, annulus at the BHA, at the pipe in open hole, in casing
 SECTION_SIZE = 4
 P_SIZE = P_SECTIONS + HYDRAULIC_SECTIONS * SECTION_SIZE
@@ -154,6 +162,7 @@ S_PRESSURE = 37         # standpipe pressure p = the losses at Q_bit, Pa
 S_ANNULUS_LOSS = 38     # the annulus' share of them, Pa
 S_SIZE = 39
 AUTODRILLER_NONE, AUTODRILLER_WOB, AUTODRILLER_ROP = 0, 1, 2
+FRICTION_COULOMB, FRICTION_EXPONENTIAL, FRICTION_STRIBECK = 0, 1, 2
 GRAVITY = 9.81          # m/s^2 (ECD)
 
 # --- pipe rows and sample columns --------------------------------------------------------
@@ -555,6 +564,42 @@ def sample_modes(cut_w, cut_t, flat_w, flat_t, weight, depth_of_cut, angular_vel
 
 
 @njit(**STEP)
+def bit_friction(law, static, kinetic, speed, velocity):
+    """The rubbing bit's coefficient mu(Omega) while it slides at Omega > 0: Coulomb mu_k; exponential
+    mu_k + (mu_s - mu_k) exp(-Omega/omega_c); Stribeck mu_k + (mu_s - mu_k) exp(-(Omega/omega_c)^2)."""
+    if law == FRICTION_EXPONENTIAL:
+        return kinetic + (static - kinetic) * math.exp(-speed / velocity)
+    if law == FRICTION_STRIBECK:
+        ratio = speed / velocity
+        return kinetic + (static - kinetic) * math.exp(-ratio * ratio)
+    return kinetic
+
+
+@njit(**STEP)
+def rubbing_step(rubbing, bha, u, phi, omega, stuck, string_torque, z_t, string_force, wall):
+    """One step of a bit that only rubs (a laboratory rig's disc, a stabiliser): it does not advance (V = 0, no
+    rock is cut, d = 0) and carries the string's force W; T_b = r_f mu(Omega) W while it turns. Torsional stick as
+    the RGD bit's: stuck, it holds the string torque up to r_f mu_s W (and the wall's static hold), and slips past
+    it. Returns what ``bit_step`` returns."""
+    radius, law, static, kinetic, velocity = rubbing
+    dt, dt_i, c_t = bha[0], bha[2], bha[3]
+    static_torque, kinetic_torque = wall[0], wall[1]
+    weight = max(0.0, string_force)
+    hold = radius * static * weight
+    if stuck and string_torque <= hold + static_torque:
+        return u, 0.0, phi, 0.0, True, min(string_torque, hold), weight, 0.0, 1.0, 0.0, 0.0
+    # I dOmega/dt = string torque - r_f mu(Omega) W - c_t Omega; the bit never turns backwards
+    torque = radius * bit_friction(law, static, kinetic, omega, velocity) * weight
+    torsion_divisor = 1.0 + dt_i * z_t * 0.5
+    omega_new = (omega + dt_i * (string_torque - z_t * 0.5 * omega - torque - c_t * omega - kinetic_torque)
+                 ) / torsion_divisor
+    stuck = omega_new <= 0.0
+    if stuck:
+        omega_new = 0.0
+    return u, 0.0, phi + omega_new * dt, omega_new, stuck, torque, weight, 0.0, 1.0, 0.5 * (omega + omega_new), 0.0
+
+
+@njit(**STEP)
 def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torque, z_t, string_force, z_a, wall):
     """One step of the rigid BHA and the bit on the rock.
 
@@ -565,7 +610,9 @@ def bit_step(bit, bha, grid, ring, u, v, phi, omega, stuck, omega_o, string_torq
     ``wall`` is the wall's hold on the BHA in a deviated well (``bha_wall``), zeros in a vertical one.
     Returns (U, V, Phi, Omega, stuck, T, W, d, g, Omega_mean, V_mean).
     """
-    blades, cut_w, cut_t, flat_w, flat_t = bit
+    blades, cut_w, cut_t, flat_w, flat_t, rubbing = bit
+    if rubbing[0] > 0.0:  # bit.model: friction, whose radius r_f > 0
+        return rubbing_step(rubbing, bha, u, phi, omega, stuck, string_torque, z_t, string_force, wall)
     dt, dt_m, dt_i, c_t, c_a, rigid, on_wall = bha
     static_torque, kinetic_torque, static_force, kinetic_force = wall
     cells, mask, delta, inv_delta = grid
@@ -800,7 +847,9 @@ def circulation_step(p, flow_setpoint, flow, flow_bit, pressure, annulus_loss, i
 @njit(**JIT)
 def advance(p, s, ring, pipe, steps):
     """``steps`` fixed steps of one member at its current setpoints, the state held in locals."""
-    bit = (p[P_BLADES], p[P_CUT_W], p[P_CUT_T], p[P_FLAT_W], p[P_FLAT_T])
+    rubbing = (p[P_FRICTION_RADIUS] if p[P_RUBBING] != 0.0 else 0.0, int(p[P_FRICTION_LAW]), p[P_STATIC_FRICTION],
+               p[P_KINETIC_FRICTION], p[P_FRICTION_VELOCITY])
+    bit = (p[P_BLADES], p[P_CUT_W], p[P_CUT_T], p[P_FLAT_W], p[P_FLAT_T], rubbing)
     on_wall = p[P_WALL_FRICTION] != 0.0
     bha = (p[P_DT], p[P_DT_M], p[P_DT_I], p[P_C_T], p[P_C_A], p[P_RIGID] != 0.0, on_wall)
     no_wall = (0.0, 0.0, 0.0, 0.0)
@@ -908,8 +957,10 @@ def advance(p, s, ring, pipe, steps):
         if drawworks:
             hook_load = 0.0 if slips else -top_force
     else:
-        # The paper's string: a massless torsional spring C from the surface to a rigid BHA.
+        # The paper's string: a massless torsional spring C from the surface to a rigid BHA, with its own
+        # (Kelvin-Voigt) damping c_i: the torque between top and BHA is C (Phi_top - Phi) + c_i (Omega_top - Omega).
         string_force, string_weight = w_o, p[P_SUBMERGED_WEIGHT]
+        internal = p[P_INTERNAL_DAMPING]
         for _ in range(steps):
             omega_ref, block_v, block_x, v_top = machines_step(omega_o, omega_ref, top_max_change, drawworks, block_v,
                                                                block_x, block_target, block_max_change,
@@ -919,22 +970,22 @@ def advance(p, s, ring, pipe, steps):
             if slips:  # the rotary table holds the top; the drive stands broken out, its brake on
                 omega_top = tau_m = 0.0
             elif pi_drive:
-                # I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi)
+                # I_TD dOmega_top/dt = tau_m - C (Phi_top - Phi) - c_i (Omega_top - Omega)
                 tau_m, integral, previous, slow, band = drive_step(drive, dt, omega_ref, omega_top, (
                     command, feedback_gain, correction_limit, inertia_per_step, highpass_decay, lowpass_decay, tau_m,
                     integral, previous, slow, band, torque_setpoint))
-                omega_top += drive[4] * (tau_m - stiffness * twist)
+                omega_top += drive[4] * (tau_m - stiffness * twist - internal * (omega_top - omega))
             else:
                 omega_top = omega_ref
             u, v, phi, omega, stuck, t, w, d, g, _, _ = bit_step(
-                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_ref, stiffness * twist, 0.0, string_force, 0.0,
-                no_wall)
+                bit, bha, grid, ring, u, v, phi, omega, stuck, omega_ref,
+                stiffness * twist + internal * (omega_top - omega), 0.0, string_force, 0.0, no_wall)
             # d(Phi_top - Phi)/dt = Omega_top - Omega
             twist += (omega_top - omega) * dt
             if drawworks:  # de/dt = V - v_top: the spring stretches as the bit goes down faster than the top
                 stretch += (v - v_top) * dt
             step += 1
-        surface_torque = stiffness * twist
+        surface_torque = stiffness * twist + internal * (omega_top - omega)
         hook_velocity = v_top if drawworks else v  # the lumped string is otherwise axially rigid
         if drawworks:
             hook_load = 0.0 if slips else axial_stiffness * stretch
@@ -1103,6 +1154,16 @@ def ensemble_statistics(P, S, RING, PIPE, samples, start, done, stats):
                 row[STAT_DEPTH_OF_CUT] += s[S_DEPTH_OF_CUT]
                 row[STAT_POWER] += s[S_WEIGHT] * s[S_V] + s[S_TORQUE] * omega
                 row[STAT_COUNT] += 1.0
+
+
+@njit(parallel=True, nogil=True, **JIT)
+def ensemble_samples(P, S, RING, PIPE, M, WINDOW, QUEUES, surface_speed, applied_weight, OUT, no_profiles):
+    """Every member (rows of the stacked arrays) through the same per-sample setpoints in parallel, each sample
+    of member m into OUT[m] exactly as ``run_samples`` makes a single run's: the fit's candidates, one
+    generation a call."""
+    for member in prange(P.shape[0]):
+        run_samples(P[member], S[member], RING[member], PIPE[member], M[member], WINDOW[member], QUEUES[member],
+                    surface_speed, applied_weight, OUT[member], 0, no_profiles)
 
 
 def new_statistics(members: int) -> np.ndarray:

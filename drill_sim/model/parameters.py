@@ -122,6 +122,18 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("bit.wear_flat_length_per_blade", 1.2e-3, "m", "wear-flat (chamfer) length per blade l_n", 0.0, 0.05),
     _p("bit.geometry_factor", 1.0, "", "bit geometry number gamma (1 to 4/3 for a flat bit)", 1.0, 4.0 / 3.0),
     _p("bit.force_ratio", 0.6, "", "ratio zeta of vertical to horizontal cutting force", 0.01, 5.0),
+    _p("bit.model", "rgd", "", "rgd: the PDC bit cutting rock (SPE 77616); friction: a bit, a laboratory rig's disc or "
+       "a stabiliser that only rubs, T_b = bit.friction_radius * mu(Omega) * W, no advance (docs/validation.md)",
+       choices=("rgd", "friction")),
+    _p("bit.friction_radius", 0.0, "m", "effective radius r_f of the rubbing bit's friction; 0 = 2/3 bit.radius (a "
+       "flat face under even pressure)", 0.0, 1.0),
+    _p("bit.friction_law", "exponential", "", "mu(Omega) of the rubbing bit while it turns: coulomb (mu_k), "
+       "exponential (mu_k + (mu_s - mu_k) exp(-Omega/omega_c)) or stribeck (... exp(-(Omega/omega_c)^2))",
+       choices=("coulomb", "exponential", "stribeck")),
+    _p("bit.static_friction", 0.5, "", "mu_s of the rubbing bit: it sticks while the torque is within r_f mu_s W",
+       0.0, 5.0),
+    _p("bit.kinetic_friction", 0.3, "", "mu_k of the rubbing bit, approached as it turns faster", 0.0, 5.0),
+    _p("bit.friction_velocity", 1.0, "rad/s", "omega_c of the rubbing bit's friction law", 1e-6, 1e4),
     _p("rock.intrinsic_specific_energy", 60e6, "Pa", "intrinsic specific energy epsilon of the rock",
        1e6, 1e10, runtime=True),
     _p("rock.contact_stress", 60e6, "Pa", "contact stress sigma under the wear flats", 0.0, 1e10, runtime=True),
@@ -144,6 +156,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _p("string.torsional_damping", 0.0, "N*m*s/rad", "viscous torque -c_t*Omega on the BHA; 0 = the paper's model",
        0.0, 1e9),
     _p("string.axial_damping", 0.0, "N*s/m", "viscous force -c_a*V on the BHA; 0 = the paper's model", 0.0, 1e9),
+    _p("string.internal_damping", 0.0, "N*m*s/rad", "the lumped spring's own (Kelvin-Voigt) damping c_i: a torque "
+       "c_i*(Omega_top - Omega) between the top and the BHA, as a shaft in air loses energy; 0 = the paper's model",
+       0.0, 1e9),
     _p("string.model", "lumped", "", "lumped: the paper's massless torsional spring; distributed: torsional and "
        "axial waves in the drill pipe (docs/distributed.md)", choices=("lumped", "distributed")),
     _p("string.youngs_modulus", 207e9, "Pa", "steel Young's modulus E (axial waves of the distributed string)",
@@ -353,6 +368,12 @@ def check_consistency(params: Mapping[str, Value]) -> None:
             if params[name] != 0:
                 raise ParameterError(name, "describes the lumped spring; the distributed string takes it from the "
                                            "pipe geometry (set it to 0 or use string.model: lumped)")
+    if params["string.model"] == "distributed" and params["string.internal_damping"] != 0:
+        raise ParameterError("string.internal_damping", "is the lumped spring's own damping; the distributed pipe's "
+                                                        "is string.pipe_torsional_damping")
+    if params["bit.kinetic_friction"] > params["bit.static_friction"]:
+        raise ParameterError("bit.kinetic_friction", f"must not exceed bit.static_friction "
+                                                     f"({params['bit.static_friction']:g})")
     survey = tuple(params[f"wellbore.survey_{part}"] for part in ("md", "inclination", "azimuth"))
     problem = survey_problem(*survey)  # type: ignore[arg-type]
     if problem is not None:

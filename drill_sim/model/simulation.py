@@ -215,6 +215,11 @@ class Simulation:
                               for i, n in enumerate(numbers)]
         return out.copy()
 
+    def run_setpoints(self, speeds: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """One sample per entry of the setpoint arrays (surface speed in rad/s, applied weight in N) as the
+        kernel's rows: a drive given sample by sample (``drill_sim fit``), not logged as setpoints."""
+        return self._block(np.ascontiguousarray(speeds, dtype=float), np.ascontiguousarray(weights, dtype=float))
+
     def run_rows(self, samples: int, scenario: Scenario | None = None) -> np.ndarray:
         """``samples`` output samples as the kernel's rows (a float per field of SAMPLE_DTYPE, in its order):
         what the node publishes a tick at a time, without the cast to records (``samples_from_rows``), which was

@@ -32,7 +32,7 @@ from .lumped import (
     drillstring_from,
     steady_state,
 )
-from .parameters import Value
+from .parameters import SPECS, Value
 from .rig import (
     AUTODRILLER_MODES,
     M3_S_PER_L_MIN,
@@ -55,6 +55,9 @@ from .wellbore import (
     wall_friction_at,
     well_path_from,
 )
+
+FRICTION_LAWS = SPECS["bit.friction_law"].choices  # in the order of kernel.FRICTION_*
+assert FRICTION_LAWS.index("stribeck") == k.FRICTION_STRIBECK
 
 MODE_NAMES = ("cutting", "stick", "contact_lost", "off_bottom")
 
@@ -159,6 +162,7 @@ class Stepper:
         string, dt, drive, grid = self.string, self.dt, self.top_drive, self.pipe_grid
         p[k.P_DT], p[k.P_DT_M], p[k.P_DT_I] = dt, dt / string.bha_mass, dt / string.bha_inertia
         p[k.P_C_T], p[k.P_C_A] = string.torsional_damping, string.axial_damping
+        p[k.P_INTERNAL_DAMPING] = float(self.params["string.internal_damping"])
         p[k.P_CELLS], p[k.P_DELTA], p[k.P_INV_DELTA] = self.cells, self.delta, 1.0 / self.delta
         p[k.P_RING_MASK] = ring_length(self.cells + 1) - 1
         p[k.P_RIGID] = 1.0 if self.rigid_torsion else 0.0
@@ -325,10 +329,33 @@ class Stepper:
         self.s[k.S_TORQUE_SETPOINT] = torque
 
     def _write_bit_constants(self, p: np.ndarray) -> None:
-        bit = self.bit
+        bit, params = self.bit, self.params
         p[k.P_BLADES] = bit.blades
         p[k.P_CUT_W], p[k.P_CUT_T] = bit.cutting_weight_per_depth, bit.cutting_torque_per_depth
         p[k.P_FLAT_W], p[k.P_FLAT_T] = bit.friction_weight, bit.friction_torque
+        p[k.P_RUBBING] = 1.0 if self.rubbing else 0.0
+        p[k.P_FRICTION_RADIUS] = self.friction_radius
+        p[k.P_FRICTION_LAW] = FRICTION_LAWS.index(str(params["bit.friction_law"]))
+        p[k.P_STATIC_FRICTION] = float(params["bit.static_friction"])
+        p[k.P_KINETIC_FRICTION] = float(params["bit.kinetic_friction"])
+        p[k.P_FRICTION_VELOCITY] = float(params["bit.friction_velocity"])
+
+    @property
+    def rubbing(self) -> bool:
+        """Whether the bit only rubs (bit.model: friction)."""
+        return self.params["bit.model"] == "friction"
+
+    @property
+    def friction_radius(self) -> float:
+        """r_f of the rubbing bit: as given, or 2/3 of the bit's radius (a flat face under even pressure)."""
+        return float(self.params["bit.friction_radius"]) or 2.0 * self.bit.bit_radius / 3.0
+
+    def rubbing_torque(self, weight: float, speed: float) -> float:
+        """The rubbing bit's torque turning at ``speed`` under ``weight`` (its steady state), from the kernel's law."""
+        law = FRICTION_LAWS.index(str(self.params["bit.friction_law"]))
+        return self.friction_radius * weight * k.bit_friction(law, float(self.params["bit.static_friction"]),
+                                                              float(self.params["bit.kinetic_friction"]), speed,
+                                                              float(self.params["bit.friction_velocity"]))
 
     # --- setpoints and runtime parameters -------------------------------------------------
     def set_surface_rpm(self, rpm: float) -> None:
@@ -409,6 +436,16 @@ class Stepper:
             s[k.S_OMEGA_TOP] = 0.0 if self.top_drive is not None else speed
             s[k.S_STUCK] = 1.0
             steady_torque = steady_rate = pipe_speed = 0.0
+        elif self.rubbing:  # turning at the setpoint, the spring holding the friction torque; nothing is cut
+            torque = self.rubbing_torque(weight, speed)
+            s[k.S_OMEGA] = speed * (1.0 + float(self.params["sim.perturbation"]))
+            s[k.S_TWIST] = torque / self.string.torsional_stiffness
+            s[k.S_OMEGA_TOP] = speed
+            if self.top_drive is not None:
+                s[k.S_INTEGRAL], s[k.S_TAU_M] = torque / self.top_drive.ki, torque
+            s[k.S_STUCK] = 1.0 if speed <= 0.0 else 0.0
+            s[k.S_TORQUE], s[k.S_WEIGHT], s[k.S_CONTACT] = torque, weight, 1.0
+            steady_torque, steady_rate, pipe_speed = torque, 0.0, speed
         else:
             steady = steady_state(self.bit, weight, speed)
             helix_pitch = steady.rate_of_penetration / speed if speed > 0 else 0.0

@@ -68,8 +68,9 @@ def _add_params_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override one parameter, e.g. --set surface.rpm=120 (repeatable)")
 
 
-MAP_HELP = ("which column of the log is which channel, where its names are not known: MNEMONIC=COLUMN, e.g. "
-            "SRPM='Rotary RPM' or TIME='Date Time' (repeatable)")
+MAP_HELP = ("which column of the log is which channel, where its names are not known: CHANNEL=COLUMN, the channel "
+            "a topic name or a mnemonic, e.g. surface/rpm='Rotary RPM', SRPM='Rotary RPM' or TIME='Date Time' "
+            "(repeatable)")
 
 
 def params_of(args: argparse.Namespace) -> dict:
@@ -720,6 +721,27 @@ def cmd_summary(args: argparse.Namespace) -> None:
         print(sensed)
 
 
+def cmd_fit(args: argparse.Namespace) -> None:
+    from drill_sim.tools.fit import run_fit
+
+    params = params_of(args)
+    if not args.match:
+        raise UsageError("--match: give the channels the fit compares, e.g. --match bit/rpm,surface/torque")
+    report = run_fit(args.log, params, args.free, args.drive, args.match, args.window, args.validate,
+                     column_map(args.map), args.seed, Path(args.output),
+                     lambda: say_if_compiling(kernel.ensemble_samples))
+    for name, parameter in report["parameters"].items():
+        sigma = "not identifiable" if not parameter["identifiable"] else (
+            f"+- {parameter['uncertainty']:.3g}" if parameter["uncertainty"] is not None else "")
+        print(f"{name} = {parameter['value']:.6g} {sigma}{' (at a bound)' if parameter['at_bound'] else ''}")
+    for window in report["windows"]:
+        flag = "" if window["explained"] else "  NOT EXPLAINED"
+        print(f"{window['kind']} {window['window'][0]:g}:{window['window'][1]:g} s: NRMSE {window['nrmse']:.4f} "
+              f"(base {window['base_nrmse']:.4f}){flag}")
+    print(f"{report['evaluations']} evaluations in {report['seconds']:.1f} s; {args.output}/fitted.yaml, report.md, "
+          "report.json, fit.png")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="drill_sim", description="drill_sim offline tools (RGD drilling model)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -738,6 +760,24 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("-o", "--output", required=True, metavar="BAG", help="bag directory to create")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.set_defaults(func=cmd_simulate)
+
+    fitting = sub.add_parser("fit", help="the parameters with which the model reproduces a measured log, and how "
+                                         "well (docs/fit.md)")
+    fitting.add_argument("log", metavar="LOG", help="a CSV or LAS time log, read as drill_sim import reads it")
+    _add_params_arguments(fitting)
+    fitting.add_argument("--free", action="append", default=[], required=True, metavar="NAME=LO:HI[,...]",
+                         help="a numeric parameter to fit and its bounds (repeatable)")
+    fitting.add_argument("--drive", metavar="CH[,CH...]", help="the channels that drive the model (default "
+                                                               "surface/rpm and surface/hook_load or surface/wob)")
+    fitting.add_argument("--match", metavar="CH[,CH...]", default="", help="the channels the cost compares: "
+                         "surface/rpm, surface/torque, surface/hook_load, surface/wob, bit/rpm, bit/torque, bit/weight")
+    fitting.add_argument("--window", required=True, metavar="T0:T1", help="the fit window, s of the log")
+    fitting.add_argument("--validate", action="append", default=[], metavar="T0:T1",
+                         help="a window to validate on (repeatable)")
+    fitting.add_argument("--map", action="append", default=[], metavar="CHANNEL=COLUMN", help=MAP_HELP)
+    fitting.add_argument("--seed", type=int, default=0, help="the search's seed: the same seed, the same fit")
+    fitting.add_argument("-o", "--output", required=True, metavar="DIR", help="directory for the fit's files")
+    fitting.set_defaults(func=cmd_fit)
 
     export = sub.add_parser("export", help="a bag's samples as CSV (name [unit] header, UTC times) or LAS 2.0")
     export.add_argument("bag", help="bag from simulate, the node, drill_sim_record or drill_sim import")
