@@ -19,7 +19,8 @@ ROOT = Path(__file__).resolve().parent.parent
 LAB = {"bit.model": "friction", "bit.friction_radius": 0.05, "bit.friction_law": "exponential",
        "bit.static_friction": 0.5, "bit.kinetic_friction": 0.25, "bit.friction_velocity": 3.0,
        "string.inertia": 0.002, "string.torsional_stiffness": 1.5, "string.internal_damping": 0.001,
-       "surface.rpm": 60.0, "surface.wob": 100.0, "sim.publish_rate": 1000.0, "sim.initial_state": "rest"}
+       "surface.rpm": 60.0, "surface.wob": 100.0, "sim.publish_rate": 1000.0, "sim.initial_state": "rest",
+       "sim.time_step": 1e-4}
 FREE = [("string.inertia", 1e-3, 5e-3), ("string.torsional_stiffness", 0.5, 3.0), ("bit.static_friction", 0.3, 0.9),
         ("bit.kinetic_friction", 0.1, 0.3), ("string.internal_damping", 2e-4, 5e-3),
         ("bit.friction_velocity", 1.0, 10.0)]

@@ -22,6 +22,7 @@ LAB = {  # a laboratory rig: a shaft (inertia, stiffness, its own damping) on a 
     "bit.static_friction": 0.5, "bit.kinetic_friction": 0.25, "bit.friction_velocity": 3.0,
     "string.inertia": 0.002, "string.torsional_stiffness": 1.5, "string.internal_damping": 0.001,
     "surface.rpm": 60.0, "surface.wob": 100.0, "sim.publish_rate": 1000.0, "sim.initial_state": "rest",
+    "sim.time_step": 1e-4,
 }
 LAB_DRIVE = "- {t: 0, rpm: 60, wob: 100}\n- {t: 1.0, rpm: 40, ramp: 1.0}\n- {t: 2.5, rpm: 70, ramp: 0.5}\n"
 LAB_FREE = {"string.inertia": (1e-3, 5e-3), "string.torsional_stiffness": (0.5, 3.0),
@@ -46,13 +47,36 @@ def params_file(path, values: dict) -> str:
     return str(path)
 
 
+DRIVE_COLUMNS = ("surface_rpm [rpm]", "hook_load [N]")
+
+
 def made_log(tmp_path, name: str, params: list[str], drive: str, duration: float) -> str:
-    """A log drill_sim makes: simulate the scenario, export the bag as CSV."""
+    """A log drill_sim makes: simulate the scenario, export the bag as CSV, and date it as a rig's log is dated.
+    The export's row k holds the state at its time, the end of sample k, and the setpoints held through sample k,
+    since its start. A log's row holds what was measured at its time, the state there and the drive from there on:
+    so row k of the log is the time k dt, the state of the export's row k - 1 (row 0: the start, the export's
+    first state) and the drive of its row k. Driven by it from its time 0, the model then sees exactly the
+    scenario's setpoints from the very initial state, and each of its samples meets the log's row of its time."""
     scenario = tmp_path / f"{name}.yaml"
     scenario.write_text(drive)
     bag = tmp_path / f"{name}_bag"
     run("simulate", *params, "--scenario", str(scenario), "--duration", str(duration), "-o", str(bag), "--quiet")
-    run("export", str(bag), "-o", str(tmp_path / f"{name}.csv"))
+    exported = tmp_path / f"{name}_export.csv"
+    run("export", str(bag), "-o", str(exported))
+    with open(exported) as source:
+        header, *rows = list(csv.reader(source))
+    time, utc = header.index("sim_time [s]"), header.index("time_utc")
+    drives = [header.index(column) for column in DRIVE_COLUMNS]
+    interval = float(rows[1][time]) - float(rows[0][time])
+    dated = []
+    for k in range(len(rows)):
+        row = list(rows[max(0, k - 1)])
+        row[time] = repr(round(k * interval, 9))
+        for column in drives:
+            row[column] = rows[k][column]
+        dated.append([cell for index, cell in enumerate(row) if index != utc])
+    with open(tmp_path / f"{name}.csv", "w", newline="") as target:
+        csv.writer(target).writerows([[cell for index, cell in enumerate(header) if index != utc], *dated])
     return str(tmp_path / f"{name}.csv")
 
 
@@ -163,21 +187,22 @@ def test_f1_the_default_strings_rock_and_stiffness_are_recovered_and_an_idle_par
 
 def test_f1_with_a_rigs_sensor_noise_within_10_percent(tmp_path):
     """The typical land rig's sensors: the surface torque as its drive reads it (10 Hz, 300 N m of noise, 10 N m
-    steps, lag and delay), mapped onto surface/torque, and the bit's rpm from a downhole recorder with 1 rpm of
-    noise: each parameter within 10 %."""
+    steps, lag and delay), mapped onto surface/torque, and the bit's rpm and weight from a downhole recorder with
+    1 rpm and 500 N of noise: each parameter within 10 %."""
     log = made_log(tmp_path, "noisy", ["--params", str(config("default.yaml")), "--params",
                                        str(config("sensors/typical_land_rig.yaml"))], RGD_DRIVE, 24.0)
     with open(log) as source:
         rows = list(csv.reader(source))
-    column = rows[0].index("bit_rpm [rpm]")
     rng = np.random.default_rng(11)
-    for row in rows[1:]:
-        row[column] = repr(float(row[column]) + rng.normal(0.0, 1.0))
+    for name, noise in (("bit_rpm [rpm]", 1.0), ("wob [N]", 500.0)):
+        column = rows[0].index(name)
+        for row in rows[1:]:
+            row[column] = repr(float(row[column]) + rng.normal(0.0, noise))
     with open(log, "w", newline="") as target:
         csv.writer(target).writerows(rows)
     base = params_file(tmp_path / "base.yaml", off(RGD_TRUTH, 1.3))
     report, _ = fit(tmp_path, log, ["--params", str(config("default.yaml")), "--params", base], RGD_FREE,
-                    "bit/rpm,surface/torque", "0:16", "--map", "surface/torque=measured_surface_torque")
+                    "bit/rpm,surface/torque,bit/weight", "0:16", "--map", "surface/torque=measured_surface_torque")
     assert all(error < 0.10 for error in errors(report, RGD_TRUTH).values()), errors(report, RGD_TRUTH)
 
 
@@ -188,7 +213,7 @@ def test_f2_a_window_after_the_rock_changed_is_flagged_and_the_fit_beats_the_bas
     log = made_log(tmp_path, "changed", ["--params", str(config("default.yaml"))], drive, 24.0)
     base = params_file(tmp_path / "base.yaml", off(RGD_TRUTH, 0.7))
     report, result = fit(tmp_path, log, ["--params", str(config("default.yaml")), "--params", base], RGD_FREE,
-                         "bit/rpm,surface/torque", "0:12", "--validate", "12:18", "--validate", "19:24")
+                         "bit/rpm,surface/torque,bit/weight", "0:12", "--validate", "12:18", "--validate", "19:24")
     flags = {tuple(w["window"]): (w["explained"], w["beats_base"]) for w in report["windows"] if w["kind"] ==
              "validate"}
     assert flags == {(12.0, 18.0): (True, True), (19.0, 24.0): (False, True)}, flags

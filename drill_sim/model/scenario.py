@@ -1,6 +1,8 @@
 """Timed setpoint schedules (docs/tools.md) and the setpoint limits of README.md."""
 from __future__ import annotations
 
+import bisect
+
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -113,33 +115,47 @@ def speed_held(entries: Sequence[ScenarioEntry]) -> list[ScenarioEntry]:
 
 
 class _Ramp:
-    """One setpoint as a piecewise-linear function of time, each entry ramping from where it was."""
+    """One setpoint as a piecewise-linear function of time, each entry ramping from where it was. Entries come in
+    time order (``Scenario`` sorts them): a rig's log gives one a row, so building and reading are O(log n) an
+    entry and O(log n) a time, not a pass over every entry."""
 
     def __init__(self, initial: float) -> None:
         self.times: list[float] = []
         self.segments: list[tuple[float, float, float, float]] = []  # start, end, from, to
         self.initial = initial
+        self._arrays: tuple[np.ndarray, np.ndarray] | None = None  # times and segments as arrays, once read
 
     def add(self, time: float, ramp: float, target: float) -> None:
         start_value = self(time)
         self.times.append(time)
         self.segments.append((time, time + ramp, start_value, target))
+        self._arrays = None
 
     def __call__(self, time: float) -> float:
-        return float(self.values(np.array([time]))[0])
+        number = bisect.bisect_right(self.times, time) - 1
+        if number < 0:
+            return float(self.initial)
+        start, end, value_from, value_to = self.segments[number]
+        if time >= end:
+            return float(value_to)
+        return float(value_from + (value_to - value_from) * (time - start) / (end - start))
 
     def values(self, times: np.ndarray) -> np.ndarray:
         """The setpoint at each of ``times`` (s)."""
         times = np.asarray(times, dtype=float)
-        index = np.searchsorted(np.array(self.times), times, side="right") - 1
-        out = np.full(len(times), self.initial)
-        for number, (start, end, value_from, value_to) in enumerate(self.segments):
-            inside = index == number
-            if not inside.any():
-                continue
-            t = times[inside]
-            ramped = value_from + (value_to - value_from) * (t - start) / (end - start) if end > start else t * 0.0
-            out[inside] = np.where(t >= end, value_to, ramped)
+        out = np.full(len(times), self.initial, dtype=float)
+        if not self.segments:
+            return out
+        if self._arrays is None:
+            self._arrays = np.array(self.times), np.array(self.segments)
+        starts, segments = self._arrays
+        index = np.searchsorted(starts, times, side="right") - 1
+        inside = index >= 0
+        t = times[inside]
+        start, end, value_from, value_to = segments[index[inside]].T
+        with np.errstate(divide="ignore", invalid="ignore"):  # a step (end = start) is its target at once
+            ramped = value_from + (value_to - value_from) * (t - start) / (end - start)
+        out[inside] = np.where(t >= end, value_to, ramped)
         return out
 
 

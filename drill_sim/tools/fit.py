@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -33,12 +34,15 @@ CHANNELS = {channel: (log_field, log_field) for channel, log_field in TOPIC_FIEL
 DRIVES = {channel: TOPIC_FIELDS[channel] for channel in ("surface/rpm", "surface/hook_load", "surface/wob",
                                                          "bit/weight")}
 RPM_CHANNELS = ("surface/rpm", "bit/rpm")  # reported in rev/min; the rest in SI
+TORSIONAL = (*RPM_CHANNELS, "surface/torque", "bit/torque")  # the channels whose dominant frequency the cost compares
 SENTINEL = -999.0  # a value at or below this (-9999, -999.25) is a logger's "missing"
 SPIKE_WINDOW = 11  # samples of the running median a spike is judged against
 SPIKE_THRESHOLD = 8.0  # robust standard deviations (1.4826 MAD of the residual from the running median), or
 # thousandths of the signal's 1-99 % range where that is more
 STICK_RPM = 1.0  # rev/min: a bit turning slower than this counts as stuck
 EXPLAINED_MARGIN = 0.05  # a validation window whose distribution error is above this and 3x the fit window's is flagged
+RESTARTS = 2  # global searches from different first generations; the one with the lowest cost goes on
+REFINE_BOX = 0.1  # of each parameter's [0, 1] box: the second search's half-width around the first's best
 FLAT = 1e-3  # a free parameter whose +-5 % changes the cost by less than this fraction of it is not identifiable
 
 
@@ -148,7 +152,9 @@ def clean(values: np.ndarray) -> Cleaned:
     finite = np.where(missing, np.nan, values)
     padded = np.pad(finite, SPIKE_WINDOW // 2, mode="edge")
     windows = np.lib.stride_tricks.sliding_window_view(padded, SPIKE_WINDOW)
-    median = np.nanmedian(windows, axis=1) if np.isfinite(finite).any() else np.zeros_like(values)
+    with warnings.catch_warnings():  # a channel read out slower than the log's rows has windows of NaN alone
+        warnings.simplefilter("ignore", RuntimeWarning)
+        median = np.nanmedian(windows, axis=1) if np.isfinite(finite).any() else np.zeros_like(values)
     residual = finite - median
     if np.isfinite(residual).any():
         spread = 1.4826 * float(np.nanmedian(np.abs(residual - np.nanmedian(residual))))
@@ -289,8 +295,8 @@ class Problem:
 
     def residuals(self, simulated: np.ndarray, pointwise: bool = True) -> np.ndarray:
         """One candidate's residual vector. Per matched channel, over the fit window: its distribution's errors
-        over the measured range (mean, 5th and 95th percentiles, standard deviation) and its dominant frequency's
-        relative error, which compare a chaotic stick-slip signal whatever its phase; with ``pointwise``, then the
+        over the measured range (mean, 5th and 95th percentiles, standard deviation) and, for the speeds and torques,
+        its dominant frequency's relative error, which compare a chaotic stick-slip signal whatever its phase; with ``pointwise``, then the
         errors sample by sample over the range and sqrt(N) (their sum of squares is NRMSE^2)."""
         parts = []
         for k, channel in enumerate(self.match):
@@ -304,7 +310,8 @@ class Problem:
             f_m, f_s = dominant_frequency(m, interval), dominant_frequency(s, interval)
             parts.append(np.array([s.mean() - m.mean(), np.percentile(s, 5) - np.percentile(m, 5),
                                    np.percentile(s, 95) - np.percentile(m, 95), s.std() - m.std()]) / span)
-            parts.append(np.array([(f_s - f_m) / max(f_m, 1.0 / (at[-1] - at[0]))]))
+            if channel in TORSIONAL:  # the stick-slip's frequency; a weight's peak jumps between axial modes
+                parts.append(np.array([(f_s - f_m) / max(f_m, 1.0 / (at[-1] - at[0]))]))
             if pointwise:
                 parts.append((s - m) / (span * math.sqrt(len(m))))
         vector = np.concatenate(parts)
@@ -355,10 +362,10 @@ class FitResult:
 
 
 def fit(problem: Problem, seed: int) -> FitResult:
-    """Differential evolution over the free parameters' [0, 1] box (the base's values among the first
-    generation) on the distributions alone, whose cost is smooth enough for a global search; then least squares
-    from the best on the whole cost, pointwise errors included, which is sharp near the optimum and rough away
-    from it. Each generation, and each Jacobian, is one ensemble call."""
+    """Differential evolution over the free parameters' [0, 1] box (RESTARTS times, the base's values among each
+    first generation) on the distributions alone, whose cost is smooth enough for a global search; a second one on the
+    whole cost, pointwise errors included (sharp near the optimum, rough away from it), within +-REFINE_BOX of the
+    first's best; then least squares from there. Each generation, and each Jacobian, is one ensemble call."""
     from scipy.optimize import differential_evolution, least_squares
 
     started = time.monotonic()
@@ -370,13 +377,28 @@ def fit(problem: Problem, seed: int) -> FitResult:
         return problem.costs(x.T, pointwise=False)
 
     rng = np.random.default_rng(seed)
-    initial = rng.random((max(15, 10 * n), n))
-    initial[0] = start
-    result = differential_evolution(vectorized, [(0.0, 1.0)] * n, init=initial, maxiter=80, tol=1e-8,
-                                    seed=seed, vectorized=True, updating="deferred", polish=False,
-                                    mutation=(0.5, 1.0), recombination=0.9)
+    firsts = []
+    for restart in range(RESTARTS):  # a global search can settle in a wrong basin: the better of two
+        initial = rng.random((max(20, 15 * n), n))
+        initial[0] = start
+        firsts.append(differential_evolution(vectorized, [(0.0, 1.0)] * n, init=initial, maxiter=60, tol=1e-8,
+                                             strategy="rand1bin", seed=seed + 7919 * restart, vectorized=True,
+                                             updating="deferred", polish=False, mutation=(0.5, 1.0),
+                                             recombination=0.9))
+    result = min(firsts, key=lambda first: first.fun)
+    # then the whole cost in a box around it, where the pointwise errors' roughness is within reach of a search
     best = np.array(result.x)
-    best_cost = float(problem.costs(best[None, :])[0])
+    low, high = np.clip(best - REFINE_BOX, 0.0, 1.0), np.clip(best + REFINE_BOX, 0.0, 1.0)
+    near = low + (high - low) * rng.random((max(10, 6 * n), n))
+    near[0] = best
+
+    def whole(x: np.ndarray) -> np.ndarray:
+        return problem.costs(x.T)
+
+    refined = differential_evolution(whole, list(zip(low, high)), init=near, maxiter=40, tol=1e-8, seed=seed,
+                                     vectorized=True, updating="deferred", polish=False, mutation=(0.5, 1.0),
+                                     recombination=0.9)
+    best, best_cost = np.array(refined.x), float(refined.fun)
     step = 1e-3
 
     def residual(x: np.ndarray) -> np.ndarray:
@@ -523,8 +545,8 @@ def run_fit(log_path: str, params: dict[str, Value], free_text: Sequence[str], d
 
 COST_TEXT = ("sum over the matched channels, on the fit window, of NRMSE^2 (RMS error of the simulation read at "
              "the log's good samples, over the measured range) plus the squared errors of the mean, the 5th and "
-             "95th percentiles and the standard deviation, each over the range, and of the dominant frequency, "
-             "relative. The distribution and frequency terms compare a stick-slip signal whose phase has drifted "
+             "95th percentiles and the standard deviation, each over the range, and (speeds and torques) of the dominant "
+             "frequency, relative. The distribution and frequency terms compare a stick-slip signal whose phase has drifted "
              "over a long window, where pointwise errors alone are rough and would favour a model that does not "
              "oscillate: the global search (differential evolution) minimises them alone, the local one (least "
              "squares) the whole cost from its best. Missing samples (NaN, values at or below -999) and spikes (more than 8 robust "
