@@ -182,8 +182,12 @@ class Measured:
     channels: dict[str, Cleaned]
 
     def drive_log(self) -> RigLog:
-        """The log with its drive channels repaired, for the drive."""
-        return replace(self.log, channels={name: c.values for name, c in self.channels.items()})
+        """The log with its channels repaired, for the drive; a speed below 0 (a top drive's encoder reads a
+        little backwards at rest) as 0, which a setpoint cannot go below."""
+        channels = {name: c.values for name, c in self.channels.items()}
+        if "surface_speed" in channels:
+            channels["surface_speed"] = np.maximum(channels["surface_speed"], 0.0)
+        return replace(self.log, channels=channels)
 
 
 # --- figures of a window --------------------------------------------------------------------------------
@@ -506,6 +510,8 @@ def run_fit(log_path: str, params: dict[str, Value], free_text: Sequence[str], d
               "cost_definition": COST_TEXT,
               "cleaning": {name: {"missing": c.missing, "spikes": c.spikes} for name, c in measured.channels.items()
                            if c.missing or c.spikes},
+              "drive_below_zero": int(np.sum(measured.channels["surface_speed"].values < 0.0))
+              if "surface_speed" in measured.channels and "surface/rpm" in drives else 0,
               "parameters": {f.name: {"value": result.values[f.name], "low": f.low, "high": f.high,
                                       "start": float(params[f.name]),
                                       "uncertainty": result.uncertainty[f.name],
@@ -563,6 +569,9 @@ def report_markdown(report: dict) -> str:
     if report["cleaning"]:
         lines += ["Samples left out: " + "; ".join(f"{name}: {c['missing']} missing, {c['spikes']} spikes"
                                                    for name, c in report["cleaning"].items()), ""]
+    if report["drive_below_zero"]:
+        lines += [f"The drive's surface rpm read below 0 in {report['drive_below_zero']} samples: driven at 0 there.",
+                  ""]
     lines += ["| parameter | value | uncertainty | bounds | start | identifiable | at a bound |", "|---|---|---|---|---|---|---|"]
     for name, p in report["parameters"].items():
         sigma = "not identifiable (flat profile)" if not p["identifiable"] else f"{p['uncertainty']:.3g}" \
