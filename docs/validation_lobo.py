@@ -35,8 +35,8 @@ BASE = """/**:
     surface: {rpm: 100.0, wob: 550.0}
     sim: {publish_rate: 1000.0, time_step: 1.0e-4, initial_state: steady}
 """
-FREE = ("string.inertia=1e-3:0.05,string.torsional_stiffness=0.2:20,string.internal_damping=1e-4:0.5,"
-        "bit.static_friction=0.1:1.5,bit.kinetic_friction=0.05:1.0,bit.friction_velocity=0.1:30")
+FREE = ("string.inertia=2e-4:0.05,string.torsional_stiffness=0.2:20,string.internal_damping=1e-4:0.5,"
+        "bit.static_friction=0.1:1.5,bit.kinetic_friction=0.01:1.0,bit.friction_velocity=0.1:30")
 FIT = (34.5, 42.0, "37:41")          # the excerpt, and the fit window (the authors' calibration window)
 VALIDATIONS = ((7.0, 12.0, (9.0, 12.0)), (28.0, 33.0, (30.0, 33.0)), (49.0, 54.0, (51.0, 54.0)))
 MATCH = ("bit/rpm", "bit/torque")

@@ -119,6 +119,24 @@ def test_f1_a_laboratory_rigs_inertia_stiffness_and_friction_are_recovered_noise
         tmp_path / "out" / "report.md").read_text()
 
 
+def test_f1_the_laboratory_rig_with_its_sensors_noise_within_10_percent(lab, tmp_path):
+    """The laboratory rig's log with its sensors' noise (2 rpm on the bit's speed, 0.03 N m on the torque, about
+    1 % of their ranges, a rig's figures): each parameter within 10 %."""
+    _, log, base, truth, _ = lab
+    with open(log) as source:
+        header, *rows = list(csv.reader(source))
+    rng = np.random.default_rng(5)
+    for name, noise in (("bit_rpm [rpm]", 2.0), ("surface_torque [N.m]", 0.03)):
+        column = header.index(name)
+        for row in rows:
+            row[column] = repr(float(row[column]) + rng.normal(0.0, noise))
+    noisy = tmp_path / "noisy_lab.csv"
+    with open(noisy, "w", newline="") as target:
+        csv.writer(target).writerows([header, *rows])
+    report, _ = fit(tmp_path, str(noisy), ["--params", base], LAB_FREE, "bit/rpm,surface/torque", "0:3")
+    assert all(error < 0.10 for error in errors(report, truth).values()), errors(report, truth)
+
+
 def test_f4_the_same_seed_gives_the_same_fitted_yaml(lab):
     tmp_path, log, base, truth, report = lab
     fit(tmp_path, log, ["--params", base], LAB_FREE, "bit/rpm,surface/torque", "0:3", "--validate", "3:4",

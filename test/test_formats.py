@@ -219,12 +219,18 @@ def test_a_rig_style_log_reads_with_a_column_map_and_the_rigs_unit_spellings(tmp
     assert result.returncode == 0, result.stderr
     rpm = [s.value for s in read_run(driven).setpoints if s.kind == "rpm"]
     assert max(rpm) == pytest.approx(80.0) and min(rpm) >= 60.0  # the ramp 60 -> 80 over 2 s
+    by_topic = tmp_path / "by_topic"  # the channels named by topic, as drill_sim fit names them: the same run
+    result = drill_sim("simulate", "--drive", str(log), "--map", "surface/rpm=Rotary RPM", "--map",
+                       "surface/wob=Weight on Bit", "--duration", "4", "-o", str(by_topic), "--quiet")
+    assert result.returncode == 0, result.stderr
+    assert [s.value for s in read_run(by_topic).setpoints] == [s.value for s in read_run(driven).setpoints]
 
 
 @pytest.mark.parametrize("args,said", [
-    (["--map", "XYZ=Rotary RPM"], "--map XYZ=Rotary RPM: XYZ is not a channel drill_sim reads (one of TIME, "),
+    (["--map", "XYZ=Rotary RPM"], "--map XYZ=Rotary RPM: XYZ is not a channel drill_sim reads (one of surface/rpm, "),
+    (["--map", "bit/speed=Rotary RPM"], "--map bit/speed=Rotary RPM: bit/speed is not a channel drill_sim reads"),
     (["--map", "SRPM=Top Drive RPM"], "rig.csv: --map SRPM=Top Drive RPM: no such column (the header has Date Time, "),
-    (["--map", "SRPM"], "--map SRPM: expected MNEMONIC=COLUMN"),
+    (["--map", "SRPM"], "--map SRPM: expected CHANNEL=COLUMN"),
 ])
 def test_a_bad_column_map_is_one_line(tmp_path, args, said):
     log = tmp_path / "rig.csv"
