@@ -7,7 +7,7 @@ The recording's licence is not stated, so drill_sim ships neither it nor anythin
 quoted in docs/validation.md: give this script your own copy. It cuts the 1 kHz recording into CSV logs
 (time, top speed as SRPM, bit speed, torque and weight on bit), fits the model on the window the authors
 calibrated on (37-41 s) and validates it on three windows of other phases of the test (9-12 s, 30-33 s, 51-54 s:
-each simulated from 2.5 s before it, driven by the measured top speed and weight), printing each window's figures
+each simulated from 2 s before it, driven by the measured top speed and weight), printing each window's figures
 beside the measured ones; DIR holds the fit's report and fit.png.
 """
 from __future__ import annotations
