@@ -175,3 +175,31 @@ class Client:
         self.executor.remove_node(self.node)
         self.node.destroy_node()
         self.executor.shutdown()
+
+
+def free_port() -> int:
+    """A TCP port of this machine nobody listens on now."""
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+class Bridge:
+    """A protocol bridge (``drill_sim_opcua``, ``drill_sim_wits``) as a subprocess on a port of its own."""
+
+    def __init__(self, tmp_path: Path, *args: str, executable: str = "drill_sim_opcua") -> None:
+        self.port = free_port()
+        self.log = (tmp_path / f"{executable}-{self.port}.log").open("w")
+        self.process = subprocess.Popen([executable, "--port", str(self.port), *args], stdout=self.log,
+                                        stderr=subprocess.STDOUT, env=cli_env())
+
+    def stop(self) -> int:
+        self.process.send_signal(signal.SIGINT)
+        try:
+            return self.process.wait(timeout=20)
+        finally:
+            if self.process.poll() is None:
+                self.process.kill()
+            self.log.close()

@@ -6,16 +6,14 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import socket
-import subprocess
 import time
 
 import numpy as np
 import pytest
 from asyncua import Client as UaClient, ua
 from diagnostic_msgs.msg import DiagnosticArray
-from helpers import cli_env, tool
-from ros_helpers import Client, NodeProcess
+from helpers import tool
+from ros_helpers import Bridge, Client, NodeProcess
 
 from drill_sim.bags.simulation_bag import read_samples
 from drill_sim.live.manifest import DICTIONARIES, MEASUREMENTS
@@ -25,29 +23,6 @@ pytestmark = pytest.mark.live  # real-time ROS processes: alone on the machine (
 
 RIG = ("hoist.model:=drawworks", "pumps.model:=hydraulics", "surface.flow_rate:=2000.0", "hoist.controller:=wob")
 PREFIX = "PREFIX ddhub: <http://ddhub.no/>\n"
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
-class Bridge:
-    def __init__(self, tmp_path, *args: str) -> None:
-        self.port = free_port()
-        self.log = (tmp_path / f"opcua-{self.port}.log").open("w")
-        self.process = subprocess.Popen(["drill_sim_opcua", "--port", str(self.port), *args], stdout=self.log,
-                                        stderr=subprocess.STDOUT, env=cli_env())
-
-    def stop(self) -> int:
-        self.process.send_signal(2)
-        try:
-            return self.process.wait(timeout=20)
-        finally:
-            if self.process.poll() is None:
-                self.process.kill()
-            self.log.close()
 
 
 async def connected(port: int, client: UaClient | None = None) -> UaClient:
@@ -185,7 +160,9 @@ def test_a_client_finds_every_measurement_by_sparql_reads_the_bags_values_and_ca
     assert not notified.bad and {status for _, status in notified.waiting} <= {"BadWaitingForInitialData"}, notified
     for topic, got in notified.values.items():
         made = recorded.measured[topic][1] * factors[topic]
-        assert len(got) >= 10 and a_run_of(got, made), (topic, len(got), got[:3])
+        # at least a second of read-outs (the 1 Hz flow-out sensor's: 3; a loaded run's client watched ~9 s)
+        assert len(got) >= (3 if topic.endswith("flow_out") else 10) and a_run_of(got, made), (topic, len(got),
+                                                                                                 got[:3])
     from drill_sim.bags.simulation_bag import read_run
 
     assert 120.0 in [s.value for s in read_run(bag).setpoints if s.kind == "rpm"]  # the set-point reached the rig

@@ -13,31 +13,21 @@ import time
 import numpy as np
 import pytest
 from helpers import tool
-from ros_helpers import NodeProcess
-from test_opcua import Bridge, free_port
+from ros_helpers import Bridge, NodeProcess
 
 from drill_sim.bags.simulation_bag import read_samples
 
 RIG = ("hoist.model:=drawworks", "pumps.model:=hydraulics", "surface.flow_rate:=2000.0", "hoist.controller:=wob",
        "telemetry.model:=mud_pulse", "telemetry.frame_period:=4.0")
-# each unit's size in SI, typed from docs/wits.md (a KDN is 10 kN; a KLB 1000 lbf; a KFLB 1000 ft lbf)
+# each unit's size in SI, typed from docs/wits.md (a KDN is 10 kN; a KLB 1000 lbf; a KFLB 1000 ft lbf; a psi
+# 6894.757 Pa)
 METRIC = {"force": 1e4, "torque": 1e3, "rpm": 1.0, "pressure": 1e3, "depth": 1.0}
 FPS = {"force": 4448.2216152605, "torque": 1355.8179483314, "rpm": 1.0, "pressure": 6894.757293168,
        "depth": 0.3048}
 
 
-class Wits(Bridge):
-    """drill_sim_wits as a subprocess on a port of its own."""
-
-    def __init__(self, tmp_path, *args: str) -> None:  # noqa: D107 -- the same process handling as Bridge
-        import subprocess
-
-        from helpers import cli_env
-
-        self.port = free_port()
-        self.log = (tmp_path / f"wits-{self.port}.log").open("w")
-        self.process = subprocess.Popen(["drill_sim_wits", "--port", str(self.port), *args], stdout=self.log,
-                                        stderr=subprocess.STDOUT, env=cli_env())
+def Wits(tmp_path, *args: str) -> Bridge:  # noqa: N802 -- reads as the process it starts
+    return Bridge(tmp_path, *args, executable="drill_sim_wits")
 
 
 def read_frames(port: int, count: int, metric: bool, out: list) -> None:
@@ -64,16 +54,26 @@ def read_frames(port: int, count: int, metric: bool, out: list) -> None:
         reader.close()
 
 
-def explained(values: np.ndarray, mean: float, peak: float, factor: float) -> set[tuple[int, int]]:
-    """The windows (start, length) of consecutive samples whose mean and max, in the unit of ``factor`` and to the
-    feed's two decimals, are the frame's."""
+def explained(values: np.ndarray, mean: float, peak: float | None, factor: float, decimals: int = 2
+              ) -> set[tuple[int, int]]:
+    """The windows (start, length) of consecutive samples whose mean (and max, if given), in the unit of ``factor``,
+    round to the frame's value at the feed's decimals: within half a unit of its last digit (whatever the rounding
+    of a value that falls on the half, which a sum taken in another order can put on either side)."""
     found = set()
+    half = 0.5 * 10.0 ** -decimals * (1.0 + 1e-6)
     for length in range(3, 30):
         sums = np.convolve(values, np.ones(length), "valid")
         windows = np.lib.stride_tricks.sliding_window_view(values, length)
-        means, peaks = np.round(sums / length / factor, 2), np.round(windows.max(axis=1) / factor, 2)
-        found |= {(int(start), length) for start in np.flatnonzero((means == mean) & (peaks == peak))}
+        match = np.abs(sums / length / factor - mean) <= half
+        if peak is not None:
+            match &= np.abs(windows.max(axis=1) / factor - peak) <= half
+        found |= {(int(start), length) for start in np.flatnonzero(match)}
     return found
+
+
+def near(windows: set, others: set, slack: int = 5) -> bool:
+    """Whether some window of ``windows`` has one of ``others`` within ``slack`` samples at both ends."""
+    return any(abs(s - t) <= slack and abs(s + n - t - m) <= slack for s, n in windows for t, m in others)
 
 
 @pytest.mark.live
@@ -94,6 +94,8 @@ def test_witskit_reads_every_frame_in_both_unit_systems_and_each_item_is_the_nod
     hook = recorded.measured["measured/surface/hook_load"][1]
     torque = recorded.measured["measured/surface/torque"][1]
     downhole = recorded.measured["measured/downhole/wob"][1]
+    pressure = recorded.measured["measured/surface/standpipe_pressure"][1]
+    rpm = recorded.measured["measured/surface/rpm"][1]
     length = 1000.0 + 200.0  # default.yaml's string: the bit's measured depth at the start
     for system, units in (("metric", METRIC), ("fps", FPS)):
         got = frames[system]
@@ -108,6 +110,10 @@ def test_witskit_reads_every_frame_in_both_unit_systems_and_each_item_is_the_nod
             torques = explained(torque, items["0118"][0], items["0119"][0], units["torque"])
             both = [(s, n) for s, n in hooks for t, m in torques if abs(s - t) <= 5 and abs(s + n - t - m) <= 5]
             assert both, (system, items["0114"], items["0118"])
+            # the standpipe pressure's mean and the rpm's (a whole number: WITS types 0120 a short), of about the
+            # same run of the 10 Hz read-outs
+            assert near(set(both), explained(pressure, items["0121"][0], None, units["pressure"])), items["0121"]
+            assert near(set(both), explained(rpm, items["0120"][0], None, 1.0, decimals=0)), items["0120"]
             bit_depth = items["0108"][0] * units["depth"]
             assert np.min(np.abs(length + recorded.rows["depth"] - bit_depth)) < 0.006 * units["depth"]
             if items["0915"][0] != -9999:  # the telemetry's last frame, once one came up
