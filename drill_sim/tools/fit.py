@@ -13,7 +13,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -255,7 +255,6 @@ class Problem:
     weights: np.ndarray
     sim_times: np.ndarray
     evaluations: int = 0
-    members: list = field(default_factory=list)
 
     def candidate(self, unit: np.ndarray) -> dict[str, Value] | None:
         """The parameters of a point of the search's box, or None where they contradict each other (a kinetic
