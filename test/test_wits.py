@@ -1,7 +1,7 @@
 """drill_sim_wits: WITS0 as a rig's recorder streams it, read by an independent reader (witskit's TCP reader and
 decoder, unchanged) beside the node (docs/wits.md). WT1 every frame decodes; each item is the node's measured
-samples of its period in the stated units; WT2 metric and fps; WT3 ten clients at once, one never reading and one
-leaving mid-stream, the others each get every frame."""
+samples of its period in the stated units (record 01's and 0915); WT2 metric and fps; WT3 ten clients at once,
+one never reading and one leaving mid-stream, the others each get every frame."""
 from __future__ import annotations
 
 import math
@@ -21,9 +21,9 @@ RIG = ("hoist.model:=drawworks", "pumps.model:=hydraulics", "surface.flow_rate:=
        "telemetry.model:=mud_pulse", "telemetry.frame_period:=4.0")
 # each unit's size in SI, typed from docs/wits.md (a KDN is 10 kN; a KLB 1000 lbf; a KFLB 1000 ft lbf; a psi
 # 6894.757 Pa)
-METRIC = {"force": 1e4, "torque": 1e3, "rpm": 1.0, "pressure": 1e3, "depth": 1.0}
+METRIC = {"force": 1e4, "torque": 1e3, "rpm": 1.0, "pressure": 1e3, "depth": 1.0, "flow": 1.0}
 FPS = {"force": 4448.2216152605, "torque": 1355.8179483314, "rpm": 1.0, "pressure": 6894.757293168,
-       "depth": 0.3048}
+       "depth": 0.3048, "flow": 3.785411784}
 
 
 def Wits(tmp_path, *args: str) -> Bridge:  # noqa: N802 -- reads as the process it starts
@@ -95,6 +95,7 @@ def test_witskit_reads_every_frame_in_both_unit_systems_and_each_item_is_the_nod
     torque = recorded.measured["measured/surface/torque"][1]
     downhole = recorded.measured["measured/downhole/wob"][1]
     pressure = recorded.measured["measured/surface/standpipe_pressure"][1]
+    block = recorded.measured["measured/surface/block_position"][1]
     rpm = recorded.measured["measured/surface/rpm"][1]
     length = 1000.0 + 200.0  # default.yaml's string: the bit's measured depth at the start
     for system, units in (("metric", METRIC), ("fps", FPS)):
@@ -116,6 +117,19 @@ def test_witskit_reads_every_frame_in_both_unit_systems_and_each_item_is_the_nod
             assert near(set(both), explained(rpm, items["0120"][0], None, 1.0, decimals=0)), items["0120"]
             bit_depth = items["0108"][0] * units["depth"]
             assert np.min(np.abs(length + recorded.rows["depth"] - bit_depth)) < 0.006 * units["depth"]
+            hole_depth = items["0110"][0] * units["depth"]  # the hole's measured depth
+            assert np.min(np.abs(length + recorded.rows["hole_depth"] - hole_depth)) < 0.006 * units["depth"]
+            position = -items["0112"][0] * units["depth"]  # the item is the block's height above its start
+            assert np.min(np.abs(block - position)) < 0.006 * units["depth"], items["0112"]
+            rop = recorded.rows["rate_of_penetration"] * 3600.0  # m/h; the feed's mean of a second of them
+            rop_item = items["0113"][0] * {"metric": 1.0, "fps": 0.3048}[system]
+            assert rop.min() - 0.01 <= rop_item <= rop.max() + 0.01, items["0113"]
+            # the pumps at a steady 2000 L/min: 2000 L/min in (528.34 GPM) and 2000 / 16.1 = 124 strokes a minute
+            assert items["0130"][0] == {"metric": 2000.0, "fps": 528.34}[system] and items["0123"][0] == 124
+            # the 1 Hz flow-out sensor: a second of wall time holds none of its read-outs (-9999), one or two
+            outs = recorded.measured["measured/surface/flow_out"][1] / units["flow"]
+            heard = np.concatenate([outs, 0.5 * (outs[1:] + outs[:-1])])
+            assert items["0129"][0] == -9999 or np.min(np.abs(heard - items["0129"][0])) <= 0.005 + 1e-9, items["0129"]
             if items["0915"][0] != -9999:  # the telemetry's last frame, once one came up
                 assert np.min(np.abs(downhole / units["force"] - items["0915"][0])) < 0.0051
         assert any(items["0915"][0] != -9999 for items, _, _ in got)  # a frame came within the 14 s
