@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kernel
+from .metrics import METRICS_WINDOW
 from .parameters import Value
 from .stepper import Stepper
 
@@ -70,3 +71,16 @@ class Ensemble:
         columns = (kernel.STAT_COUNT, kernel.STAT_SPEED, kernel.STAT_MAX, kernel.STAT_MIN, kernel.STAT_STUCK,
                    kernel.STAT_RATE, kernel.STAT_TORQUE, kernel.STAT_DEPTH_OF_CUT, kernel.STAT_POWER)
         return EnsembleStatistics(*(stats[:, column].copy() for column in columns))
+
+    def samples(self, surface_speed: np.ndarray, applied_weight: np.ndarray) -> np.ndarray:
+        """Every member through the same per-sample setpoints (rad/s, N), in parallel: members x samples x the
+        fields of a sample row, each member's rows exactly a single run's (``kernel.run_samples``)."""
+        length = max(1, round(METRICS_WINDOW * self.publish_rate))  # the sliding metrics' window, as Simulation's
+        out = np.empty((self.size, len(surface_speed), len(kernel.SAMPLE_FIELDS)))
+        kernel.ensemble_samples(self.P, self.S, self.RING, self.PIPE, np.zeros((self.size, kernel.M_SIZE)),
+                                np.zeros((self.size, length, 4)), np.zeros((self.size, 2, length + 1, 2)),
+                                np.ascontiguousarray(surface_speed, dtype=float),
+                                np.ascontiguousarray(applied_weight, dtype=float), out,
+                                np.empty((0, kernel.PROFILE_ROWS, kernel.PROFILE_POINTS)))
+        self.samples_done += len(surface_speed)
+        return out

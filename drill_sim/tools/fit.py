@@ -20,9 +20,8 @@ import numpy as np
 
 from drill_sim.config import ConfigError, write_params
 from drill_sim.formats import TOPIC_FIELDS, RigLog, drive_entries, read_log
-from drill_sim.model import kernel
 from drill_sim.model.lumped import RPM_TO_RAD_S
-from drill_sim.model.metrics import METRICS_WINDOW
+from drill_sim.model.ensemble import Ensemble
 from drill_sim.model.parameters import SPECS, ParameterError, Value, check_consistency, validate_value
 from drill_sim.model.scenario import SetpointError, check_setpoint, setpoint_limit
 from drill_sim.model.simulation import SAMPLE_DTYPE, Simulation
@@ -274,22 +273,8 @@ class Problem:
         candidates = [self.candidate(unit) for unit in units]
         valid = [params is not None for params in candidates]
         count = len(units)
-        steppers = [Stepper(params if params is not None else self.params) for params in candidates]
-        P = np.stack([m.p for m in steppers])
-        S = np.stack([m.s for m in steppers])
-        RING = np.zeros((count, max(len(m.surface) for m in steppers)))
-        PIPE = np.zeros((count, kernel.PIPE_ROWS, max(m.pipe.shape[1] for m in steppers)))
-        for row, member in enumerate(steppers):
-            RING[row, : len(member.surface)] = member.surface
-            PIPE[row, :, : member.pipe.shape[1]] = member.pipe
-        rate = float(self.params["sim.publish_rate"])
-        length = max(1, round(METRICS_WINDOW * rate))
-        M = np.zeros((count, kernel.M_SIZE))
-        WINDOW = np.zeros((count, length, 4))
-        QUEUES = np.zeros((count, 2, length + 1, 2))
-        OUT = np.empty((count, self.samples, len(SAMPLE_DTYPE.names)))
-        kernel.ensemble_samples(P, S, RING, PIPE, M, WINDOW, QUEUES, self.speeds, self.weights, OUT,
-                                np.empty((0, kernel.PROFILE_ROWS, kernel.PROFILE_POINTS)))
+        OUT = Ensemble([params if params is not None else self.params for params in candidates]).samples(
+            self.speeds, self.weights)
         self.evaluations += count
         columns = [SAMPLE_DTYPE.names.index(CHANNELS[c][1]) for c in self.match]
         chosen = OUT[:, :, columns]
@@ -670,6 +655,4 @@ def plot_fit(path: Path, report: dict, measured: Measured, runs: dict[str, np.nd
 def compile_ensemble_samples(params: Mapping[str, Value]) -> None:
     """Two members of ``params`` through five samples: compiles (or loads) ``kernel.ensemble_samples``."""
     stepper = Stepper(params)
-    problem = Problem(dict(params), [], Measured(RigLog("", np.zeros(1), None, {}), np.zeros(1), {}), [], (0.0, 1.0),
-                      5, np.full(5, stepper.surface_speed), np.full(5, stepper.applied_weight), np.arange(5.0))
-    problem.run(np.zeros((2, 0)))
+    Ensemble([params, params]).samples(np.full(5, stepper.surface_speed), np.full(5, stepper.applied_weight))
